@@ -1,0 +1,24 @@
+"""mpadapt: adapt movement primitives to contexts they were never trained for.
+
+The core maths of the thesis "Context-driven Movement Primitive Adaptation":
+Gaussians (A.1-A.6), radial-basis primitives learned from demonstrations (2.1),
+KL-regularised REPS (A.12-A.26) and the two-sub-policy Adapter (Algorithm 1,
+eq. 2.3-2.9, A.27-A.41), the linear combination of primitives (2.10) and ProMP
+blending (A.10-A.11).
+"""
+
+from .gaussian import Gaussian, repair_covariance, weighted_moments
+from .primitives import RBFBasis, fit_weights, learn_demo_policy
+from .combination import ActivationMap, blend, combine
+from .reps import REPS
+from .adapter import Adapter
+from . import tasks
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "Gaussian", "repair_covariance", "weighted_moments",
+    "RBFBasis", "fit_weights", "learn_demo_policy",
+    "ActivationMap", "blend", "combine",
+    "REPS", "Adapter", "tasks",
+]

@@ -1,0 +1,398 @@
+"""Immutable multivariate Gaussians: sampling, densities, KL divergences, weighted fits.
+
+A :class:`Gaussian` may be *pinned* along coordinate axes: a dimension whose
+variance is exactly zero (and whose row and column of the covariance are zero)
+is a point mass at its mean.  That is how a broken joint (thesis 4.1.2) is
+represented: its weights are always zero, in samples and in the policy.
+Everything else works on the remaining *support* dimensions.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import cho_solve, solve_triangular
+
+__all__ = ["Gaussian", "PSDRepair", "pin_dimensions", "repair_covariance", "weighted_moments"]
+
+_LOG_2PI = np.log(2.0 * np.pi)
+
+
+@dataclass(frozen=True)
+class PSDRepair:
+    """What :func:`repair_covariance` did to a covariance matrix.
+
+    Attributes
+    ----------
+    action : str
+        ``"none"`` (already positive definite), ``"symmetrised"`` or ``"jitter"``.
+    jitter : float
+        The multiple of the identity added (0 when none was needed).
+    """
+
+    action: str
+    jitter: float = 0.0
+
+
+def repair_covariance(cov, support=None, min_rcond=1e-12):
+    """Symmetrise a covariance and lift its spectrum so that it is safely positive definite.
+
+    A matrix whose smallest eigenvalue is below ``min_rcond`` times its largest
+    (singular, indefinite or numerically collapsed, e.g. from fewer effective
+    samples than dimensions) gets the smallest jitter ``c I`` that brings the
+    smallest eigenvalue to ``min_rcond * max(eigenvalue)``.
+
+    Parameters
+    ----------
+    cov : array, shape (d, d)
+    support : array of bool, shape (d,), optional
+        Dimensions that must be positive definite; the others stay pinned (zero).
+    min_rcond : float
+        Smallest admissible ratio of the smallest to the largest eigenvalue.
+
+    Returns
+    -------
+    cov : array, shape (d, d)
+        The repaired matrix.
+    repair : PSDRepair
+        What was done.
+
+    Raises
+    ------
+    numpy.linalg.LinAlgError
+        If the matrix has non-finite entries or no positive eigenvalue.
+    """
+    cov = np.asarray(cov, dtype=float)
+    d = cov.shape[0]
+    s = np.ones(d, dtype=bool) if support is None else np.asarray(support, dtype=bool)
+    sym = 0.5 * (cov + cov.T)
+    action = "none" if np.array_equal(sym, cov) else "symmetrised"
+    sym[~s, :] = 0.0
+    sym[:, ~s] = 0.0
+    block = sym[np.ix_(s, s)]
+    if not np.all(np.isfinite(block)):
+        raise np.linalg.LinAlgError("covariance has non-finite entries")
+    if block.size == 0:
+        return sym, PSDRepair(action)
+    eig = np.linalg.eigvalsh(block)
+    if eig[-1] <= 0.0:
+        raise np.linalg.LinAlgError("covariance has no positive eigenvalue")
+    floor = min_rcond * eig[-1]
+    if eig[0] >= floor:
+        return sym, PSDRepair(action)
+    jitter = floor - eig[0]
+    block = block + jitter * np.eye(block.shape[0])
+    sym[np.ix_(s, s)] = block
+    return sym, PSDRepair("jitter", float(jitter))
+
+
+class Gaussian:
+    """An immutable multivariate normal distribution N(mean, cov).
+
+    The Cholesky factor of the covariance is computed once, at construction;
+    sampling and densities reuse it.
+
+    Parameters
+    ----------
+    mean : array, shape (d,)
+    cov : array, shape (d, d)
+        Symmetric; positive definite on its support.  Dimensions with exactly
+        zero variance and zero covariance are pinned at their mean.
+
+    Raises
+    ------
+    ValueError
+        If the shapes disagree, entries are not finite, the matrix is not
+        symmetric, or the support block is not positive definite.
+    """
+
+    __slots__ = ("_mean", "_cov", "_support", "_chol", "_logdet")
+
+    def __init__(self, mean, cov):
+        mean = np.array(mean, dtype=float).reshape(-1)
+        cov = np.array(cov, dtype=float)
+        d = mean.shape[0]
+        if cov.shape != (d, d):
+            raise ValueError(f"cov must have shape ({d}, {d}) to match mean, got {cov.shape}")
+        if not (np.all(np.isfinite(mean)) and np.all(np.isfinite(cov))):
+            raise ValueError("mean and cov must be finite")
+        if not np.allclose(cov, cov.T, rtol=1e-8, atol=1e-12 * max(1.0, np.abs(cov).max())):
+            raise ValueError("cov must be symmetric")
+        cov = 0.5 * (cov + cov.T)
+        support = np.diag(cov) > 0.0
+        if np.any(cov[~support, :] != 0.0):
+            raise ValueError("a dimension with zero variance must have zero covariance with all others")
+        try:
+            chol = np.linalg.cholesky(cov[np.ix_(support, support)])
+        except np.linalg.LinAlgError:
+            raise ValueError("cov is not positive definite (use repair_covariance to fix it)") from None
+        mean.flags.writeable = False
+        cov.flags.writeable = False
+        support.flags.writeable = False
+        chol.flags.writeable = False
+        self._mean, self._cov, self._support, self._chol = mean, cov, support, chol
+        self._logdet = 2.0 * float(np.sum(np.log(np.diag(chol))))
+
+    # ------------------------------------------------------------------ basics
+    @property
+    def mean(self):
+        """array, shape (d,): the mean (read-only)."""
+        return self._mean
+
+    @property
+    def cov(self):
+        """array, shape (d, d): the covariance (read-only)."""
+        return self._cov
+
+    @property
+    def dim(self):
+        """int: number of dimensions d."""
+        return self._mean.shape[0]
+
+    @property
+    def support(self):
+        """array of bool, shape (d,): dimensions that are not pinned."""
+        return self._support
+
+    @property
+    def std(self):
+        """array, shape (d,): marginal standard deviations."""
+        return np.sqrt(np.diag(self._cov))
+
+    def __repr__(self):
+        pinned = int(np.sum(~self._support))
+        extra = f", pinned={pinned}" if pinned else ""
+        return f"Gaussian(dim={self.dim}{extra})"
+
+    def __eq__(self, other):
+        if not isinstance(other, Gaussian):
+            return NotImplemented
+        return np.array_equal(self._mean, other._mean) and np.array_equal(self._cov, other._cov)
+
+    __hash__ = None
+
+    # -------------------------------------------------------- sampling, density
+    def sample(self, n, rng):
+        """Draw samples.
+
+        Parameters
+        ----------
+        n : int
+        rng : numpy.random.Generator
+
+        Returns
+        -------
+        x : array, shape (n, d)
+            Pinned dimensions equal the mean exactly.
+        """
+        z = rng.standard_normal((int(n), self._chol.shape[0]))
+        x = np.broadcast_to(self._mean, (int(n), self.dim)).copy()
+        x[:, self._support] += z @ self._chol.T
+        return x
+
+    def _whiten(self, x):
+        """Return L^{-1}(x - mean) on the support; x : (n, d) -> (n, d_support)."""
+        diff = (x - self._mean)[:, self._support]
+        return solve_triangular(self._chol, diff.T, lower=True).T
+
+    def logpdf(self, x):
+        """Log density.
+
+        For a pinned Gaussian this is the density on its support (the affine
+        subspace where it lives); points off the pinned values get ``-inf``.
+
+        Parameters
+        ----------
+        x : array, shape (n, d) or (d,)
+
+        Returns
+        -------
+        logp : array, shape (n,)
+        """
+        x = np.atleast_2d(np.asarray(x, dtype=float))
+        u = self._whiten(x)
+        k = self._chol.shape[0]
+        logp = -0.5 * (np.einsum("ij,ij->i", u, u) + self._logdet + k * _LOG_2PI)
+        if not np.all(self._support):
+            off = np.any(x[:, ~self._support] != self._mean[~self._support], axis=1)
+            logp = np.where(off, -np.inf, logp)
+        return logp
+
+    # ------------------------------------------------------------- structure
+    def marginal(self, dims):
+        """The marginal over ``dims`` (index array or boolean mask) as a Gaussian."""
+        idx = np.arange(self.dim)[dims]
+        return Gaussian(self._mean[idx], self._cov[np.ix_(idx, idx)])
+
+    def condition(self, dims, values):
+        """The conditional of the other dimensions given ``x[dims] = values``.
+
+        Parameters
+        ----------
+        dims : array of int or bool mask
+        values : array, shape (len(dims),)
+
+        Returns
+        -------
+        Gaussian
+            Over the remaining dimensions, in their original order.
+        """
+        idx = np.arange(self.dim)[dims]
+        rest = np.setdiff1d(np.arange(self.dim), idx)
+        s11 = self._cov[np.ix_(rest, rest)]
+        s12 = self._cov[np.ix_(rest, idx)]
+        s22 = self._cov[np.ix_(idx, idx)]
+        c22 = np.linalg.cholesky(s22)
+        gain = cho_solve((c22, True), s12.T).T
+        mean = self._mean[rest] + gain @ (np.asarray(values, float) - self._mean[idx])
+        cov = s11 - gain @ s12.T
+        return Gaussian(mean, 0.5 * (cov + cov.T))
+
+    # ------------------------------------------------------------- divergences
+    def kl(self, other):
+        """KL divergence D(self || other), eq. A.5.
+
+        If ``self`` is pinned on some dimensions (the broken joint) and
+        ``other`` is not, the full-space KL is infinite; this returns instead
+        the KL of self's support marginal to ``other`` conditioned on the
+        pinned dimensions taking self's pinned values.  That is the quantity
+        the KL-regularised update minimises, since
+        ``log pi_d(w) = log pi_d(w_pinned) + log pi_d(w_free | w_pinned)`` and
+        the first term is a constant.  If ``other`` is pinned where ``self`` is
+        not, or pinned at a different value, the result is ``inf``.
+
+        Parameters
+        ----------
+        other : Gaussian
+
+        Returns
+        -------
+        float
+        """
+        _check_same_dim(self, other)
+        if np.any(self._support & ~other._support):
+            return float("inf")
+        pinned_self = ~self._support
+        if np.any(pinned_self & ~other._support):
+            both = pinned_self & ~other._support
+            if not np.array_equal(self._mean[both], other._mean[both]):
+                return float("inf")
+        if np.all(self._support):
+            p, q = self, other
+        else:
+            p = self.marginal(self._support)
+            cond_dims = pinned_self & other._support
+            q = other.marginal(other._support)
+            sub = cond_dims[other._support]
+            if np.any(sub):
+                q = q.condition(sub, self._mean[cond_dims])
+        # eq. A.5: 1/2 (log|S2|/|S1| + tr(S2^-1 S1) + (m2-m1)^T S2^-1 (m2-m1) - n)
+        a = solve_triangular(q._chol, p._chol, lower=True)
+        dm = solve_triangular(q._chol, q._mean - p._mean, lower=True)
+        n = p.dim
+        return 0.5 * float(q._logdet - p._logdet + np.sum(a * a) + dm @ dm - n)
+
+    def sym_kl(self, other):
+        """Symmetrised KL, eq. A.6, normalised as the mean of both directions.
+
+        The thesis writes ``1/4 (tr(S2^-1 S1) + tr(S1^-1 S2) + dm^T (S1^-1 + S2^-1) dm - 2n)``;
+        the log-determinants cancel, and that expression equals
+        ``(D(p||q) + D(q||p)) / 2``, which is what this returns.
+
+        Returns
+        -------
+        float
+        """
+        return 0.5 * (self.kl(other) + other.kl(self))
+
+    # ------------------------------------------------------------ estimation
+    @classmethod
+    def weighted_fit(cls, x, weights=None, support=None):
+        """Weighted maximum-likelihood Gaussian with the unbiased covariance, eq. 2.9.
+
+        Uniform weights give exactly ``np.mean(x, 0)`` and ``np.cov(x.T)``.  A
+        covariance that is not positive definite (fewer effective samples than
+        dimensions) is repaired with the smallest sufficient jitter.
+
+        Parameters
+        ----------
+        x : array, shape (n, d)
+        weights : array, shape (n,), optional
+            Non-negative, need not be normalised.
+        support : array of bool, shape (d,), optional
+            Dimensions to fit; the others are pinned at their weighted mean.
+
+        Returns
+        -------
+        Gaussian
+        """
+        mean, cov = weighted_moments(x, weights, support=support)
+        cov, _ = repair_covariance(cov, support=support)
+        return cls(mean, cov)
+
+
+def weighted_moments(x, weights=None, support=None, min_ess=1.0 + 1e-9):
+    """Weighted mean and unbiased covariance, eq. 2.9.
+
+    Parameters
+    ----------
+    x : array, shape (n, d)
+    weights : array, shape (n,), optional
+        Non-negative; need not be normalised.
+    support : array of bool, shape (d,), optional
+        Dimensions to fit; rows and columns of the others are set to zero.
+    min_ess : float
+        Guard for the unbiased normaliser: with normalised weights ``p``,
+        ``Z / sum(phi) = 1 - sum p^2 = 1 - 1/ESS``; it is floored at
+        ``1 - 1/min_ess`` so that an effective sample size near 1 cannot
+        divide by zero.
+
+    Returns
+    -------
+    mean : array, shape (d,)
+    cov : array, shape (d, d)
+        Symmetric; not checked for definiteness (see :func:`repair_covariance`).
+    """
+    x = np.asarray(x, dtype=float)
+    n = x.shape[0]
+    w = np.ones(n) if weights is None else np.asarray(weights, dtype=float)
+    p = w / np.sum(w)
+    mean = p @ x  # eq. 2.9, mean
+    diff = x - mean
+    z = max(1.0 - float(p @ p), 1.0 - 1.0 / min_ess)  # eq. 2.9, Z / sum(phi)
+    cov = (diff * p[:, None]).T @ diff / z  # eq. 2.9, unbiased covariance
+    cov = 0.5 * (cov + cov.T)
+    if support is not None:
+        s = np.asarray(support, dtype=bool)
+        cov[~s, :] = 0.0
+        cov[:, ~s] = 0.0
+    return mean, cov
+
+
+def pin_dimensions(policy, mask):
+    """The Gaussian with dimensions ``mask`` pinned at zero (mean 0, no variance).
+
+    Parameters
+    ----------
+    policy : Gaussian, dimension d
+    mask : array of bool, shape (d,)
+        True for the dimensions to pin (e.g. the weights of a broken joint).
+
+    Returns
+    -------
+    Gaussian
+    """
+    mask = np.asarray(mask, dtype=bool)
+    if not np.any(mask):
+        return policy
+    mean, cov = policy.mean.copy(), policy.cov.copy()
+    mean[mask] = 0.0
+    cov[mask, :] = 0.0
+    cov[:, mask] = 0.0
+    return Gaussian(mean, cov)
+
+
+def _check_same_dim(p, q):
+    if p.dim != q.dim:
+        raise ValueError(f"Gaussians have different dimensions: {p.dim} and {q.dim}")

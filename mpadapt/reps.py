@@ -1,0 +1,324 @@
+"""Relative Entropy Policy Search with a KL penalty to a target distribution (Appendix A.4).
+
+The problem (eq. A.12) is ``max_pi E_pi[R] - gamma KL(pi || pi_d)`` subject to
+``KL(pi || q) <= epsilon``.  Its solution re-weights the samples of the old
+policy ``q`` with (eq. A.17, Algorithm 1)
+
+    phi_i = [exp(R_i) pi_d(w_i)^gamma q(w_i)^-gamma]^(1 / (gamma + eta)),
+
+where ``eta`` minimises the sample-based dual (eq. A.24)
+
+    g(eta) = eta epsilon + (gamma + eta) log( 1/N sum_i exp(f_i / (gamma + eta)) ),
+    f_i = R_i + gamma (log pi_d(w_i) - log q(w_i)).
+
+``gamma = 0`` is plain REPS.  Everything here works on ``f`` in log space
+(log-sum-exp and exp-normalise, the thesis's footnotes), so rewards of any scale
+are fine and the weights do not change when a constant is added to the rewards.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.optimize import brentq
+from scipy.special import logsumexp
+
+from .gaussian import Gaussian, pin_dimensions, repair_covariance, weighted_moments
+
+__all__ = [
+    "REPS", "dual", "solve_dual", "normalised_weights", "sample_kl", "effective_sample_size",
+    "weighted_update", "check_hyperparameters",
+]
+
+# log(eta) is searched within this many e-folds around log(scale of f)
+_LOG_ETA_SPAN = (-40.0, 25.0)
+
+
+# ----------------------------------------------------------------- pure maths
+def normalised_weights(f, temperature):
+    """Self-normalised weights ``softmax(f / temperature)`` (exp-normalise identity).
+
+    Parameters
+    ----------
+    f : array, shape (n,)
+    temperature : float, > 0
+
+    Returns
+    -------
+    p : array, shape (n,), sums to 1
+    """
+    s = f / temperature
+    s = s - np.max(s)
+    e = np.exp(s)
+    return e / np.sum(e)
+
+
+def sample_kl(p):
+    """Sample estimate of ``KL(pi_new || q)`` from self-normalised weights of samples of q.
+
+    ``sum_i p_i log(N p_i)``: the KL of the re-weighted sample distribution to
+    the uniform one.  At the optimum of the dual it equals epsilon when the
+    constraint is active.
+
+    Parameters
+    ----------
+    p : array, shape (n,), sums to 1
+
+    Returns
+    -------
+    float
+    """
+    p = np.asarray(p, dtype=float)
+    nz = p > 0
+    return float(np.sum(p[nz] * np.log(p.size * p[nz])))
+
+
+def effective_sample_size(p):
+    """Kish's effective sample size ``1 / sum p_i^2`` of normalised weights (float in [1, n])."""
+    return float(1.0 / np.sum(np.square(p)))
+
+
+def dual(eta, f, epsilon, gamma=0.0):
+    """The sample-based dual of eq. A.24 and its derivative, eq. A.26.
+
+    Parameters
+    ----------
+    eta : float, > 0
+    f : array, shape (n,)
+        ``R_i + gamma (log pi_d(w_i) - log q(w_i))``.
+    epsilon : float
+    gamma : float, >= 0
+
+    Returns
+    -------
+    g : float
+        ``eta epsilon + (gamma + eta) (logsumexp(f / (gamma + eta)) - log n)``.
+    dg : float
+        ``epsilon + logsumexp(f / tau) - log n - sum_i p_i f_i / tau`` with
+        ``tau = gamma + eta`` and ``p = softmax(f / tau)``.
+    """
+    tau = gamma + eta
+    n = f.shape[0]
+    f_max = float(np.max(f))
+    fs = f - f_max  # shifted so that exponents are <= 0 and differences do not cancel
+    lse = logsumexp(fs / tau) - np.log(n)  # eq. A.24 (log-sum-exp), less f_max / tau
+    g = eta * epsilon + f_max + tau * lse
+    p = normalised_weights(fs, tau)
+    dg = epsilon + lse - float(p @ fs) / tau  # eq. A.26
+    return float(g), float(dg)
+
+
+def solve_dual(f, epsilon, gamma=0.0):
+    """Minimise the dual of eq. A.24 over ``eta > 0`` (eq. A.25).
+
+    The dual is convex in ``eta`` (a perspective of log-sum-exp), so its
+    derivative is monotone and the minimiser is the root of eq. A.26, found by
+    Brent's method on ``log eta``.  If the derivative is positive already at
+    the smallest ``eta`` (possible for ``gamma > 0``, or when ``epsilon`` is at
+    least ``log n``), the KL constraint is inactive and the smallest ``eta`` is
+    returned.
+
+    Parameters
+    ----------
+    f : array, shape (n,)
+    epsilon : float, > 0
+    gamma : float, >= 0
+
+    Returns
+    -------
+    eta : float
+    active : bool
+        Whether the KL constraint is active (an interior root was found).
+    """
+    f = np.asarray(f, dtype=float)
+    spread = float(np.ptp(f))
+    if not np.isfinite(spread):
+        raise ValueError("rewards (and log densities) must be finite")
+    if spread == 0.0:
+        return float(np.exp(_LOG_ETA_SPAN[1])), False  # all samples equal: uniform weights
+    lo, hi = np.log(spread) + _LOG_ETA_SPAN[0], np.log(spread) + _LOG_ETA_SPAN[1]
+
+    def slope(x):
+        return dual(np.exp(x), f, epsilon, gamma)[1]
+
+    if slope(lo) >= 0.0:
+        return float(np.exp(lo)), False
+    if slope(hi) <= 0.0:
+        return float(np.exp(hi)), False
+    x = brentq(slope, lo, hi, xtol=1e-10, rtol=1e-12, maxiter=500)
+    return float(np.exp(x)), True
+
+
+def weighted_update(old, samples, p, delta=0.0, support=None):
+    """Reward-weighted maximum-likelihood update with covariance limiter and repair.
+
+    Parameters
+    ----------
+    old : Gaussian
+        The sampling policy ``q``.
+    samples : array, shape (n, d)
+    p : array, shape (n,)
+        Normalised weights.
+    delta : float in [0, 1)
+        ``Sigma_new = delta Sigma_old + (1 - delta) Sigma_fit`` (chapter 4.1).
+    support : array of bool, shape (d,), optional
+        Dimensions that are not pinned.
+
+    Returns
+    -------
+    new : Gaussian
+        The updated policy, or ``old`` if the step had to be refused.
+    status : str
+        ``"ok"``, ``"symmetrised"``, ``"jitter"`` (the covariance was repaired) or
+        ``"refused"`` (non-finite or irreparable; the old policy is kept).
+    """
+    mean, cov = weighted_moments(samples, p, support=support)  # eq. 2.9
+    cov = delta * old.cov + (1.0 - delta) * cov  # covariance limiter, chapter 4.1
+    if not (np.all(np.isfinite(mean)) and np.all(np.isfinite(cov))):
+        return old, "refused"
+    try:
+        cov, repair = repair_covariance(cov, support=support)
+        new = Gaussian(mean, cov)
+    except (np.linalg.LinAlgError, ValueError):
+        return old, "refused"
+    return new, ("ok" if repair.action == "none" else repair.action)
+
+
+def check_hyperparameters(**values):
+    """Validate optimiser hyper-parameters by name; raise ValueError naming key, value and range.
+
+    Known keys: ``epsilon*`` (> 0), ``gamma`` (>= 0), ``delta*`` (in [0, 1)).
+    """
+    for key, value in values.items():
+        if value is None:
+            continue
+        try:
+            v = float(value)
+        except (TypeError, ValueError):
+            raise ValueError(f"{key}={value!r} is not a number") from None
+        if not np.isfinite(v):
+            raise ValueError(f"{key}={value!r} must be finite")
+        if key.startswith("epsilon") and not v > 0:
+            raise ValueError(f"{key}={value!r} must be > 0")
+        if key == "gamma" and not v >= 0:
+            raise ValueError(f"{key}={value!r} must be >= 0")
+        if key.startswith("delta") and not 0 <= v < 1:
+            raise ValueError(f"{key}={value!r} must lie in [0, 1)")
+
+
+def _forced_support(dim, forced_zero):
+    if forced_zero is None:
+        return None
+    mask = np.asarray(forced_zero, dtype=bool)
+    if mask.shape != (dim,):
+        raise ValueError(f"forced_zero must have shape ({dim},), got {mask.shape}")
+    return ~mask
+
+
+# -------------------------------------------------------------------- REPS
+class REPS:
+    """Episodic REPS with an optional KL penalty to a target (Appendix A.4), ask/tell.
+
+    Parameters
+    ----------
+    init : Gaussian
+        Initial policy ``pi(w)``.
+    epsilon : float, > 0
+        Bound on ``KL(pi_new || q)`` per step.
+    target : Gaussian, optional
+        ``pi_d``; required when ``gamma > 0``; used for ``kl_target`` in ``info``.
+    gamma : float, >= 0
+        Weight of ``KL(pi || pi_d)`` in the objective; 0 is plain REPS.
+    delta : float in [0, 1)
+        Covariance limiter ``Sigma_new = delta Sigma_old + (1 - delta) Sigma_fit``.
+    forced_zero : array of bool, shape (d,), optional
+        Dimensions that are always zero, in samples and in the policy (a broken joint).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from mpadapt import Gaussian, REPS
+    >>> opt = REPS(Gaussian(np.zeros(2), np.eye(2)), epsilon=0.5)
+    >>> rng = np.random.default_rng(0)
+    >>> for _ in range(30):
+    ...     x = opt.ask(100, rng)
+    ...     info = opt.tell(x, -np.sum((x - 1.0) ** 2, axis=1))
+    >>> bool(np.allclose(opt.policy.mean, 1.0, atol=0.2))
+    True
+    """
+
+    def __init__(self, init, epsilon, target=None, gamma=0.0, delta=0.0, forced_zero=None):
+        check_hyperparameters(epsilon=epsilon, gamma=gamma, delta=delta)
+        if gamma > 0 and target is None:
+            raise ValueError(f"gamma={gamma!r} > 0 needs a target distribution")
+        if target is not None and target.dim != init.dim:
+            raise ValueError(f"target has dimension {target.dim}, init has {init.dim}")
+        self.epsilon, self.gamma, self.delta = float(epsilon), float(gamma), float(delta)
+        self.target = target
+        self._support = _forced_support(init.dim, forced_zero)
+        self.policy = init if self._support is None else pin_dimensions(init, ~self._support)
+        self.iteration = 0
+
+    def ask(self, n, rng):
+        """Draw ``n`` samples of the current policy.
+
+        Parameters
+        ----------
+        n : int, >= 2
+        rng : numpy.random.Generator
+
+        Returns
+        -------
+        samples : array, shape (n, d)
+        """
+        if int(n) < 2:
+            raise ValueError(f"n_samples={n!r} must be >= 2")
+        return self.policy.sample(int(n), rng)
+
+    def log_ratio(self, samples):
+        """``log pi_d(w) - log q(w)`` per sample (0 without target or gamma)."""
+        if self.gamma == 0.0:
+            return np.zeros(samples.shape[0])
+        return self.target.logpdf(samples) - self.policy.logpdf(samples)
+
+    def tell(self, samples, rewards):
+        """Update the policy from evaluated samples of the current policy.
+
+        Parameters
+        ----------
+        samples : array, shape (n, d)
+        rewards : array, shape (n,)
+            Maximised.
+
+        Returns
+        -------
+        info : dict
+            ``eta``, ``active`` (KL constraint active), ``kl_step_sample``,
+            ``kl_step`` (Gaussian KL(new || old)), ``kl_target``, ``ess``,
+            ``update`` (``ok``/``symmetrised``/``jitter``/``refused``).
+        """
+        samples = np.asarray(samples, dtype=float)
+        rewards = _check_rewards(rewards, samples.shape[0])
+        f = rewards + self.gamma * self.log_ratio(samples)  # eq. A.24, numerator of s_i
+        eta, active = solve_dual(f, self.epsilon, self.gamma)
+        p = normalised_weights(f, self.gamma + eta)  # phi_i, Algorithm 1 / eq. A.17
+        old = self.policy
+        self.policy, status = weighted_update(old, samples, p, self.delta, self._support)
+        self.iteration += 1
+        return {
+            "eta": eta,
+            "active": active,
+            "kl_step_sample": sample_kl(p),
+            "kl_step": self.policy.kl(old),
+            "kl_target": self.policy.kl(self.target) if self.target is not None else float("nan"),
+            "ess": effective_sample_size(p),
+            "update": status,
+        }
+
+
+def _check_rewards(rewards, n):
+    r = np.asarray(rewards, dtype=float).reshape(-1)
+    if r.shape[0] != n:
+        raise ValueError(f"got {r.shape[0]} rewards for {n} samples")
+    if not np.all(np.isfinite(r)):
+        raise ValueError("rewards must be finite")
+    return r

@@ -1,0 +1,52 @@
+"""Task registry: ``tasks.make(name, **kwargs)`` builds a task by name.
+
+Tasks register a factory under a name; configuration keys map one-to-one to
+the factory's keyword arguments.
+"""
+
+from __future__ import annotations
+
+import importlib
+
+from .base import Task
+from ..gaussian import pin_dimensions
+
+__all__ = ["Task", "make", "names", "pin_dimensions", "UnknownTaskError"]
+
+# name -> "module:factory", imported lazily so that ``names()`` is cheap
+_REGISTRY = {
+    "toy_gamma": "mpadapt.tasks.toy:ToyGamma",
+    "hole_reach": "mpadapt.tasks.hole_reach:HoleReach",
+    "hole_reach_broken_joint": "mpadapt.tasks.hole_reach:HoleReachBrokenJoint",
+}
+
+
+class UnknownTaskError(KeyError):
+    """Raised by :func:`make` for a name that is not registered."""
+
+    def __str__(self):
+        return str(self.args[0])
+
+
+def names():
+    """list of str: the registered task names, sorted."""
+    return sorted(_REGISTRY)
+
+
+def factory(name):
+    """The class or function registered under ``name``."""
+    if name not in _REGISTRY:
+        raise UnknownTaskError(f"task {name!r} is unknown; known tasks: {', '.join(names())}")
+    module, attr = _REGISTRY[name].split(":")
+    return getattr(importlib.import_module(module), attr)
+
+
+def make(name, **kwargs):
+    """Build the task registered as ``name`` with keyword arguments ``kwargs``.
+
+    Raises
+    ------
+    UnknownTaskError
+        If ``name`` is not registered (the message lists the known names).
+    """
+    return factory(name)(**kwargs)

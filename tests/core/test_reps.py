@@ -1,0 +1,144 @@
+"""REPS with KL penalty: dual against finite differences, KL of a step, invariances, gamma effects."""
+
+import numpy as np
+import pytest
+
+from mpadapt import REPS, Gaussian
+from mpadapt.reps import dual, normalised_weights, sample_kl, solve_dual
+
+
+def _quadratic(x, centre=2.0):
+    return -np.sum((x - centre) ** 2, axis=1)
+
+
+@pytest.mark.parametrize("gamma", [0.0, 0.3, 5.0])
+@pytest.mark.parametrize("eta", [0.05, 1.0, 40.0])
+def test_dual_gradient_matches_finite_differences(gamma, eta):
+    f = np.random.default_rng(0).normal(size=300) * 3.0
+    h = 1e-6 * eta
+    g_plus, _ = dual(eta + h, f, 0.4, gamma)
+    g_minus, _ = dual(eta - h, f, 0.4, gamma)
+    _, dg = dual(eta, f, 0.4, gamma)
+    assert dg == pytest.approx((g_plus - g_minus) / (2 * h), rel=1e-5, abs=1e-8)
+
+
+def test_dual_value_against_direct_formula():
+    f = np.array([0.1, -0.4, 2.0, 0.7])
+    eta, eps, gamma = 0.8, 0.3, 0.5
+    direct = eta * eps + (gamma + eta) * np.log(np.mean(np.exp(f / (gamma + eta))))  # eq. A.23
+    assert dual(eta, f, eps, gamma)[0] == pytest.approx(direct, rel=1e-13)
+
+
+@pytest.mark.parametrize("epsilon", [0.05, 0.5, 1.5])
+@pytest.mark.parametrize("scale", [1e-6, 1.0, 1e6])
+def test_sample_kl_of_step_equals_epsilon_at_every_reward_scale(epsilon, scale):
+    r = np.random.default_rng(1).normal(size=500) * scale
+    eta, active = solve_dual(r, epsilon)
+    assert active
+    assert sample_kl(normalised_weights(r, eta)) == pytest.approx(epsilon, rel=1e-6)
+
+
+def test_weights_invariant_to_reward_shift():
+    rng = np.random.default_rng(2)
+    init = Gaussian(np.zeros(3), np.eye(3))
+    x = init.sample(200, rng)
+    r = _quadratic(x)
+    a = REPS(init, 0.5, target=init, gamma=0.7)
+    b = REPS(init, 0.5, target=init, gamma=0.7)
+    ia, ib = a.tell(x, r), b.tell(x, r + 1e5)
+    assert ia["eta"] == pytest.approx(ib["eta"], rel=1e-7)
+    np.testing.assert_allclose(a.policy.mean, b.policy.mean, rtol=1e-8, atol=1e-10)
+    np.testing.assert_allclose(a.policy.cov, b.policy.cov, rtol=1e-7, atol=1e-10)
+
+
+def test_gamma_zero_is_plain_reps():
+    rng = np.random.default_rng(3)
+    init = Gaussian(np.zeros(2), np.eye(2))
+    x = init.sample(100, rng)
+    r = _quadratic(x)
+    opt = REPS(init, 0.3, target=Gaussian(np.ones(2), 0.1 * np.eye(2)), gamma=0.0)
+    opt.tell(x, r)
+    eta, _ = solve_dual(r, 0.3)
+    p = np.exp((r - r.max()) / eta)
+    p /= p.sum()
+    np.testing.assert_allclose(opt.policy.mean, p @ x, rtol=1e-10)  # plain REPS weighted mean
+
+
+def _run(gamma, seed=4, iterations=25):
+    rng = np.random.default_rng(seed)
+    target = Gaussian(np.zeros(2), 0.05 * np.eye(2))
+    opt = REPS(Gaussian(np.zeros(2), 4 * np.eye(2)), 0.5, target=target, gamma=gamma)
+    for _ in range(iterations):
+        x = opt.ask(200, rng)
+        info = opt.tell(x, _quadratic(x, 2.0))
+    return opt, info
+
+
+def test_larger_gamma_gives_lower_kl_to_target():
+    kls = [_run(g)[1]["kl_target"] for g in (0.0, 0.3, 3.0)]
+    assert kls[0] > kls[1] > kls[2]
+    # gamma = 0 reaches the optimum (2, 2); gamma = 3 stays near the target (0, 0)
+    assert np.allclose(_run(0.0)[0].policy.mean, 2.0, atol=0.1)
+    assert np.all(np.abs(_run(3.0)[0].policy.mean) < 1.0)
+
+
+def test_seeded_determinism():
+    a, _ = _run(0.3, seed=11)
+    b, _ = _run(0.3, seed=11)
+    np.testing.assert_array_equal(a.policy.mean, b.policy.mean)
+    np.testing.assert_array_equal(a.policy.cov, b.policy.cov)
+
+
+def test_fewer_samples_than_dimensions_stays_finite():
+    rng = np.random.default_rng(5)
+    d = 400
+    opt = REPS(Gaussian(np.zeros(d), np.eye(d)), 1.0, target=Gaussian(np.zeros(d), np.eye(d)), gamma=0.1)
+    for _ in range(3):
+        x = opt.ask(50, rng)
+        info = opt.tell(x, -np.sum(x**2, 1))
+    assert np.all(np.isfinite(opt.policy.cov)) and np.isfinite(info["kl_target"])
+    assert info["update"] == "jitter" and info["ess"] < 50
+
+
+def test_delta_limits_covariance_shrinkage():
+    rng = np.random.default_rng(6)
+    init = Gaussian(np.zeros(2), np.eye(2))
+    x = init.sample(300, rng)
+    r = _quadratic(x, 0.0)
+    plain, limited = REPS(init, 1.0), REPS(init, 1.0, delta=0.9)
+    plain.tell(x, r)
+    limited.tell(x, r)
+    np.testing.assert_allclose(limited.policy.cov, 0.9 * init.cov + 0.1 * plain.policy.cov, rtol=1e-10)
+
+
+def test_forced_zero_dimensions_stay_zero():
+    rng = np.random.default_rng(7)
+    mask = np.array([False, True, False])
+    opt = REPS(Gaussian(np.ones(3), np.eye(3)), 0.5, target=Gaussian(np.ones(3), np.eye(3)), gamma=0.5,
+               forced_zero=mask)
+    for _ in range(5):
+        x = opt.ask(100, rng)
+        assert np.all(x[:, 1] == 0.0)
+        info = opt.tell(x, -np.sum(x**2, 1))
+    assert opt.policy.mean[1] == 0.0 and np.all(opt.policy.cov[1] == 0.0)
+    assert np.isfinite(info["kl_target"])
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"epsilon": 0.0}, "epsilon=0.0 must be > 0"),
+    ({"epsilon": 0.5, "gamma": -1.0}, "gamma=-1.0 must be >= 0"),
+    ({"epsilon": 0.5, "delta": 1.0}, r"delta=1.0 must lie in \[0, 1\)"),
+    ({"epsilon": 0.5, "gamma": 1.0}, "needs a target"),
+])
+def test_bad_hyperparameters(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        REPS(Gaussian([0.0], [[1.0]]), **kwargs)
+
+
+def test_rewards_must_match_samples():
+    opt = REPS(Gaussian([0.0], [[1.0]]), 0.5)
+    x = opt.ask(10, np.random.default_rng(0))
+    with pytest.raises(ValueError, match="got 9 rewards for 10 samples"):
+        opt.tell(x, np.zeros(9))
+    with pytest.raises(ValueError, match="finite"):
+        opt.tell(x, np.full(10, np.nan))
