@@ -1,0 +1,1 @@
+"""The mpadapt command line: ``mpadapt run | ls | report``."""

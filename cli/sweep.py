@@ -1,0 +1,97 @@
+"""Expand a command line into the jobs Hydra would run and validate each, before anything runs.
+
+Hydra would otherwise start the first jobs of a sweep before a later job's bad
+value is seen.  The expansion mirrors Hydra's basic sweeper: command-line
+sweeps (``gamma=0,1``) and an experiment's ``hydra.sweeper.params`` form a
+cartesian product (a key given on the command line wins over the experiment).
+"""
+
+from __future__ import annotations
+
+import itertools
+import re
+
+from hydra import compose, initialize_config_dir
+from hydra.core.global_hydra import GlobalHydra
+from hydra.core.override_parser.overrides_parser import OverridesParser
+from hydra.errors import HydraException
+from omegaconf import OmegaConf
+from omegaconf.errors import OmegaConfBaseException
+
+from mpadapt.store import Store, StoreError
+
+from .errors import CliError
+from .validate import validate
+
+
+def _expand(overrides):
+    """List of override lists: the cartesian product of the sweeps in ``overrides``."""
+    parser = OverridesParser.create()
+    parsed = parser.parse_overrides(overrides)
+    choices = []
+    for ov in parsed:
+        key = ov.get_key_element()
+        if ov.is_sweep_override():
+            choices.append([f"{key}={v}" for v in ov.sweep_string_iterator()])
+        else:
+            choices.append([ov.input_line])
+    return [list(c) for c in itertools.product(*choices)]
+
+
+def _unknown_option_message(exc):
+    """One line from Hydra's MissingConfigException: ``group='value' is unknown; known: a, b``."""
+    text = str(exc)
+    found = re.search(r"Could not find '([^']+)/([^'/]+)'", text)
+    if not found:
+        return " ".join(line.strip() for line in text.splitlines() if line.strip())
+    group, value = found.groups()
+    known = []
+    if "Available options" in text:
+        block = text.split("Available options", 1)[1].split("Config search path", 1)[0]
+        known = [line.strip() for line in block.splitlines()[1:] if line.strip()]
+    return f"{group}={value!r} is unknown; known: {', '.join(known) or '(none)'}"
+
+
+def _compose(overrides):
+    try:
+        return compose("config", overrides=overrides, return_hydra_config=True)
+    except (HydraException, OmegaConfBaseException) as exc:
+        raise CliError(_unknown_option_message(exc)) from None
+
+
+def jobs(argv, conf_dir):
+    """The resolved configs (plain dicts, without ``hydra``) of every job of a command line."""
+    overrides = [a for a in argv if not a.startswith("-")]
+    GlobalHydra.instance().clear()
+    out = []
+    try:
+        with initialize_config_dir(config_dir=conf_dir, version_base="1.3"):
+            for combo in _expand(overrides):
+                cfg = _compose(combo)
+                params = OmegaConf.to_container(cfg.hydra.sweeper.params) if cfg.hydra.sweeper.get("params") else {}
+                given = {o.lstrip("+~").split("=")[0] for o in combo}
+                extra = [f"{k}={v}" for k, v in (params or {}).items() if k not in given]
+                for sub in _expand(extra) if extra else [[]]:
+                    full = _compose(combo + sub) if sub else cfg
+                    job = OmegaConf.masked_copy(full, [k for k in full if k != "hydra"])
+                    try:
+                        raw = OmegaConf.to_container(job, resolve=True)
+                    except OmegaConfBaseException as exc:
+                        raise CliError(str(exc).splitlines()[0]) from None
+                    out.append(raw)
+    finally:
+        GlobalHydra.instance().clear()
+    return out
+
+
+def prevalidate(argv, conf_dir):
+    """Validate every job of ``argv``; raise CliError on the first bad one. Returns the number of jobs."""
+    all_jobs = jobs(argv, conf_dir)
+    for raw in all_jobs:
+        validate(raw)
+    for folder in {raw["results_dir"] for raw in all_jobs}:
+        try:
+            Store(folder).check_writable()
+        except StoreError as exc:
+            raise CliError(str(exc)) from None
+    return len(all_jobs)

@@ -1,0 +1,99 @@
+"""Validate and normalise a resolved run configuration before anything is written.
+
+Every check names the key, the value and what is allowed.  Normalisation makes
+numbers canonical (``gamma=0`` and ``gamma=0.0``, ``1e-7`` and ``1e-07`` are the
+same run) and splits the config into the run's *identity* (hashed into its
+run_id) and operational keys (results folder, n_jobs, verbosity, ...).
+"""
+
+from __future__ import annotations
+
+import math
+
+from mpadapt import tasks
+from mpadapt.runner import ALGORITHMS
+
+from .errors import CliError
+
+OPERATIONAL_KEYS = ("results_dir", "n_jobs", "verbose", "dask_address", "repeats", "experiment", "epsilon")
+
+
+def _number(cfg, key, low=None, high=None, low_open=False, high_open=False, integer=False):
+    value = cfg[key]
+    allowed = _range_text(low, high, low_open, high_open, integer)
+    if isinstance(value, bool) or value is None:
+        raise CliError(f"{key}={value!r} is not a number; allowed: {allowed}")
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise CliError(f"{key}={value!r} is not a number; allowed: {allowed}") from None
+    if not math.isfinite(x) or (integer and x != int(x)):
+        raise CliError(f"{key}={value!r} is not allowed; allowed: {allowed}")
+    bad = (low is not None and (x <= low if low_open else x < low)) or \
+          (high is not None and (x >= high if high_open else x > high))
+    if bad:
+        raise CliError(f"{key}={value!r} is out of range; allowed: {allowed}")
+    return int(x) if integer else x
+
+
+def _range_text(low, high, low_open, high_open, integer):
+    kind = "an integer" if integer else "a number"
+    if low is not None and high is not None:
+        return f"{kind} in {'(' if low_open else '['}{low}, {high}{')' if high_open else ']'}"
+    if low is not None:
+        return f"{kind} {'>' if low_open else '>='} {low}"
+    return kind
+
+
+def validate(cfg):
+    """Check a resolved config (plain dict) and return its normalised copy.
+
+    Raises
+    ------
+    CliError
+        One line naming the key, the value and the allowed values.
+    """
+    cfg = dict(cfg)
+    task = dict(cfg.get("task") or {})
+    name = task.get("name")
+    if name not in tasks.names():
+        raise CliError(f"task={name!r} is unknown; known tasks: {', '.join(tasks.names())}")
+    algorithm = dict(cfg.get("algorithm") or {})
+    if algorithm.get("name") not in ALGORITHMS:
+        raise CliError(f"algorithm={algorithm.get('name')!r} is unknown; known: {', '.join(ALGORITHMS)}")
+    cfg["gamma"] = _number(cfg, "gamma", low=0)
+    for key in ("epsilon", "epsilon_w", "epsilon_a"):
+        cfg[key] = _number(cfg, key, low=0, low_open=True)
+    cfg["delta"] = _number(cfg, "delta", low=0, high=1, high_open=True)
+    cfg["n_samples"] = _number(cfg, "n_samples", low=2, integer=True)
+    cfg["n_iterations"] = _number(cfg, "n_iterations", low=1, integer=True)
+    cfg["eval_samples"] = _number(cfg, "eval_samples", low=1, integer=True)
+    cfg["repeats"] = _number(cfg, "repeats", low=1, integer=True)
+    cfg["seed"] = _number(cfg, "seed", low=0, integer=True)
+    cfg["n_jobs"] = _number(cfg, "n_jobs", low=-1, integer=True)
+    if cfg["n_jobs"] == 0:
+        raise CliError("n_jobs=0 is not allowed; allowed: an integer >= 1, or -1 for all cores")
+    cfg["verbose"] = _number(cfg, "verbose", low=0, high=2, integer=True)
+    if algorithm["name"] == "adapter" and "reward_estimator" in algorithm:
+        from mpadapt.adapter import REWARD_ESTIMATORS
+        if algorithm["reward_estimator"] not in REWARD_ESTIMATORS:
+            raise CliError(f"algorithm.reward_estimator={algorithm['reward_estimator']!r} is unknown; "
+                           f"known: {', '.join(REWARD_ESTIMATORS)}")
+    if algorithm["name"] == "adapter" and "delta_a" in algorithm:
+        algorithm["delta_a"] = _number(algorithm, "delta_a", low=0, high=1, high_open=True)
+    try:
+        made = tasks.make(name, **{k: v for k, v in task.items() if k != "name"})
+    except (TypeError, ValueError) as exc:
+        raise CliError(f"task {name!r}: {exc}") from None
+    if algorithm["name"] == "adapter" and made.activation is None:
+        raise CliError(f"algorithm=adapter needs activations and task={name!r} has none here; "
+                       "use algorithm=reps or turn the task's activations on")
+    cfg["task"], cfg["algorithm"] = task, algorithm
+    return cfg
+
+
+def identity(cfg, repeat):
+    """The part of a normalised config that defines a run (hashed into its run_id)."""
+    ident = {k: v for k, v in cfg.items() if k not in OPERATIONAL_KEYS and k != "hydra"}
+    ident["repeat"] = int(repeat)
+    return ident

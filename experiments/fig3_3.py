@@ -1,0 +1,72 @@
+"""Thesis Figure 3.3: the effect of gamma on the toy problem.
+
+a-f) 90 % ellipses of ``pi*`` after 20 iterations for six gamma values, the
+target ``pi_d`` in black, the reward as background; g) KL(pi || pi_d) over the
+iterations per gamma.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import matplotlib
+from matplotlib.figure import Figure
+from scipy.stats import chi2
+
+from mpadapt import tasks
+
+from . import figure
+from .selection import select_runs
+
+COMMAND = "mpadapt run -m +experiment=fig3_3"
+
+
+def ellipse_xy(mean, cov, mass=0.9, n=200):
+    """Points of the ellipse holding ``mass`` of a 2-D Gaussian: array, shape (n, 2)."""
+    r = np.sqrt(chi2.ppf(mass, df=2))
+    vals, vecs = np.linalg.eigh(np.asarray(cov)[:2, :2])
+    t = np.linspace(0, 2 * np.pi, n)
+    circle = np.stack([np.cos(t), np.sin(t)], 1)
+    return np.asarray(mean)[:2] + r * (circle * np.sqrt(np.maximum(vals, 0))) @ vecs.T
+
+
+@figure("fig3_3", COMMAND, "Effect of gamma on the toy problem: 90 % ellipses of pi* after 20 iterations (red), "
+        "pi_d (black); g) KL(pi||pi_d) per iteration.")
+def fig3_3(store):
+    runs = select_runs(store, COMMAND, task="toy_gamma", n_iterations=20)
+    gammas = sorted(runs["gamma"].astype(float).unique())
+    metrics = store.read_table("metrics", list(runs["run_id"]))
+    cfg = {k[5:]: v for k, v in runs.iloc[0].items() if k.startswith("task.") and k != "task.name"
+           and not (isinstance(v, float) and np.isnan(v))}
+    task = tasks.make("toy_gamma", **cfg)
+    fig = Figure(figsize=(13, 7.5), layout="constrained")
+    grid = fig.add_gridspec(2, 4)
+    panels = [fig.add_subplot(grid[i // 3, i % 3]) for i in range(min(len(gammas), 6))]
+    g = np.linspace(-4, 4, 161)
+    xx, yy = np.meshgrid(g, g)
+    reward = task.evaluate(np.stack([xx.ravel(), yy.ravel()], 1))["reward"].reshape(xx.shape)
+    for ax, gamma, letter in zip(panels, gammas, "abcdef"):
+        ax.contourf(xx, yy, reward, levels=30, cmap="viridis")
+        demo = task.demo_policy
+        e = ellipse_xy(demo.mean, demo.cov)
+        ax.plot(e[:, 0], e[:, 1], "k", lw=2)
+        for rid in runs[np.isclose(runs["gamma"].astype(float), gamma)]["run_id"]:
+            pol = store.policies(rid)["optimized"]
+            e = ellipse_xy(pol.mean, pol.cov)
+            ax.plot(e[:, 0], e[:, 1], "r", lw=1.5)
+            ax.plot(*pol.mean[:2], "r+", ms=8)  # visible even when the ellipse has collapsed
+        ax.set_title(f"{letter}) gamma = {gamma:g}")
+        ax.set_aspect("equal")
+        ax.set_xlim(-4, 4)
+        ax.set_ylim(-4, 4)
+    ax = fig.add_subplot(grid[:, 3])
+    colors = matplotlib.colormaps["plasma"](np.linspace(0, 0.9, len(gammas)))
+    for gamma, color in zip(gammas, colors):
+        ids = runs[np.isclose(runs["gamma"].astype(float), gamma)]["run_id"]
+        m = metrics[metrics["run_id"].isin(ids)].groupby("iteration")["kl_target"].mean()
+        ax.semilogy(m.index, m.values, color=color, label=f"gamma = {gamma:g}")
+    ax.set_xlabel("iteration")
+    ax.set_ylabel("KL(pi || pi_d)")
+    ax.set_title("g) KL to the target")
+    ax.legend()
+    fig.suptitle("Figure 3.3: solutions of pi(w) for six gamma values (red: pi* 90 %, black: pi_d 90 %)")
+    return fig

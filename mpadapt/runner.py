@@ -1,0 +1,197 @@
+"""One run: (task, optimiser, seed) -> per-iteration records and final policies.  No file I/O.
+
+The runner is the one place where randomness is created: a run's generator is
+``numpy.random.default_rng(SeedSequence(seed, spawn_key=(repeat,)))``, i.e. the
+``repeat``-th child of ``SeedSequence(seed).spawn(...)``, so a run's numbers
+depend on its seed and repeat index only (not on how many processes run it).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import tasks
+from .adapter import Adapter
+from .combination import combine
+from .reps import REPS
+
+__all__ = ["RunResult", "execute", "make_rng", "build_optimizer", "ALGORITHMS"]
+
+ALGORITHMS = ("adapter", "reps")
+
+
+@dataclass
+class RunResult:
+    """What one run produced.
+
+    Attributes
+    ----------
+    metrics : list of dict
+        One record per iteration (see :func:`execute`).
+    policies : dict of str -> Gaussian
+        ``demo``, ``init``, ``optimized``, ``combined`` and (with activations) ``activation``.
+    evaluation : list of dict
+        Post-hoc evaluation by sampling, one record per policy.
+    basis : tuple (t, phi) or None
+        Phase grid (n_steps,) and basis matrix (n_steps, n_basis) of primitive tasks.
+    wall_s : float
+    """
+
+    metrics: list
+    policies: dict
+    evaluation: list
+    basis: tuple | None = None
+    wall_s: float = 0.0
+    extra: dict = field(default_factory=dict)
+
+
+def make_rng(seed, repeat):
+    """numpy.random.Generator of repeat ``repeat`` of base seed ``seed``."""
+    return np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(int(repeat),)))
+
+
+def build_optimizer(task, algorithm, gamma, epsilon_w, epsilon_a, delta):
+    """Construct the optimiser named in ``algorithm`` (a mapping with ``name``) for ``task``.
+
+    Parameters
+    ----------
+    task : Task
+    algorithm : dict
+        ``name`` in {"adapter", "reps"} plus that optimiser's extra keyword arguments.
+    gamma, epsilon_w, epsilon_a, delta : float
+
+    Returns
+    -------
+    REPS or Adapter
+    """
+    opts = dict(algorithm)
+    name = opts.pop("name")
+    if name == "reps":
+        return REPS(task.init_policy_w(), epsilon_w, target=task.demo_policy, gamma=gamma, delta=delta,
+                    forced_zero=task.forced_zero)
+    if name == "adapter":
+        if task.activation is None:
+            raise ValueError(f"algorithm=adapter needs activations, task {task.name!r} has none "
+                             "(use algorithm=reps or enable the task's activations)")
+        return Adapter(task.init_policy_w(), task.init_policy_a(), task.demo_policy, gamma, epsilon_w, epsilon_a,
+                       delta=delta, forced_zero=task.forced_zero, **opts)
+    raise ValueError(f"algorithm={name!r} is unknown; known: {', '.join(ALGORITHMS)}")
+
+
+def _combined_policy(task, optimizer):
+    """``pi+`` from the current policies (eq. 2.10), or ``pi*`` without activations."""
+    if not isinstance(optimizer, Adapter):
+        return optimizer.policy
+    act = task.activation_matrix(optimizer.policy_a.mean[None, :])[0]
+    return combine(optimizer.policy_w, task.demo_policy, act)
+
+
+def _step(task, optimizer, n_samples, rng):
+    """One ask-evaluate-tell cycle; returns (info, evaluation of the pairs)."""
+    if isinstance(optimizer, Adapter):
+        w, a = optimizer.ask(n_samples, rng)
+        out = task.evaluate(w, a, rng)
+        info = optimizer.tell(w, a, out["reward"])
+        info = dict(info, eta=info["eta_w"], kl_step=info["kl_step_w"], ess=info["ess_w"])
+        out = {k: np.asarray(v)[:n_samples] for k, v in out.items()}  # the (w_i, a_i) pairs
+    else:
+        w = optimizer.ask(n_samples, rng)
+        out = task.evaluate(w)
+        info = dict(optimizer.tell(w, out["reward"]), eta_a=float("nan"))
+    return info, out
+
+
+def execute(task_cfg, algorithm, gamma, epsilon_w, epsilon_a, delta, n_samples, n_iterations, seed, repeat,
+            eval_samples=500, progress=None, run_id=""):
+    """Run one optimisation and evaluate its policies.
+
+    Parameters
+    ----------
+    task_cfg : dict
+        ``name`` plus the task's keyword arguments.
+    algorithm : dict
+        See :func:`build_optimizer`.
+    gamma, epsilon_w, epsilon_a, delta : float
+    n_samples, n_iterations : int
+    seed, repeat : int
+    eval_samples : int
+        Samples per policy in the post-hoc evaluation.
+    progress : callable, optional
+        Called as ``progress(run_id, iteration, n_iterations, record)`` after every iteration.
+
+    Returns
+    -------
+    RunResult
+        ``metrics`` records have: iteration, reward_mean, reward_max, reward_policy_mean (reward of
+        the mean of ``pi+``), kl_target (KL(pi||pi_d)), kl_combined (KL(pi+||pi_d)), kl_step,
+        kl_step_sample, eta_w, eta_a, ess, collision_rate, update, wall_s.
+    """
+    start = time.perf_counter()
+    cfg = dict(task_cfg)
+    task = tasks.make(cfg.pop("name"), **cfg)
+    rng = make_rng(seed, repeat)
+    optimizer = build_optimizer(task, algorithm, gamma, epsilon_w, epsilon_a, delta)
+    init_policy = optimizer.policy
+    metrics = []
+    for it in range(1, int(n_iterations) + 1):
+        info, out = _step(task, optimizer, int(n_samples), rng)
+        combined = _combined_policy(task, optimizer)
+        at_mean = task.evaluate(combined.mean[None, :])
+        record = {
+            "iteration": it,
+            "reward_mean": float(np.mean(out["reward"])),
+            "reward_max": float(np.max(out["reward"])),
+            "reward_policy_mean": float(at_mean["reward"][0]),
+            "kl_target": float(info["kl_target"]),
+            "kl_combined": float(combined.kl(task.demo_policy)),
+            "kl_step": float(info["kl_step"]),
+            "kl_step_sample": float(info.get("kl_step_sample", info.get("kl_step_w_sample"))),
+            "eta_w": float(info["eta"]),
+            "eta_a": float(info["eta_a"]),
+            "ess": float(info["ess"]),
+            "collision_rate": float(np.mean(out["collision"])) if task.has_collisions else float("nan"),
+            "update": str(info.get("update", info.get("update_w"))),
+            "wall_s": time.perf_counter() - start,
+        }
+        metrics.append(record)
+        if progress is not None:
+            progress(run_id, it, int(n_iterations), record)
+    policies = {"demo": task.demo_policy, "init": init_policy, "optimized": optimizer.policy,
+                "combined": _combined_policy(task, optimizer)}
+    if isinstance(optimizer, Adapter):
+        policies["activation"] = optimizer.policy_a
+    evaluation = [evaluate_policy(task, name, policies[name], eval_samples, rng)
+                  for name in ("demo", "optimized", "combined")]
+    basis = None if task.basis is None else (task.basis.t, task.basis.phi)
+    return RunResult(metrics, policies, evaluation, basis, time.perf_counter() - start)
+
+
+def evaluate_policy(task, name, policy, n_samples, rng):
+    """Sample a weight policy and score the samples (no combination: ``policy`` is already combined).
+
+    Returns
+    -------
+    dict
+        policy, n_samples, collision_free_rate (NaN without collisions), reward_mean, reward_std,
+        and the mean of every other numeric per-sample term of the task (``<term>_mean``).
+    """
+    w = policy.sample(int(n_samples), rng)
+    out = task.evaluate(w)
+    row = {"policy": name, "n_samples": int(n_samples),
+           "collision_free_rate": float(1.0 - np.mean(out["collision"])) if task.has_collisions else float("nan"),
+           "reward_mean": float(np.mean(out["reward"])), "reward_std": float(np.std(out["reward"]))}
+    for key, value in out.items():
+        if key in ("reward", "collision"):
+            continue
+        value = np.asarray(value)
+        if value.ndim == 1 and value.shape[0] == w.shape[0] and value.dtype.kind in "biuf":
+            row[f"{key}_mean"] = float(np.mean(value))
+    mean_out = task.evaluate(policy.mean[None, :])
+    for key, value in mean_out.items():
+        value = np.asarray(value)
+        if value.ndim == 1 and value.dtype.kind in "biuf":
+            row[f"{key}_at_mean"] = float(value[0])
+    return row

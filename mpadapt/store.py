@@ -1,0 +1,225 @@
+"""The result store: one folder per run of Parquet tables plus a manifest.  The only module that touches it.
+
+Layout under the results folder::
+
+    runs/<run_id>/manifest.json      written last: run_id, status "complete", config, versions, wall_s
+    runs/<run_id>/metrics.parquet    one row per iteration
+    runs/<run_id>/policies.parquet   name, dim, mean (list<double>), cov (list<double>, row-major d x d)
+    runs/<run_id>/basis.parquet      primitive tasks: t, phi (list<double>) per time step
+    runs/<run_id>/eval.parquet       post-hoc evaluation by sampling, one row per policy
+
+A run is written into a hidden temporary folder ``runs/.tmp-<run_id>-<pid>``
+(each file itself via a temporary name), the manifest last, and the folder is
+then renamed into place in one atomic step: a folder ``runs/<run_id>`` always
+holds a complete run, and an interrupted write leaves only a hidden
+temporary folder, which readers ignore and the next write clears.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from .gaussian import Gaussian
+
+__all__ = ["Store", "StoreError", "run_id_of", "TABLES"]
+
+TABLES = ("metrics", "policies", "basis", "eval")
+
+
+class StoreError(RuntimeError):
+    """A problem with the results folder (unwritable, corrupt file); the message names the path."""
+
+
+def run_id_of(identity):
+    """A stable 12-hex-digit id of a run's identity (a JSON-serialisable mapping).
+
+    Keys are sorted and floats written with ``repr``, so ``1e-7`` and ``1e-07``
+    (the same float) give the same id.
+    """
+    text = json.dumps(identity, sort_keys=True, separators=(",", ":"), default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:12]
+
+
+def _write_parquet(table, path):
+    tmp = path.with_name(f".{path.name}.tmp")
+    pq.write_table(table, tmp)
+    os.replace(tmp, path)
+
+
+def policies_table(policies):
+    """pyarrow.Table of named Gaussians: name, dim, mean (list<double>), cov (list<double> row-major)."""
+    names = list(policies)
+    return pa.table({
+        "name": pa.array(names, pa.string()),
+        "dim": pa.array([policies[n].dim for n in names], pa.int64()),
+        "mean": pa.array([policies[n].mean.tolist() for n in names], pa.list_(pa.float64())),
+        "cov": pa.array([policies[n].cov.reshape(-1).tolist() for n in names], pa.list_(pa.float64())),
+    })
+
+
+def basis_table(t, phi):
+    """pyarrow.Table with one row per time step: step, t, phi (list<double>)."""
+    return pa.table({
+        "step": pa.array(np.arange(len(t)), pa.int64()),
+        "t": pa.array(np.asarray(t, float)),
+        "phi": pa.array([row.tolist() for row in np.asarray(phi, float)], pa.list_(pa.float64())),
+    })
+
+
+class Store:
+    """A results folder.
+
+    Parameters
+    ----------
+    root : str or Path
+        Created on first write.
+    """
+
+    def __init__(self, root):
+        self.root = Path(root)
+        self.runs = self.root / "runs"
+
+    # ------------------------------------------------------------------ write
+    def check_writable(self):
+        """Create the folder if needed and prove it is writable.
+
+        Raises
+        ------
+        StoreError
+            Naming the folder and the reason.
+        """
+        try:
+            self.runs.mkdir(parents=True, exist_ok=True)
+            probe = self.runs / f".probe-{os.getpid()}"
+            probe.write_text("")
+            probe.unlink()
+        except OSError as exc:
+            raise StoreError(f"results_dir={str(self.root)!r} is not writable ({exc.strerror or exc})") from None
+
+    def is_complete(self, run_id):
+        """bool: a complete run with this id exists."""
+        return (self.runs / run_id / "manifest.json").is_file()
+
+    def write_run(self, run_id, manifest, metrics, policies, evaluation, basis=None):
+        """Write one complete run atomically.
+
+        Parameters
+        ----------
+        run_id : str
+        manifest : dict
+            JSON-serialisable; ``run_id`` and ``status`` are set here.
+        metrics : list of dict
+        policies : dict of str -> Gaussian
+        evaluation : list of dict
+        basis : tuple (t, phi), optional
+
+        Returns
+        -------
+        Path
+            The run's folder.  If another process completed the same run first,
+            its folder is kept and this write is discarded.
+        """
+        final = self.runs / run_id
+        tmp = self.runs / f".tmp-{run_id}-{os.getpid()}"
+        shutil.rmtree(tmp, ignore_errors=True)
+        tmp.mkdir(parents=True)
+        mdf = pd.DataFrame(metrics)
+        mdf.insert(0, "run_id", run_id)
+        _write_parquet(pa.Table.from_pandas(mdf, preserve_index=False), tmp / "metrics.parquet")
+        _write_parquet(policies_table(policies), tmp / "policies.parquet")
+        edf = pd.DataFrame(evaluation)
+        edf.insert(0, "run_id", run_id)
+        _write_parquet(pa.Table.from_pandas(edf, preserve_index=False), tmp / "eval.parquet")
+        if basis is not None:
+            _write_parquet(basis_table(*basis), tmp / "basis.parquet")
+        manifest = dict(manifest, run_id=run_id, status="complete")
+        with open(tmp / ".manifest.json.tmp", "w") as fh:
+            json.dump(manifest, fh, indent=2, sort_keys=True, default=str)
+        os.replace(tmp / ".manifest.json.tmp", tmp / "manifest.json")  # written last: marks completion
+        try:
+            os.rename(tmp, final)
+        except OSError:
+            shutil.rmtree(tmp, ignore_errors=True)
+            if not self.is_complete(run_id):
+                raise
+        return final
+
+    # ------------------------------------------------------------------- read
+    def run_ids(self):
+        """list of str: ids of complete runs, sorted."""
+        if not self.runs.is_dir():
+            return []
+        return sorted(p.name for p in self.runs.iterdir() if not p.name.startswith(".") and
+                      (p / "manifest.json").is_file())
+
+    def manifest(self, run_id):
+        """dict: the manifest of a run (StoreError if unreadable)."""
+        path = self.runs / run_id / "manifest.json"
+        try:
+            with open(path) as fh:
+                return json.load(fh)
+        except (OSError, json.JSONDecodeError) as exc:
+            raise StoreError(f"cannot read {path}: {exc}") from None
+
+    def runs_frame(self):
+        """pandas.DataFrame: one row per complete run with ``run_id``, ``wall_s`` and
+        the flattened config (``task.name``, ``gamma``, ``seed``, ...)."""
+        rows = []
+        for rid in self.run_ids():
+            man = self.manifest(rid)
+            flat = pd.json_normalize(man.get("config", {}), sep=".").to_dict("records")[0] if man.get("config") else {}
+            rows.append({"run_id": rid, "status": man.get("status"), "wall_s": man.get("wall_s"), **flat})
+        return pd.DataFrame(rows)
+
+    def read_table(self, name, run_ids=None):
+        """Concatenate one table over runs.
+
+        Parameters
+        ----------
+        name : {"metrics", "policies", "basis", "eval"}
+        run_ids : list of str, optional
+            Default: all complete runs.
+
+        Returns
+        -------
+        pandas.DataFrame
+            With a ``run_id`` column.
+
+        Raises
+        ------
+        StoreError
+            If a file is corrupt (the message names it).
+        """
+        if name not in TABLES:
+            raise ValueError(f"table {name!r} is unknown; known: {', '.join(TABLES)}")
+        frames = []
+        for rid in self.run_ids() if run_ids is None else run_ids:
+            path = self.runs / rid / f"{name}.parquet"
+            if not path.is_file():
+                continue
+            try:
+                df = pq.read_table(path).to_pandas()
+            except (pa.ArrowException, OSError) as exc:
+                raise StoreError(f"corrupt Parquet file {path}: {exc}") from None
+            if "run_id" not in df.columns:
+                df.insert(0, "run_id", rid)
+            frames.append(df)
+        return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
+
+    def policies(self, run_id):
+        """dict of str -> Gaussian: the stored policies of one run."""
+        df = self.read_table("policies", [run_id])
+        out = {}
+        for row in df.itertuples():
+            d = int(row.dim)
+            out[row.name] = Gaussian(np.asarray(row.mean, float), np.asarray(row.cov, float).reshape(d, d))
+        return out

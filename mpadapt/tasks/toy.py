@@ -1,0 +1,83 @@
+"""The two-dimensional toy problem of thesis Figure 3.3.
+
+A quadratic reward with an additional circular discontinuity:
+
+    R(w) = -||w - optimum||^2 - disc_penalty * [ ||w - disc_center|| < disc_radius ],
+
+a target ``pi_d`` away from the optimum, and activations that do not affect
+the reward (the figure studies gamma alone).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..combination import ActivationMap
+from ..gaussian import Gaussian
+from .base import Task
+
+__all__ = ["ToyGamma"]
+
+
+class ToyGamma(Task):
+    """Figure 3.3's toy problem.
+
+    Parameters
+    ----------
+    optimum : sequence of 2 floats
+        Maximiser of the quadratic part.
+    target_mean : sequence of 2 floats
+        Mean of ``pi_d``.
+    target_std : float
+        Standard deviation of ``pi_d`` (isotropic).
+    disc_center : sequence of 2 floats
+    disc_radius : float, > 0
+    disc_penalty : float
+        Reward drop inside the disc (the discontinuity).
+    init_std : float, > 0
+        Standard deviation of the initial ``pi(w)`` (centred on ``target_mean``),
+        much wider than ``pi_d`` as in the figure.
+    """
+
+    name = "toy_gamma"
+    has_collisions = False
+
+    def __init__(self, optimum=(2.0, 2.0), target_mean=(-1.0, -1.0), target_std=0.3, disc_center=(0.5, 0.5),
+                 disc_radius=0.8, disc_penalty=4.0, init_std=2.0, **ignored):
+        for key, value in (("target_std", target_std), ("disc_radius", disc_radius), ("init_std", init_std)):
+            if not float(value) > 0:
+                raise ValueError(f"task.{key}={value!r} must be > 0")
+        for key, value in (("optimum", optimum), ("target_mean", target_mean), ("disc_center", disc_center)):
+            if np.shape(value) != (2,):
+                raise ValueError(f"task.{key}={value!r} must be a list of 2 numbers")
+        self.optimum = np.asarray(optimum, float)
+        self.disc_center = np.asarray(disc_center, float)
+        self.disc_radius, self.disc_penalty = float(disc_radius), float(disc_penalty)
+        self.dim_w = 2
+        self.demo_policy = Gaussian(target_mean, float(target_std) ** 2 * np.eye(2))
+        self._init = Gaussian(target_mean, float(init_std) ** 2 * np.eye(2))
+        self.activation = ActivationMap("constant", n_dofs=2, n_basis=1)
+
+    def init_policy_w(self):
+        """Gaussian: the wide initial policy."""
+        return self._init
+
+    def evaluate(self, w, a=None, rng=None):
+        """Score ``w`` (activations have no effect on this reward)."""
+        return self.evaluate_weights(np.atleast_2d(np.asarray(w, float)))
+
+    def evaluate_weights(self, w):
+        """Reward of the module docstring; also ``in_disc`` (n,) bool.
+
+        Parameters
+        ----------
+        w : array, shape (n, 2)
+
+        Returns
+        -------
+        dict with ``reward`` (n,), ``collision`` (n,) all False, ``in_disc`` (n,)
+        """
+        quad = -np.sum((w - self.optimum) ** 2, axis=1)
+        in_disc = np.sum((w - self.disc_center) ** 2, axis=1) < self.disc_radius ** 2
+        return {"reward": quad - self.disc_penalty * in_disc, "collision": np.zeros(w.shape[0], bool),
+                "in_disc": in_disc}
