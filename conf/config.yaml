@@ -2,7 +2,7 @@
 defaults:
   - task: toy_gamma
   - algorithm: adapter
-  - override hydra/launcher: joblib
+  - override hydra/launcher: local
   - override hydra/job_logging: none
   - override hydra/hydra_logging: none
   - _self_
@@ -32,8 +32,6 @@ hydra:
   sweep:
     dir: ${oc.env:TMPDIR,/tmp}/mpadapt-hydra/multirun
     subdir: ${hydra.job.num}
-  launcher:
-    n_jobs: 2
   help:
     app_name: mpadapt run
     header: |
@@ -44,7 +42,7 @@ hydra:
         mpadapt run task=hole_reach gamma=1e-7
         mpadapt run -m task=toy_gamma gamma=0,0.1,1 seed=0,1
         mpadapt run -m +experiment=fig3_3
-      Results go to $MPADAPT_RESULTS (default ./results) or results_dir=PATH; list them with `mpadapt ls`,
+      Results go to $$MPADAPT_RESULTS (default ./results) or results_dir=PATH; list them with `mpadapt ls`,
       draw the thesis figures with `mpadapt report`.
     footer: |
       Override any key as key=value; sweep with -m key=a,b,c.  Cluster: hydra/launcher=slurm (see README).
