@@ -1,0 +1,28 @@
+# Thesis 4.1.2: the last joint is stuck at 0; no obstacle; the arm must still reach the hole bottom.
+# Keys map one-to-one to mpadapt.tasks.hole_reach.HoleReachBrokenJoint (and HoleReach).
+name: hole_reach_broken_joint
+broken_joint: 4
+n_steps: 200
+n_basis: 10
+n_demos: 10
+demo_seed: 0
+link_lengths: [1.0, 1.0, 1.0, 1.0, 1.0]
+hole_x: 2.0
+hole_width: 0.6
+hole_depth: 1.0
+obstacle: null
+demo_clearance: 0.03
+ridge: 1.0e-06
+cov_reg: 1.0e-06
+collision_penalty: 1.0
+collision_step_cost: 4.0
+acc_weight: 1.0e-04
+goal_weight: 50.0
+init_scale: 4.0
+init_scale_basis: [2, 3, 4, 5, 6, 7]
+use_activation: true
+activation_kind: per_basis
+binarize: false
+pin_ends: true
+activation_init_mean: 0.5
+activation_init_std: 0.25

@@ -1,0 +1,123 @@
+"""Benchmark: rollouts per second of the hole-reaching reward on one core.
+
+Run ``python experiments/benchmarks/bench_hole_reach.py [--samples 2500] [--repeats 7]``.
+Pins BLAS/OpenMP to one thread before numpy is imported, times
+``task.evaluate(w, a, rng)`` (combination + rollout + exact collision checks +
+reward terms) on a batch of samples of the initial policies, and compares with
+a naive baseline measured in the same run: a straightforward per-sample,
+per-step Python loop (forward kinematics and segment tests with ``math``), on a
+few samples, extrapolated.  Not a test; prints a small table.
+"""
+
+import os
+
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMEXPR_NUM_THREADS"):
+    os.environ[_var] = "1"
+
+import argparse  # noqa: E402
+import math  # noqa: E402
+import time  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from mpadapt import tasks  # noqa: E402
+
+
+def naive_evaluate(task, w):
+    """Per-sample, per-step Python reference of the collision part (plus the rollout), for timing."""
+    q_all = task.joint_trajectories(w)  # (n, T, 5): the matmul is not what the baseline is about
+    hx, hw, hd = task.hole_x, 0.5 * task.hole_width, task.hole_depth
+    box = task.obstacle
+    lengths = [float(v) for v in task.link_lengths]
+
+    def solid(x, y):
+        return y < 0 and not (abs(x - hx) < hw and y > -hd)
+
+    def seg_ground(x0, y0, x1, y1):
+        if solid(x0, y0) or solid(x1, y1):
+            return True
+        if (y0 >= 0) != (y1 >= 0):
+            xc = x0 + (x1 - x0) * y0 / (y0 - y1)
+            return abs(xc - hx) >= hw
+        return False
+
+    def seg_box(x0, y0, x1, y1):  # Liang-Barsky
+        dx, dy = x1 - x0, y1 - y0
+        t0, t1 = 0.0, 1.0
+        for p, q in ((-dx, x0 - box[0]), (dx, box[2] - x0), (-dy, y0 - box[1]), (dy, box[3] - y0)):
+            if p == 0.0:
+                if q < 0:
+                    return False
+                continue
+            r = q / p
+            if p < 0:
+                t0 = max(t0, r)
+            else:
+                t1 = min(t1, r)
+            if t0 > t1:
+                return False
+        return True
+
+    out = np.zeros(q_all.shape[:2], dtype=bool)
+    for i in range(q_all.shape[0]):
+        for t in range(q_all.shape[1]):
+            x0 = y0 = phi = 0.0
+            hit = False
+            for k in range(5):
+                phi += q_all[i, t, k]
+                x1, y1 = x0 + lengths[k] * math.cos(phi), y0 + lengths[k] * math.sin(phi)
+                hit = hit or seg_ground(x0, y0, x1, y1) or (box is not None and seg_box(x0, y0, x1, y1))
+                x0, y0 = x1, y1
+            out[i, t] = hit
+    return out
+
+
+def best_time(fn, repeats):
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return min(times), float(np.median(times))
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--samples", type=int, default=2500)
+    parser.add_argument("--repeats", type=int, default=7)
+    parser.add_argument("--naive-samples", type=int, default=50)
+    parser.add_argument("--n-steps", type=int, default=200)
+    args = parser.parse_args(argv)
+
+    t0 = time.perf_counter()
+    task = tasks.make("hole_reach", n_steps=args.n_steps)
+    build = time.perf_counter() - t0
+    rng = np.random.default_rng(0)
+    w = task.init_policy_w().sample(args.samples, rng)
+    a = task.init_policy_a().sample(args.samples, rng)
+    n = args.samples
+
+    task.evaluate(w[:64], a[:64], np.random.default_rng(1))  # warm-up
+    best, med = best_time(lambda: task.evaluate(w, a, np.random.default_rng(1)), args.repeats)
+    best_w, med_w = best_time(lambda: task.evaluate_weights(w), args.repeats)
+
+    m = args.naive_samples
+    t_naive, _ = best_time(lambda: naive_evaluate(task, w[:m]), 1)
+    ref = naive_evaluate(task, w[:m]).any(1)
+    agree = np.mean(ref == task.evaluate_weights(w[:m])["collision"])
+
+    rate = n / best
+    rate_naive = m / t_naive
+    print(f"task construction (first, uncached): {build * 1e3:.1f} ms")
+    print(f"samples x steps: {n} x {task.n_steps}, obstacle {task.obstacle}, one thread")
+    print(f"{'method':44s} {'time/batch':>12s} {'rollouts/s':>12s}")
+    print(f"{'task.evaluate(w, a, rng)  (best / median)':44s} {best * 1e3:9.1f} ms {rate:12,.0f}   (median {n / med:,.0f}/s)")
+    print(f"{'task.evaluate_weights(w)  (best / median)':44s} {best_w * 1e3:9.1f} ms {n / best_w:12,.0f}   (median {n / med_w:,.0f}/s)")
+    print(f"{'naive per-sample/per-step loop (' + str(m) + ' samples)':44s} {t_naive / m * n * 1e3:9.1f} ms {rate_naive:12,.0f}   (extrapolated to {n})")
+    print(f"speed-up over naive: {rate / rate_naive:.0f}x; naive and vectorised collisions agree on {agree:.0%} of {m}")
+    target = 20_000
+    print(f"target >= {target:,} rollouts/s: {'met' if rate >= target else 'NOT met'}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,282 @@
+"""Planar serial-arm kinematics and exact collision geometry, vectorised (thesis 4.1).
+
+A planar arm has ``n_dofs`` revolute joints and links of lengths ``l_k``; the
+base sits at the origin on the ground.  Joint angles are *relative*: the first
+is measured from the +x axis, every other one from the previous link.  The
+absolute angle of link ``k`` is therefore the cumulative sum
+``phi_k = sum_{j <= k} q_j`` and the joint positions are
+
+    p_0 = 0,   p_{k+1} = p_k + l_k (cos phi_k, sin phi_k).
+
+The scene of the hole-reaching task is
+
+- the *ground* ``y = 0`` with solid material below it,
+- an open *hole* ``|x - hole_x| < hole_width / 2, -hole_depth < y < 0`` cut
+  into the ground (the free region is ``{y >= 0}`` united with the hole),
+- optionally an axis-aligned *box* ``[x_min, y_min, x_max, y_max]`` (closed).
+
+A link segment collides when any of its points lies in the solid region or in
+the box.  Both tests are exact (no sampling):
+
+- solid: the free region is the union of two convex sets, so a segment is free
+  iff both end points are free and, if it crosses ``y = 0``, the crossing lies
+  in the hole opening (:func:`segment_hits_ground`);
+- box: the separating-axis test with the axes x, y and the segment normal,
+  which is equivalent to the Liang-Barsky / slab clipping test but needs no
+  division (:func:`segment_hits_box`).
+
+Everything works on arrays of any batch shape; the hot path
+(:func:`step_collisions`) works chunk by chunk in float32 with the time axis
+contiguous, reusing the cosines and sines of the cumulative angles.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = [
+    "forward_kinematics",
+    "link_angles",
+    "point_in_solid",
+    "segment_hits_ground",
+    "segment_hits_box",
+    "segment_collisions",
+    "step_collisions",
+    "DEFAULT_CHUNK",
+]
+
+#: Samples per chunk in :func:`step_collisions`; 256 x 200 steps x float32 is 200 kB per array.
+DEFAULT_CHUNK = 256
+
+
+# ------------------------------------------------------------------ kinematics
+def link_angles(q):
+    """Absolute link angles from relative joint angles.
+
+    Parameters
+    ----------
+    q : array, shape (..., n_dofs)
+        Relative joint angles (rad); the first from the +x axis.
+
+    Returns
+    -------
+    phi : array, shape (..., n_dofs)
+        ``phi_k = sum_{j <= k} q_j``.
+    """
+    return np.cumsum(np.asarray(q), axis=-1)
+
+
+def forward_kinematics(q, link_lengths):
+    """Positions of the base, every joint and the end effector.
+
+    Parameters
+    ----------
+    q : array, shape (..., n_dofs)
+        Relative joint angles (rad).
+    link_lengths : array, shape (n_dofs,)
+
+    Returns
+    -------
+    points : array, shape (..., n_dofs + 1, 2)
+        ``points[..., 0, :]`` is the base (0, 0), ``points[..., -1, :]`` the end effector.
+    """
+    q = np.asarray(q)
+    lengths = np.asarray(link_lengths, dtype=q.dtype if q.dtype.kind == "f" else float)
+    if q.shape[-1] != lengths.shape[0]:
+        raise ValueError(f"q has {q.shape[-1]} joints but there are {lengths.shape[0]} link lengths")
+    phi = link_angles(q)
+    steps = np.stack((lengths * np.cos(phi), lengths * np.sin(phi)), axis=-1)  # l_k (cos phi_k, sin phi_k)
+    points = np.zeros(q.shape[:-1] + (q.shape[-1] + 1, 2), dtype=steps.dtype)
+    np.cumsum(steps, axis=-2, out=points[..., 1:, :])  # p_{k+1} = p_k + l_k (cos, sin)
+    return points
+
+
+# ---------------------------------------------------------------- primitives
+def point_in_solid(x, y, hole_x, hole_width, hole_depth):
+    """Whether points lie in the solid ground (below ``y = 0`` and outside the open hole).
+
+    Parameters
+    ----------
+    x, y : array, shape (...)
+    hole_x, hole_width, hole_depth : float
+
+    Returns
+    -------
+    solid : array of bool, shape (...)
+    """
+    in_hole = (np.abs(x - hole_x) < 0.5 * hole_width) & (y > -hole_depth)
+    return (y < 0) & ~in_hole
+
+
+def segment_hits_ground(x0, y0, x1, y1, hole_x, hole_width, hole_depth):
+    """Exact test of segments against the solid ground with its hole.
+
+    The free region is ``{y >= 0}`` united with the open hole rectangle; both
+    are convex.  A segment is free iff both end points are free and, if the
+    end points lie on different sides of ``y = 0``, the crossing point lies in
+    the opening ``|x - hole_x| < hole_width / 2``.  With
+    ``x_c = x0 + (x1 - x0) y0 / (y0 - y1)`` that condition is written without a
+    division: ``|(x1 - h) y0 - (x0 - h) y1| < (w / 2) |y0 - y1|``.
+
+    Parameters
+    ----------
+    x0, y0, x1, y1 : array, shape (...)
+        End points of the segments.
+    hole_x, hole_width, hole_depth : float
+
+    Returns
+    -------
+    hit : array of bool, shape (...)
+    """
+    hw = 0.5 * hole_width
+    hit = point_in_solid(x0, y0, hole_x, hole_width, hole_depth)
+    hit |= point_in_solid(x1, y1, hole_x, hole_width, hole_depth)
+    crosses = (y0 >= 0) != (y1 >= 0)
+    num = (x1 - hole_x) * y0 - (x0 - hole_x) * y1  # (x_c - h)(y0 - y1)
+    hit |= crosses & (np.abs(num) >= hw * np.abs(y0 - y1))
+    return hit
+
+
+def segment_hits_box(x0, y0, x1, y1, box):
+    """Exact test of segments against a closed axis-aligned box.
+
+    Separating-axis test: a segment and a box are disjoint iff they are
+    separated along x, along y or along the segment normal.  With the segment
+    midpoint ``m``, half direction ``d / 2``, box centre ``c`` and half sizes
+    ``(h_x, h_y)`` the segment touches the box iff
+
+    - ``|m_x - c_x| <= |d_x| / 2 + h_x`` and ``|m_y - c_y| <= |d_y| / 2 + h_y``, and
+    - ``|d_x (c_y - m_y) - d_y (c_x - m_x)| <= |d_x| h_y + |d_y| h_x``.
+
+    This gives the same answer as Liang-Barsky clipping (tested against it)
+    without divisions.
+
+    Parameters
+    ----------
+    x0, y0, x1, y1 : array, shape (...)
+    box : sequence of 4 float
+        ``(x_min, y_min, x_max, y_max)``.
+
+    Returns
+    -------
+    hit : array of bool, shape (...)
+    """
+    bx0, by0, bx1, by1 = (float(v) for v in box)
+    cx, cy = 0.5 * (bx0 + bx1), 0.5 * (by0 + by1)
+    hx, hy = 0.5 * (bx1 - bx0), 0.5 * (by1 - by0)
+    dx, dy = x1 - x0, y1 - y0
+    adx, ady = np.abs(dx), np.abs(dy)
+    ux = cx - 0.5 * (x0 + x1)  # c - m
+    uy = cy - 0.5 * (y0 + y1)
+    hit = np.abs(ux) <= 0.5 * adx + hx
+    hit &= np.abs(uy) <= 0.5 * ady + hy
+    hit &= np.abs(dx * uy - dy * ux) <= adx * hy + ady * hx
+    return hit
+
+
+def segment_collisions(points, hole_x, hole_width, hole_depth, obstacle=None):
+    """Collisions of every link of arm poses, exact, any batch shape (float64 friendly).
+
+    Parameters
+    ----------
+    points : array, shape (..., n_dofs + 1, 2)
+        Output of :func:`forward_kinematics`.
+    hole_x, hole_width, hole_depth : float
+    obstacle : sequence of 4 float, optional
+        ``(x_min, y_min, x_max, y_max)``.
+
+    Returns
+    -------
+    hit : array of bool, shape (..., n_dofs)
+        Per link: touches the solid ground or the obstacle.
+    """
+    p = np.asarray(points)
+    x0, y0 = p[..., :-1, 0], p[..., :-1, 1]
+    x1, y1 = p[..., 1:, 0], p[..., 1:, 1]
+    hit = segment_hits_ground(x0, y0, x1, y1, hole_x, hole_width, hole_depth)
+    if obstacle is not None:
+        hit |= segment_hits_box(x0, y0, x1, y1, obstacle)
+    return hit
+
+
+# ------------------------------------------------------------------ hot path
+def step_collisions(cum_angles, link_lengths, hole_x, hole_width, hole_depth, obstacle=None,
+                    chunk=DEFAULT_CHUNK):
+    """Per time step: does any link touch the ground or the obstacle?
+
+    The input holds *absolute* link angles (cumulative joint angles) with the
+    time axis last and contiguous; the computation goes chunk by chunk over
+    samples, link by link, so that every temporary is a small ``(chunk, n_steps)``
+    array that stays in cache.  The dtype of ``cum_angles`` is kept (float32 is
+    about twice as fast as float64 and accurate to ~1e-6 m here).
+
+    Parameters
+    ----------
+    cum_angles : array, shape (n_samples, n_dofs, n_steps)
+        ``phi_k(t)``, see :func:`link_angles`.
+    link_lengths : array, shape (n_dofs,)
+    hole_x, hole_width, hole_depth : float
+    obstacle : sequence of 4 float, optional
+    chunk : int
+        Samples per chunk.
+
+    Returns
+    -------
+    hit : array of bool, shape (n_samples, n_steps)
+    """
+    phi = np.asarray(cum_angles)
+    if phi.ndim != 3:
+        raise ValueError(f"cum_angles must have shape (n_samples, n_dofs, n_steps), got {phi.shape}")
+    n, n_dofs, n_steps = phi.shape
+    dt = phi.dtype if phi.dtype.kind == "f" else np.dtype(float)
+    lengths = np.asarray(link_lengths, dtype=float)
+    if lengths.shape != (n_dofs,):
+        raise ValueError(f"need {n_dofs} link lengths, got shape {lengths.shape}")
+    out = np.zeros((n, n_steps), dtype=bool)
+    hw = dt.type(0.5 * hole_width)
+    hx, hd = dt.type(hole_x), dt.type(hole_depth)
+    if obstacle is not None:
+        bx0, by0, bx1, by1 = (float(v) for v in obstacle)
+        cx, cy = dt.type(0.5 * (bx0 + bx1)), dt.type(0.5 * (by0 + by1))
+        ex, ey = dt.type(0.5 * (bx1 - bx0)), dt.type(0.5 * (by1 - by0))
+    for lo in range(0, n, chunk):
+        ph = phi[lo:lo + chunk]
+        m = ph.shape[0]
+        c = np.cos(ph)  # cos phi_k, once per chunk
+        s = np.sin(ph)
+        hit = out[lo:lo + m]
+        x0 = np.zeros((m, n_steps), dt)
+        y0 = np.zeros((m, n_steps), dt)
+        solid0 = np.zeros((m, n_steps), bool)  # base (0, 0) is on the ground, free
+        above0 = np.ones((m, n_steps), bool)
+        for k in range(n_dofs):
+            lk = dt.type(lengths[k])
+            dx = c[:, k] * lk  # link vector d = l_k (cos phi_k, sin phi_k)
+            dy = s[:, k] * lk
+            x1 = x0 + dx
+            y1 = y0 + dy
+            # --- ground with hole (segment_hits_ground), end point 1
+            above1 = y1 >= 0
+            if above1.all() and above0.all():
+                solid1 = np.zeros_like(above1)
+            else:
+                rx1 = x1 - hx
+                solid1 = ~above1 & ~((np.abs(rx1) < hw) & (y1 > -hd))
+                crosses = above0 ^ above1
+                if crosses.any():
+                    num = np.abs(rx1 * y0 - (x0 - hx) * y1)  # (x_c - h)(y0 - y1)
+                    hit |= crosses & (num >= hw * np.abs(dy))
+                hit |= solid1
+                hit |= solid0
+            # --- obstacle (segment_hits_box): separating axes x, y, normal
+            if obstacle is not None:
+                adx = np.abs(dx)
+                ady = np.abs(dy)
+                ux = cx - (x0 + dx * 0.5)
+                uy = cy - (y0 + dy * 0.5)
+                box = np.abs(ux) <= adx * 0.5 + ex
+                box &= np.abs(uy) <= ady * 0.5 + ey
+                box &= np.abs(dx * uy - dy * ux) <= adx * ey + ady * ex
+                hit |= box
+            x0, y0, solid0, above0 = x1, y1, solid1, above1
+    return out
