@@ -83,3 +83,12 @@ def table4_1(store):
     out = pd.DataFrame(rows)
     out.insert(1, "gamma", [float("nan"), 0.0, gamma])
     return out
+
+
+@figure("hole_reach_demos", COMMAND, "The synthesised demonstrations of the hole-reaching task and the learned "
+        "pi_d (mean +- 2 sigma per joint).")
+def hole_reach_demos(store):
+    from .hole_reach_plots import demo_figure
+
+    runs, _ = _runs(store)
+    return demo_figure(task_of(store, runs["run_id"].iloc[0]))
