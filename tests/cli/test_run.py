@@ -104,11 +104,13 @@ def test_killed_sweep_resumes_where_it_stopped(results):
     for rid in done:  # what is visible is complete
         assert store.manifest(rid)["status"] == "complete"
         assert len(store.read_table("metrics", [rid])) == 60
-    again = run_cli(args, results)
+    mtimes = {rid: (results / "runs" / rid / "manifest.json").stat().st_mtime_ns for rid in done}
+    again = run_cli([*args[:-1], "verbose=1"], results)
     assert again.returncode == 0, again.stderr
     assert len(store.run_ids()) == 4
-    assert again.stderr.count("skipped") == 0 or True
-    assert set(done) <= set(store.run_ids())
+    assert again.stderr.count("already in the store, skipped") == len(done)  # finished runs are not redone
+    assert all((results / "runs" / rid / "manifest.json").stat().st_mtime_ns == t for rid, t in mtimes.items())
+    assert not [p for p in (results / "runs").iterdir() if p.name.startswith(".tmp") and (p / "manifest.json").exists()]
 
 
 BAD = [
@@ -156,3 +158,26 @@ def test_help_shows_groups_and_keys(results):
         assert word in proc.stdout
     top = run_cli(["--help"], results)
     assert "run" in top.stdout and "report" in top.stdout and "ls" in top.stdout
+
+
+def test_hole_reach_run_stores_basis_and_collision_rates(results):
+    proc = run_cli(["run", "task=hole_reach", "gamma=1e-7", "n_iterations=2", "n_samples=50",
+                    "eval_samples=100", "verbose=0"], results)
+    assert proc.returncode == 0, proc.stderr
+    store = Store(results)
+    (rid,) = store.run_ids()
+    basis = pq.read_table(results / "runs" / rid / "basis.parquet").to_pandas()
+    assert len(basis) == 200 and len(basis["phi"].iloc[0]) == 10
+    np.testing.assert_allclose(basis["t"].iloc[[0, -1]], [0.0, 1.0])
+    m = store.read_table("metrics")
+    assert m["collision_rate"].between(0, 1).all()
+    ev = store.read_table("eval").set_index("policy")
+    assert ev.loc["demo", "collision_free_rate"] <= 0.05  # the obstacle blocks the demonstrations
+    pols = store.policies(rid)
+    assert pols["optimized"].dim == 50 and pols["activation"].dim == 10
+
+
+def test_task_bad_value_names_the_key(results):
+    proc = run_cli(["run", "task=hole_reach", "task.hole_width=0.9"], results)
+    assert proc.returncode == 2
+    assert "hole_width=0.9" in proc.stderr and "Traceback" not in proc.stderr
