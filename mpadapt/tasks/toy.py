@@ -62,6 +62,10 @@ class ToyGamma(Task):
         """Gaussian: the wide initial policy."""
         return self._init
 
+    def activation_matrix(self, a):
+        """All ones: the activations do not act here, so the combined policy is ``pi*`` itself."""
+        return np.ones((np.atleast_2d(a).shape[0], self.dim_w))
+
     def evaluate(self, w, a=None, rng=None):
         """Score ``w`` (activations have no effect on this reward)."""
         return self.evaluate_weights(np.atleast_2d(np.asarray(w, float)))

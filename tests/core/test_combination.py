@@ -59,3 +59,14 @@ def test_blend_closed_form_and_equal_weights():
     assert cov[1, 0, 0] == pytest.approx(2 / 3) and mean[1, 0] == pytest.approx(5 / 3)
     with pytest.raises(ValueError, match="at least one activation"):
         blend(means, covs, np.zeros((2, 2)))
+
+
+def test_toy_task_combined_policy_is_the_optimised_one():
+    from mpadapt import tasks
+    from mpadapt.runner import execute
+
+    res = execute({"name": "toy_gamma"}, {"name": "adapter"}, 0.0, 0.5, 0.5, 0.0, 100, 15, 0, 0, eval_samples=10)
+    assert res.policies["combined"] == res.policies["optimized"]
+    # gamma = 0 reaches the optimum (2, 2) of the toy reward (Fig 3.3a)
+    np.testing.assert_allclose(res.policies["optimized"].mean, tasks.make("toy_gamma").optimum, atol=0.05)
+    assert res.metrics[-1]["reward_policy_mean"] > -0.01
