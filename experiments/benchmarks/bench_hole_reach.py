@@ -21,6 +21,7 @@ import time  # noqa: E402
 import numpy as np  # noqa: E402
 
 from mpadapt import tasks  # noqa: E402
+from mpadapt.tasks.planar import clip_segment_to_box  # noqa: E402
 
 
 def naive_evaluate(task, w):
@@ -41,22 +42,8 @@ def naive_evaluate(task, w):
             return abs(xc - hx) >= hw
         return False
 
-    def seg_box(x0, y0, x1, y1):  # Liang-Barsky
-        dx, dy = x1 - x0, y1 - y0
-        t0, t1 = 0.0, 1.0
-        for p, q in ((-dx, x0 - box[0]), (dx, box[2] - x0), (-dy, y0 - box[1]), (dy, box[3] - y0)):
-            if p == 0.0:
-                if q < 0:
-                    return False
-                continue
-            r = q / p
-            if p < 0:
-                t0 = max(t0, r)
-            else:
-                t1 = min(t1, r)
-            if t0 > t1:
-                return False
-        return True
+    def seg_box(x0, y0, x1, y1):  # Liang-Barsky, the scalar reference
+        return clip_segment_to_box((x0, y0), (x1, y1), box)[0]
 
     out = np.zeros(q_all.shape[:2], dtype=bool)
     for i in range(q_all.shape[0]):

@@ -42,6 +42,7 @@ __all__ = [
     "segment_hits_box",
     "segment_collisions",
     "step_collisions",
+    "clip_segment_to_box",
     "DEFAULT_CHUNK",
 ]
 
@@ -280,3 +281,40 @@ def step_collisions(cum_angles, link_lengths, hole_x, hole_width, hole_depth, ob
                 hit |= box
             x0, y0, solid0, above0 = x1, y1, solid1, above1
     return out
+
+
+def clip_segment_to_box(p0, p1, box):
+    """Scalar Liang-Barsky clip of one segment to a closed box: the slow reference of the box test.
+
+    Used by the tests and the benchmark as the per-segment baseline of
+    :func:`segment_hits_box`.
+
+    Parameters
+    ----------
+    p0, p1 : (float, float)
+        Segment end points.
+    box : (x_min, y_min, x_max, y_max)
+
+    Returns
+    -------
+    hit : bool
+        Whether the segment touches the box.
+    length : float
+        Length of the part of the segment inside the box (0 without a hit).
+    """
+    (x0, y0), (x1, y1) = p0, p1
+    dx, dy = x1 - x0, y1 - y0
+    t0, t1 = 0.0, 1.0
+    for p, q in ((-dx, x0 - box[0]), (dx, box[2] - x0), (-dy, y0 - box[1]), (dy, box[3] - y0)):
+        if p == 0.0:
+            if q < 0:
+                return False, 0.0
+            continue
+        r = q / p
+        if p < 0:
+            t0 = max(t0, r)
+        else:
+            t1 = min(t1, r)
+        if t0 > t1:
+            return False, 0.0
+    return True, (t1 - t0) * float(np.hypot(dx, dy))

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from mpadapt.tasks import planar
+from mpadapt.tasks.planar import clip_segment_to_box
 
 L5 = np.ones(5)
 HX, HW, HD = 2.0, 0.5, 1.0  # hole centre, width, depth (the walls x = 1.75, 2.25 are exact in binary)
@@ -127,26 +128,6 @@ def _ref_ground_sampled(p0, p1, n, hole_width=HW):
     return any(_ref_point_solid(x, y, hole_width) for x, y in pts)
 
 
-def _ref_liang_barsky(p0, p1, b):
-    """Scalar Liang-Barsky clip of the segment to the closed box; returns (hit, clipped length)."""
-    (x0, y0), (x1, y1) = p0, p1
-    dx, dy = x1 - x0, y1 - y0
-    t0, t1 = 0.0, 1.0
-    for p, q in ((-dx, x0 - b[0]), (dx, b[2] - x0), (-dy, y0 - b[1]), (dy, b[3] - y0)):
-        if p == 0.0:
-            if q < 0:
-                return False, 0.0
-            continue
-        r = q / p
-        if p < 0:
-            t0 = max(t0, r)
-        else:
-            t1 = min(t1, r)
-        if t0 > t1:
-            return False, 0.0
-    return True, (t1 - t0) * np.hypot(dx, dy)
-
-
 def _random_arms(rng, n):
     q = rng.uniform(-np.pi, np.pi, size=(n, 5))
     q[: n // 2, 0] = rng.uniform(0.0, np.pi, n // 2)  # half of them start above ground
@@ -178,7 +159,7 @@ def test_vectorised_box_equals_liang_barsky_and_sampling():
     s = np.linspace(0.0, 1.0, 50)
     for i in range(pts.shape[0]):
         for k in range(5):
-            lb, clipped = _ref_liang_barsky(pts[i, k], pts[i, k + 1], b)
+            lb, clipped = clip_segment_to_box(pts[i, k], pts[i, k + 1], b)
             assert lb == exact[i, k]
             sp = pts[i, k][None] * (1 - s[:, None]) + pts[i, k + 1][None] * s[:, None]
             sampled = np.any((sp[:, 0] >= b[0]) & (sp[:, 0] <= b[2]) & (sp[:, 1] >= b[1]) & (sp[:, 1] <= b[3]))
