@@ -29,20 +29,13 @@ def write_entry(entry, store, out_dir):
             os.replace(tmp, path)
             paths.append(path)
     else:
-        for ext, text in (("csv", result.to_csv(index=False)), ("md", result.to_markdown(index=False)
-                                                                  if _has_tabulate() else _markdown(result))):
+        for ext, text in (("csv", result.to_csv(index=False)), ("md", _markdown(result))):
             path = out_dir / f"{entry.name}.{ext}"
-            path.write_text(text)
+            tmp = path.with_name(f".{path.name}.tmp")
+            tmp.write_text(text)
+            os.replace(tmp, path)
             paths.append(path)
     return paths
-
-
-def _has_tabulate():
-    try:
-        import tabulate  # noqa: F401
-        return True
-    except ImportError:
-        return False
 
 
 def _markdown(df):

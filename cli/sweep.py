@@ -38,6 +38,15 @@ def _expand(overrides):
     return [list(c) for c in itertools.product(*choices)]
 
 
+def _expand_or_explain(overrides):
+    """:func:`_expand`, with Hydra's parse errors turned into one-line CliErrors."""
+    try:
+        return _expand(overrides)
+    except (HydraException, OmegaConfBaseException, ValueError) as exc:
+        first = next((line.strip() for line in str(exc).splitlines() if line.strip()), str(exc))
+        raise CliError(f"cannot parse the overrides {' '.join(overrides)!r}: {first}") from None
+
+
 def _unknown_option_message(exc):
     """One line from Hydra's MissingConfigException: ``group='value' is unknown; known: a, b``."""
     text = str(exc)
@@ -59,19 +68,38 @@ def _compose(overrides):
         raise CliError(_unknown_option_message(exc)) from None
 
 
+#: Hydra options that would load another primary config; mpadapt's configs live in conf/ only
+_CONFIG_OPTIONS = ("-cn", "--config-name", "-cp", "--config-path", "-cd", "--config-dir", "--experimental-rerun")
+
+
+def overrides_of(argv):
+    """The ``key=value`` overrides of a command line (flags such as ``-m`` dropped).
+
+    Raises
+    ------
+    CliError
+        For options that select another primary config.
+    """
+    for arg in argv:
+        if arg.split("=", 1)[0] in _CONFIG_OPTIONS:
+            raise CliError(f"option {arg.split('=', 1)[0]} is not supported by mpadapt run; the configs are "
+                           "conf/ (use +experiment=NAME for a named sweep)")
+    return [a for a in argv if not a.startswith("-")]
+
+
 def jobs(argv, conf_dir):
     """The resolved configs (plain dicts, without ``hydra``) of every job of a command line."""
-    overrides = [a for a in argv if not a.startswith("-")]
+    overrides = overrides_of(argv)
     GlobalHydra.instance().clear()
     out = []
     try:
         with initialize_config_dir(config_dir=conf_dir, version_base="1.3"):
-            for combo in _expand(overrides):
+            for combo in _expand_or_explain(overrides):
                 cfg = _compose(combo)
                 params = OmegaConf.to_container(cfg.hydra.sweeper.params) if cfg.hydra.sweeper.get("params") else {}
                 given = {o.lstrip("+~").split("=")[0] for o in combo}
                 extra = [f"{k}={v}" for k, v in (params or {}).items() if k not in given]
-                for sub in _expand(extra) if extra else [[]]:
+                for sub in _expand_or_explain(extra) if extra else [[]]:
                     full = _compose(combo + sub) if sub else cfg
                     job = OmegaConf.masked_copy(full, [k for k in full if k != "hydra"])
                     try:

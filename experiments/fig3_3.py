@@ -32,7 +32,9 @@ def ellipse_xy(mean, cov, mass=0.9, n=200):
 @figure("fig3_3", COMMAND, "Effect of gamma on the toy problem: 90 % ellipses of pi* after 20 iterations (red), "
         "pi_d (black); g) KL(pi||pi_d) per iteration.")
 def fig3_3(store):
-    runs = select_runs(store, COMMAND, task="toy_gamma", n_iterations=20)
+    runs = select_runs(store, COMMAND, "toy_gamma", n_iterations=20, n_samples=200, epsilon_w=0.5, epsilon_a=0.5,
+                       delta=0.0, algorithm__name="adapter", algorithm__reward_estimator="joint",
+                       algorithm__expectation_term=True)
     gammas = sorted(runs["gamma"].astype(float).unique())
     metrics = store.read_table("metrics", list(runs["run_id"]))
     cfg = {k[5:]: v for k, v in runs.iloc[0].items() if k.startswith("task.") and k != "task.name"

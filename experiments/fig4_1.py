@@ -11,27 +11,30 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from . import figure, table
+from . import MissingRuns, figure, table
 from .hole_reach_plots import draw_arm, draw_scene
 from .hole_reach_store import joint_mean_and_std, task_of
 from .selection import select_runs
 
 COMMAND = "mpadapt run -m +experiment=fig4_1"
 THESIS = {"demonstrations (pi_d)": 0.008, "gamma = 0": 0.45, "ours": 68.0}  # percent, thesis 4.1.1
+OURS_GAMMA = 1e-5  # picked by the fig4_1_gamma sweep (conf/experiment/fig4_1.yaml)
+SWEEP = {"n_iterations": 40, "n_samples": 250, "delta": 0.9, "epsilon_w": 0.25, "epsilon_a": 0.25,
+         "eval_samples": 500, "algorithm__name": "adapter", "algorithm__reward_estimator": "joint",
+         "algorithm__expectation_term": True, "algorithm__delta_a": 0.0}
 
 
 def _runs(store):
-    runs = select_runs(store, COMMAND, task="hole_reach", n_iterations=40, n_samples=250)
-    runs = runs[runs["algorithm.name"] == "adapter"]
-    ours_gamma = sorted(g for g in runs["gamma"].unique() if g > 0)
-    if runs.empty or 0.0 not in set(runs["gamma"]) or not ours_gamma:
-        from . import MissingRuns
+    """The runs of the fig4_1 sweep (gamma = 0 and ours), or MissingRuns."""
+    runs = select_runs(store, COMMAND, "hole_reach", **SWEEP)
+    runs = runs[np.isclose(runs["gamma"], 0.0) | np.isclose(runs["gamma"], OURS_GAMMA)]
+    if not (np.isclose(runs["gamma"], 0.0).any() and np.isclose(runs["gamma"], OURS_GAMMA).any()):
         raise MissingRuns(COMMAND)
-    return runs, min(ours_gamma)
+    return runs, OURS_GAMMA
 
 
 def _best_run(store, ids):
-    """The repeat whose combined policy is most often collision free (the one drawn)."""
+    """The median repeat by the collision-free rate of its combined policy (the one drawn)."""
     ev = store.read_table("eval", list(ids))
     ev = ev[ev["policy"] == "combined"].sort_values("collision_free_rate")
     return ev["run_id"].iloc[len(ev) // 2]  # the median repeat, not the best one

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.figure import Figure
 
-from . import MissingRuns, figure
+from . import figure
 from .hole_reach_plots import draw_arm, draw_scene
 from .hole_reach_store import joint_mean_and_std, task_of
 from .selection import select_runs
@@ -19,13 +19,15 @@ COMMAND = "mpadapt run -m +experiment=fig4_2"
 OURS_GAMMA = 50.0
 
 
+SWEEP = {"n_iterations": 30, "n_samples": 2500, "delta": 0.9, "epsilon_w": 0.25, "eval_samples": 500}
+
+
 def _pair(store):
-    """(ours run_id, REPS run_id) of the broken-joint study."""
-    runs = select_runs(store, COMMAND, task="hole_reach_broken_joint", n_iterations=30, n_samples=2500)
-    ours = runs[(runs["algorithm.name"] == "adapter") & np.isclose(runs["gamma"], OURS_GAMMA)]
-    reps = runs[(runs["algorithm.name"] == "reps") & np.isclose(runs["gamma"], 0.0)]
-    if ours.empty or reps.empty:
-        raise MissingRuns(COMMAND)
+    """(ours run_id, REPS run_id) of the broken-joint study (the lowest seed of each)."""
+    ours = select_runs(store, COMMAND, "hole_reach_broken_joint", **SWEEP, gamma=OURS_GAMMA, epsilon_a=0.25,
+                       algorithm__name="adapter", algorithm__reward_estimator="joint",
+                       algorithm__expectation_term=True, algorithm__delta_a=0.0)
+    reps = select_runs(store, COMMAND, "hole_reach_broken_joint", **SWEEP, gamma=0.0, algorithm__name="reps")
     return ours.sort_values("seed")["run_id"].iloc[0], reps.sort_values("seed")["run_id"].iloc[0]
 
 

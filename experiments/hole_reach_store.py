@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from mpadapt import tasks
+from mpadapt.primitives import trajectory_moments
 
 
 def task_of(store, run_id):
@@ -29,9 +30,4 @@ def joint_mean_and_std(store, run_id, policy):
     """
     phi = stored_basis(store, run_id)
     pol = store.policies(run_id)[policy]
-    n_basis = phi.shape[1]
-    n_dofs = pol.dim // n_basis
-    mean = phi @ pol.mean.reshape(n_dofs, n_basis).T
-    cov = pol.cov.reshape(n_dofs, n_basis, n_dofs, n_basis)
-    var = np.einsum("ts,jsjr,tr->tj", phi, cov, phi)
-    return mean, np.sqrt(np.maximum(var, 0.0))
+    return trajectory_moments(phi, pol, pol.dim // phi.shape[1])

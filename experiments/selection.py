@@ -1,31 +1,73 @@
-"""Select runs from the store by config values (figures never depend on how runs were launched)."""
+"""Select the runs of a figure from the store by config values (not by how the runs were launched).
+
+A figure takes every complete run whose config matches its sweep's keys
+(any seed and repeat) and whose task keys equal the defaults in
+``conf/task/<task>.yaml``, so a run made by hand with the same settings counts
+and a run with any other setting does not.
+"""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
+from omegaconf import OmegaConf
 
 from . import MissingRuns
 
+TASK_CONF = Path(__file__).resolve().parent.parent / "conf" / "task"
 
-def select_runs(store, command, **criteria):
-    """Runs whose config matches ``criteria`` (``task`` means ``task.name``; floats compared with isclose).
+
+def _equal(column, value):
+    """Boolean mask: entries of ``column`` equal to ``value`` (floats with isclose, lists elementwise)."""
+    if isinstance(value, (list, tuple)):
+        return column.map(lambda v: isinstance(v, (list, tuple, np.ndarray)) and len(v) == len(value)
+                          and bool(np.allclose(np.asarray(v, float), np.asarray(value, float))))
+    if value is None:
+        return column.isna()
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        return column.map(lambda v: isinstance(v, (int, float)) and not isinstance(v, bool)
+                          and bool(np.isclose(float(v), float(value), rtol=1e-12, atol=0.0)))
+    return column == value
+
+
+def select_runs(store, command, task, default_task=True, **criteria):
+    """Runs of task ``task`` whose config matches ``criteria``.
+
+    Parameters
+    ----------
+    store : Store
+    command : str
+        The ``mpadapt run`` command that makes the runs (for the MissingRuns message).
+    task : str
+        ``task.name``.
+    default_task : bool
+        Require every task key to equal its value in ``conf/task/<task>.yaml``.
+    **criteria
+        Flattened config keys (``gamma``, ``n_samples``, ``algorithm.name``, ...); dots may be written
+        as double underscores.
 
     Raises
     ------
     MissingRuns
-        If none match; the message gives ``command``.
+        If none match.
     """
     runs = store.runs_frame()
-    if runs.empty:
+    if runs.empty or "task.name" not in runs.columns:
         raise MissingRuns(command)
-    for key, value in criteria.items():
-        col = {"task": "task.name"}.get(key, key)
+    runs = runs[runs["task.name"] == task]
+    wanted = {key.replace("__", "."): value for key, value in criteria.items()}
+    if default_task:
+        defaults = OmegaConf.to_container(OmegaConf.load(TASK_CONF / f"{task}.yaml"))
+        wanted.update({f"task.{k}": v for k, v in defaults.items() if k != "name"})
+    for col, value in wanted.items():
+        if runs.empty:
+            break
         if col not in runs.columns:
+            if value is None:
+                continue
             raise MissingRuns(command)
-        if isinstance(value, (int, float)) and not isinstance(value, bool):
-            runs = runs[np.isclose(runs[col].astype(float), float(value))]
-        else:
-            runs = runs[runs[col] == value]
+        runs = runs[_equal(runs[col], value)]
     if runs.empty:
         raise MissingRuns(command)
     return runs

@@ -29,18 +29,25 @@ thesis ("locally test against the policies from the previous iteration");
     other sub-policy's previous mean.  Deterministic in the other factor, and
     credit is assigned to each sub-policy separately, at three evaluations per
     sample pair: :meth:`Adapter.ask` returns ``3 n`` rows.
+
+With the expectation term the step bounds are no longer met exactly: the
+``-E[R]`` term pulls both temperatures down, so the sample KL of a step
+(``kl_step_w_sample``, ``kl_step_a_sample`` in ``info``) can exceed epsilon
+(about 0.9 for epsilon = 0.25 in the hole-reaching study).  The term comes from
+A.37, where the bilinear reward is counted once per sub-policy;
+``expectation_term=False`` gives two independent REPS duals that meet both
+bounds exactly.  The default follows the thesis.
 """
 
 from __future__ import annotations
 
 import numpy as np
 from scipy.optimize import minimize
-from scipy.special import logsumexp
 
 from .gaussian import pin_dimensions
 from .reps import (
-    _check_rewards, _forced_support, check_hyperparameters, effective_sample_size, normalised_weights,
-    sample_kl, solve_dual, weighted_update,
+    check_hyperparameters, check_rewards, dual, effective_sample_size, forced_support, log_eta_bounds,
+    normalised_weights, sample_kl, solve_dual, weighted_update,
 )
 
 __all__ = ["Adapter", "joint_dual", "REWARD_ESTIMATORS"]
@@ -50,6 +57,9 @@ REWARD_ESTIMATORS = ("joint", "mean")
 
 def joint_dual(log_eta, f_w, r_a, r_joint, epsilon_w, epsilon_a, gamma, expectation_term=True):
     """The sample-based joint dual (eq. 2.6 with 2.8) and its gradient in ``log eta``.
+
+    Without the expectation term it is the sum of two REPS duals (eq. A.24,
+    :func:`mpadapt.reps.dual`), one per sub-policy.
 
     Parameters
     ----------
@@ -63,8 +73,7 @@ def joint_dual(log_eta, f_w, r_a, r_joint, epsilon_w, epsilon_a, gamma, expectat
         ``R(w_i, a_i)`` for the expectation term.
     epsilon_w, epsilon_a, gamma : float
     expectation_term : bool
-        Include ``-E[R]_{pi* lambda*}``; without it the dual separates into two
-        independent REPS duals.
+        Include ``-E[R]_{pi* lambda*}``.
 
     Returns
     -------
@@ -73,26 +82,20 @@ def joint_dual(log_eta, f_w, r_a, r_joint, epsilon_w, epsilon_a, gamma, expectat
         ``(eta_1 dg/deta_1, eta_2 dg/deta_2)``.
     """
     eta1, eta2 = np.exp(log_eta)
-    tau1 = gamma + eta1
-    n = f_w.shape[0]
-    fw_max, ra_max = float(np.max(f_w)), float(np.max(r_a))
-    fs, rs = f_w - fw_max, r_a - ra_max  # shifted: stable log-sum-exp and slopes
-    lse_w = logsumexp(fs / tau1) - np.log(n)
-    lse_a = logsumexp(rs / eta2) - np.log(n)
-    p_w = normalised_weights(fs, tau1)
-    p_a = normalised_weights(rs, eta2)
-    g = eta1 * epsilon_w + eta2 * epsilon_a + fw_max + tau1 * lse_w + ra_max + eta2 * lse_a  # eq. 2.6
-    d1 = epsilon_w + lse_w - float(p_w @ fs) / tau1
-    d2 = epsilon_a + lse_a - float(p_a @ rs) / eta2
+    g1, d1 = dual(eta1, f_w, epsilon_w, gamma)  # (gamma + eta_1) log-term of eq. 2.6
+    g2, d2 = dual(eta2, r_a, epsilon_a, 0.0)  # eta_2 log-term of eq. 2.6
+    g = g1 + g2
     if expectation_term:
-        log_psi = fs / tau1 + rs / eta2  # eq. A.41 (shifted by a constant)
+        tau1 = gamma + eta1
+        s_w = (f_w - np.max(f_w)) / tau1  # log of phi_w up to a constant
+        s_a = (r_a - np.max(r_a)) / eta2  # log of phi_a up to a constant
+        log_psi = s_w + s_a  # eq. A.41
         psi = np.exp(log_psi - np.max(log_psi))
         psi /= psi.sum()
         e_r = float(psi @ r_joint)  # eq. 2.8 / A.39, self-normalised
         g -= e_r
-        # d E / d eta = Cov_psi(R, d log psi / d eta); shifts of u cancel in the covariance
-        u1 = -fs / tau1 ** 2
-        u2 = -rs / eta2 ** 2
+        # d E / d eta = Cov_psi(R, d log psi / d eta), d log psi / d eta_1 = -s_w / tau1 (up to a constant)
+        u1, u2 = -s_w / tau1, -s_a / eta2
         d1 -= float(psi @ (r_joint * u1)) - e_r * float(psi @ u1)
         d2 -= float(psi @ (r_joint * u2)) - e_r * float(psi @ u2)
     return float(g), np.array([eta1 * d1, eta2 * d2])
@@ -151,7 +154,7 @@ class Adapter:
         self.target_w = target_w
         self.reward_estimator = reward_estimator
         self.expectation_term = bool(expectation_term)
-        self._support = _forced_support(init_w.dim, forced_zero)
+        self._support = forced_support(init_w.dim, forced_zero)
         self.policy_w = init_w if self._support is None else pin_dimensions(init_w, ~self._support)
         self.policy_a = init_a
         self.iteration = 0
@@ -206,13 +209,13 @@ class Adapter:
         Returns
         -------
         info : dict
-            ``eta_w``, ``eta_a``, ``dual``, ``kl_step_w_sample``, ``kl_step_a_sample``,
+            ``eta_w``, ``eta_a``, ``dual``, ``dual_status`` (see :meth:`_solve`), ``kl_step_w_sample``, ``kl_step_a_sample``,
             ``kl_step_w``, ``kl_step_a`` (Gaussian KL(new || old)), ``kl_target``
             (KL(pi || pi_d)), ``ess_w``, ``ess_a``, ``update_w``, ``update_a``,
             ``reward_joint_mean``.
         """
         w, a = np.asarray(w, float), np.asarray(a, float)
-        r = _check_rewards(rewards, w.shape[0])
+        r = check_rewards(rewards, w.shape[0])
         n = self._n if self._n is not None else w.shape[0]
         if w.shape[0] != n * self.rows_per_pair() or a.shape[0] != w.shape[0]:
             raise ValueError(f"tell expects the {n * self.rows_per_pair()} rows returned by ask, "
@@ -226,7 +229,7 @@ class Adapter:
         if self.gamma > 0:
             log_ratio = self.target_w.logpdf(w) - self.policy_w.logpdf(w)
         f_w = r_w + self.gamma * log_ratio  # exponent of phi_w, Algorithm 1
-        eta_w, eta_a, g = self._solve(f_w, r_a, r_joint)
+        eta_w, eta_a, g, dual_status = self._solve(f_w, r_a, r_joint)
         p_w = normalised_weights(f_w, self.gamma + eta_w)  # phi_w, Algorithm 1
         p_a = normalised_weights(r_a, eta_a)  # phi_a, Algorithm 1
         old_w, old_a = self.policy_w, self.policy_a
@@ -237,6 +240,7 @@ class Adapter:
             "eta_w": eta_w,
             "eta_a": eta_a,
             "dual": g,
+            "dual_status": dual_status,
             "kl_step_w_sample": sample_kl(p_w),
             "kl_step_a_sample": sample_kl(p_a),
             "kl_step_w": self.policy_w.kl(old_w),
@@ -250,17 +254,35 @@ class Adapter:
         }
 
     def _solve(self, f_w, r_a, r_joint):
-        """Minimise the joint dual; start from the two separate REPS solutions."""
+        """Minimise the joint dual from the two separate REPS solutions; return (eta_w, eta_a, g, status).
+
+        A sub-policy whose values are all equal (e.g. activations that do not
+        change the reward) has uniform weights for every temperature: its eta
+        is held at the separate solution and only the other one is optimised.
+        ``status`` is ``"separate"`` (no expectation term), ``"joint"`` or
+        ``"fallback"`` (the optimiser did not improve on the separate solution).
+        """
         eta_w, _ = solve_dual(f_w, self.epsilon_w, self.gamma)
         eta_a, _ = solve_dual(r_a, self.epsilon_a, 0.0)
         args = (f_w, r_a, r_joint, self.epsilon_w, self.epsilon_a, self.gamma, self.expectation_term)
         x0 = np.log([eta_w, eta_a])
-        if not self.expectation_term:
-            return eta_w, eta_a, joint_dual(x0, *args)[0]
-        span = np.array([-40.0, 25.0])
-        scale = np.log(np.maximum([np.ptp(f_w), np.ptp(r_a)], 1e-300))
-        bounds = [tuple(scale[0] + span), tuple(scale[1] + span)]
-        x0 = np.clip(x0, [b[0] for b in bounds], [b[1] for b in bounds])
-        res = minimize(joint_dual, x0, args=args, jac=True, method="L-BFGS-B", bounds=bounds)
-        x = res.x if np.all(np.isfinite(res.x)) and res.fun <= joint_dual(x0, *args)[0] else x0
-        return float(np.exp(x[0])), float(np.exp(x[1])), float(joint_dual(x, *args)[0])
+        g0 = joint_dual(x0, *args)[0]
+        bounds = [log_eta_bounds(f_w), log_eta_bounds(r_a)]
+        free = [b is not None for b in bounds]
+        if not self.expectation_term or not any(free):
+            return eta_w, eta_a, g0, "separate"
+        idx = np.flatnonzero(free)
+
+        def objective(x_free):
+            x = x0.copy()
+            x[idx] = x_free
+            g, grad = joint_dual(x, *args)
+            return g, grad[idx]
+
+        res = minimize(objective, np.clip(x0[idx], [bounds[i][0] for i in idx], [bounds[i][1] for i in idx]),
+                       jac=True, method="L-BFGS-B", bounds=[bounds[i] for i in idx])
+        if not (np.all(np.isfinite(res.x)) and np.isfinite(res.fun) and res.fun <= g0):
+            return eta_w, eta_a, g0, "fallback"
+        x = x0.copy()
+        x[idx] = res.x
+        return float(np.exp(x[0])), float(np.exp(x[1])), float(res.fun), "joint"

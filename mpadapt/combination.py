@@ -1,8 +1,8 @@
 """Linear combination of primitives (eq. 2.10), activation parameterisations, ProMP blending (A.10-A.11).
 
 Convention: activation 1 selects the adapted primitive ``pi*`` and 0 the
-demonstrated ``pi_d``.  (The thesis prints the mean of eq. 2.10 with the two
-swapped; its text and Figures 2.1 and 4.5 mean this reading.)
+demonstrated ``pi_d``.  (The thesis prints the mean and the covariance of eq. 2.10
+with the two swapped; its text and Figures 2.1 and 4.5 mean this reading.)
 """
 
 from __future__ import annotations

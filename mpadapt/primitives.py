@@ -13,7 +13,7 @@ import numpy as np
 
 from .gaussian import Gaussian, repair_covariance
 
-__all__ = ["RBFBasis", "fit_weights", "learn_demo_policy"]
+__all__ = ["RBFBasis", "fit_weights", "learn_demo_policy", "trajectory_moments"]
 
 
 class RBFBasis:
@@ -101,26 +101,13 @@ class RBFBasis:
         y : array, shape (n_samples, n_steps, n_dofs) (or (n_steps, n_dofs) for a single w)
         """
         w = np.asarray(w)
+        if w.dtype.kind not in "f":
+            w = w.astype(float)
         single = w.ndim == 1
         wm = w.reshape(-1, int(n_dofs), self.n_basis)
         basis = (self.phi, self.dphi, self.ddphi)[derivative].astype(w.dtype, copy=False)
         y = np.matmul(basis, wm.transpose(0, 2, 1))  # eq. 2.1 for every joint
         return y[0] if single else y
-
-    def block_matrix(self, n_dofs, derivative=0):
-        """The linear map from joint-major weights to time-major joint values.
-
-        Returns
-        -------
-        M : array, shape (n_steps * n_dofs, n_dofs * n_basis)
-            Row ``t * n_dofs + j`` gives joint ``j`` at step ``t``.
-        """
-        basis = (self.phi, self.dphi, self.ddphi)[derivative]
-        n_dofs = int(n_dofs)
-        m = np.zeros((self.n_steps, n_dofs, n_dofs, self.n_basis))
-        for j in range(n_dofs):
-            m[:, j, j, :] = basis
-        return m.reshape(self.n_steps * n_dofs, n_dofs * self.n_basis)
 
     def trajectory_distribution(self, policy, n_dofs, derivative=0):
         """Mean and marginal standard deviation of the trajectories of a weight Gaussian.
@@ -136,13 +123,29 @@ class RBFBasis:
         mean, std : array, shape (n_steps, n_dofs)
             The band ``mean +- 2 std`` holds about 95 % of the trajectories per step.
         """
-        n_dofs = int(n_dofs)
-        basis = (self.phi, self.dphi, self.ddphi)[derivative]
-        mean = self.trajectories(policy.mean, n_dofs, derivative)
-        cov = np.asarray(policy.cov).reshape(n_dofs, self.n_basis, n_dofs, self.n_basis)
-        # Var y_tj = phi_t^T Sigma_jj phi_t (eq. A.3 with M = Phi)
-        var = np.einsum("ts,jsjr,tr->tj", basis, cov, basis)
-        return mean, np.sqrt(np.maximum(var, 0.0))
+        return trajectory_moments((self.phi, self.dphi, self.ddphi)[derivative], policy, n_dofs)
+
+
+def trajectory_moments(phi, policy, n_dofs):
+    """Mean and marginal standard deviation of ``y = Phi w`` per joint (eq. A.3 with M = Phi).
+
+    Parameters
+    ----------
+    phi : array, shape (n_steps, n_basis)
+        A basis matrix (or one of its derivatives), e.g. read back from the store.
+    policy : Gaussian
+        Over joint-major weights, dimension ``n_dofs * n_basis``.
+    n_dofs : int
+
+    Returns
+    -------
+    mean, std : array, shape (n_steps, n_dofs)
+    """
+    n_dofs, n_basis = int(n_dofs), phi.shape[1]
+    mean = phi @ np.asarray(policy.mean).reshape(n_dofs, n_basis).T
+    cov = np.asarray(policy.cov).reshape(n_dofs, n_basis, n_dofs, n_basis)
+    var = np.einsum("ts,jsjr,tr->tj", phi, cov, phi)  # Var y_tj = phi_t^T Sigma_jj phi_t
+    return mean, np.sqrt(np.maximum(var, 0.0))
 
 
 def fit_weights(basis, y, ridge=1e-6):

@@ -26,11 +26,11 @@ from .gaussian import Gaussian, pin_dimensions, repair_covariance, weighted_mome
 
 __all__ = [
     "REPS", "dual", "solve_dual", "normalised_weights", "sample_kl", "effective_sample_size",
-    "weighted_update", "check_hyperparameters",
+    "weighted_update", "check_hyperparameters", "check_rewards", "forced_support", "log_eta_bounds",
 ]
 
-# log(eta) is searched within this many e-folds around log(scale of f)
-_LOG_ETA_SPAN = (-40.0, 25.0)
+# log(eta) is searched within this many e-folds around log(spread of f)
+LOG_ETA_SPAN = (-40.0, 25.0)
 
 
 # ----------------------------------------------------------------- pure maths
@@ -107,6 +107,29 @@ def dual(eta, f, epsilon, gamma=0.0):
     return float(g), float(dg)
 
 
+#: temperature used when all samples have the same value (the weights are uniform for any eta)
+UNIFORM_ETA = float(np.exp(LOG_ETA_SPAN[1]))
+
+
+def log_eta_bounds(f):
+    """Search interval for ``log eta`` around the spread of ``f``, or None if ``f`` is constant.
+
+    The spread is floored at 1e-250 so that ``exp(lower bound)`` stays a normal float.
+
+    Raises
+    ------
+    ValueError
+        If ``f`` has non-finite entries.
+    """
+    spread = float(np.ptp(f))
+    if not np.isfinite(spread):
+        raise ValueError("rewards (and log densities) must be finite")
+    if spread == 0.0:
+        return None
+    log_spread = np.log(max(spread, 1e-250))
+    return log_spread + LOG_ETA_SPAN[0], log_spread + LOG_ETA_SPAN[1]
+
+
 def solve_dual(f, epsilon, gamma=0.0):
     """Minimise the dual of eq. A.24 over ``eta > 0`` (eq. A.25).
 
@@ -130,12 +153,10 @@ def solve_dual(f, epsilon, gamma=0.0):
         Whether the KL constraint is active (an interior root was found).
     """
     f = np.asarray(f, dtype=float)
-    spread = float(np.ptp(f))
-    if not np.isfinite(spread):
-        raise ValueError("rewards (and log densities) must be finite")
-    if spread == 0.0:
-        return float(np.exp(_LOG_ETA_SPAN[1])), False  # all samples equal: uniform weights
-    lo, hi = np.log(spread) + _LOG_ETA_SPAN[0], np.log(spread) + _LOG_ETA_SPAN[1]
+    bounds = log_eta_bounds(f)
+    if bounds is None:
+        return UNIFORM_ETA, False  # all samples equal: uniform weights
+    lo, hi = bounds
 
     def slope(x):
         return dual(np.exp(x), f, epsilon, gamma)[1]
@@ -205,7 +226,8 @@ def check_hyperparameters(**values):
             raise ValueError(f"{key}={value!r} must lie in [0, 1)")
 
 
-def _forced_support(dim, forced_zero):
+def forced_support(dim, forced_zero):
+    """Support mask (True = free) from a forced-zero mask of shape (dim,); None stays None."""
     if forced_zero is None:
         return None
     mask = np.asarray(forced_zero, dtype=bool)
@@ -254,7 +276,7 @@ class REPS:
             raise ValueError(f"target has dimension {target.dim}, init has {init.dim}")
         self.epsilon, self.gamma, self.delta = float(epsilon), float(gamma), float(delta)
         self.target = target
-        self._support = _forced_support(init.dim, forced_zero)
+        self._support = forced_support(init.dim, forced_zero)
         self.policy = init if self._support is None else pin_dimensions(init, ~self._support)
         self.iteration = 0
 
@@ -297,7 +319,7 @@ class REPS:
             ``update`` (``ok``/``symmetrised``/``jitter``/``refused``).
         """
         samples = np.asarray(samples, dtype=float)
-        rewards = _check_rewards(rewards, samples.shape[0])
+        rewards = check_rewards(rewards, samples.shape[0])
         f = rewards + self.gamma * self.log_ratio(samples)  # eq. A.24, numerator of s_i
         eta, active = solve_dual(f, self.epsilon, self.gamma)
         p = normalised_weights(f, self.gamma + eta)  # phi_i, Algorithm 1 / eq. A.17
@@ -315,7 +337,8 @@ class REPS:
         }
 
 
-def _check_rewards(rewards, n):
+def check_rewards(rewards, n):
+    """Rewards as a finite float array of shape (n,); ValueError otherwise."""
     r = np.asarray(rewards, dtype=float).reshape(-1)
     if r.shape[0] != n:
         raise ValueError(f"got {r.shape[0]} rewards for {n} samples")

@@ -9,7 +9,7 @@ depend on its seed and repeat index only (not on how many processes run it).
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -45,7 +45,6 @@ class RunResult:
     evaluation: list
     basis: tuple | None = None
     wall_s: float = 0.0
-    extra: dict = field(default_factory=dict)
 
 
 def make_rng(seed, repeat):

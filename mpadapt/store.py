@@ -8,11 +8,13 @@ Layout under the results folder::
     runs/<run_id>/basis.parquet      primitive tasks: t, phi (list<double>) per time step
     runs/<run_id>/eval.parquet       post-hoc evaluation by sampling, one row per policy
 
-A run is written into a hidden temporary folder ``runs/.tmp-<run_id>-<pid>``
+A run is written into a hidden temporary folder ``runs/.tmp-<run_id>-<pid>-<random>``
 (each file itself via a temporary name), the manifest last, and the folder is
 then renamed into place in one atomic step: a folder ``runs/<run_id>`` always
 holds a complete run, and an interrupted write leaves only a hidden
-temporary folder, which readers ignore and the next write clears.
+temporary folder, which readers ignore and the next write of that run clears
+(once its process is gone).  Files are not fsync'ed: a power cut, unlike a
+killed process, may lose the last runs.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ import hashlib
 import json
 import os
 import shutil
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -30,7 +33,7 @@ import pyarrow.parquet as pq
 
 from .gaussian import Gaussian
 
-__all__ = ["Store", "StoreError", "run_id_of", "TABLES"]
+__all__ = ["Store", "StoreError", "canonical", "run_id_of", "TABLES"]
 
 TABLES = ("metrics", "policies", "basis", "eval")
 
@@ -39,14 +42,41 @@ class StoreError(RuntimeError):
     """A problem with the results folder (unwritable, corrupt file); the message names the path."""
 
 
+def canonical(value):
+    """The form of a config value that is hashed: whole numbers compare equal whatever their type.
+
+    ``4`` and ``4.0`` become ``4.0``; integers beyond 2**53 stay exact integers;
+    mappings and sequences are converted recursively.
+    """
+    if isinstance(value, dict):
+        return {str(k): canonical(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [canonical(v) for v in value]
+    if isinstance(value, int) and not isinstance(value, bool):
+        return float(value) if abs(value) < 2**53 else value
+    return value
+
+
 def run_id_of(identity):
     """A stable 12-hex-digit id of a run's identity (a JSON-serialisable mapping).
 
-    Keys are sorted and floats written with ``repr``, so ``1e-7`` and ``1e-07``
-    (the same float) give the same id.
+    Keys are sorted, numbers made canonical (:func:`canonical`) and floats
+    written with ``repr``, so ``1e-7`` and ``1e-07``, ``4`` and ``4.0`` give
+    the same id.
     """
-    text = json.dumps(identity, sort_keys=True, separators=(",", ":"), default=str)
+    text = json.dumps(canonical(identity), sort_keys=True, separators=(",", ":"), default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:12]
+
+
+def _process_alive(pid):
+    """bool: a process with this id exists on this machine."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
 
 
 def _write_parquet(table, path):
@@ -129,9 +159,37 @@ class Store:
             its folder is kept and this write is discarded.
         """
         final = self.runs / run_id
-        tmp = self.runs / f".tmp-{run_id}-{os.getpid()}"
-        shutil.rmtree(tmp, ignore_errors=True)
-        tmp.mkdir(parents=True)
+        try:
+            self.runs.mkdir(parents=True, exist_ok=True)
+            self._clear_stale(run_id)
+            tmp = Path(tempfile.mkdtemp(prefix=f".tmp-{run_id}-{os.getpid()}-", dir=self.runs))
+        except OSError as exc:
+            raise StoreError(f"cannot write into {self.runs}: {exc}") from None
+        try:
+            self._write_tables(tmp, run_id, manifest, metrics, policies, evaluation, basis)
+            os.rename(tmp, final)
+        except OSError as exc:
+            shutil.rmtree(tmp, ignore_errors=True)
+            if self.is_complete(run_id):
+                return final  # another process completed the same run first
+            raise StoreError(f"cannot write run {run_id} into {self.runs}: {exc}") from None
+        except BaseException:
+            shutil.rmtree(tmp, ignore_errors=True)
+            raise
+        return final
+
+    def _clear_stale(self, run_id):
+        """Remove temporary folders of ``run_id`` left by processes that no longer exist."""
+        for tmp in self.runs.glob(f".tmp-{run_id}-*"):
+            try:
+                pid = int(tmp.name.split("-")[2])
+            except (IndexError, ValueError):
+                continue
+            if not _process_alive(pid):
+                shutil.rmtree(tmp, ignore_errors=True)
+
+    @staticmethod
+    def _write_tables(tmp, run_id, manifest, metrics, policies, evaluation, basis):
         mdf = pd.DataFrame(metrics)
         mdf.insert(0, "run_id", run_id)
         _write_parquet(pa.Table.from_pandas(mdf, preserve_index=False), tmp / "metrics.parquet")
@@ -145,13 +203,6 @@ class Store:
         with open(tmp / ".manifest.json.tmp", "w") as fh:
             json.dump(manifest, fh, indent=2, sort_keys=True, default=str)
         os.replace(tmp / ".manifest.json.tmp", tmp / "manifest.json")  # written last: marks completion
-        try:
-            os.rename(tmp, final)
-        except OSError:
-            shutil.rmtree(tmp, ignore_errors=True)
-            if not self.is_complete(run_id):
-                raise
-        return final
 
     # ------------------------------------------------------------------- read
     def run_ids(self):

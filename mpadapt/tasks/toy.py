@@ -43,7 +43,7 @@ class ToyGamma(Task):
     has_collisions = False
 
     def __init__(self, optimum=(2.0, 2.0), target_mean=(-1.0, -1.0), target_std=0.3, disc_center=(0.5, 0.5),
-                 disc_radius=0.8, disc_penalty=4.0, init_std=2.0, **ignored):
+                 disc_radius=0.8, disc_penalty=4.0, init_std=2.0):
         for key, value in (("target_std", target_std), ("disc_radius", disc_radius), ("init_std", init_std)):
             if not float(value) > 0:
                 raise ValueError(f"task.{key}={value!r} must be > 0")

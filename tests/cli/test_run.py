@@ -66,13 +66,12 @@ def test_multirun_with_two_joblib_workers(results):
     runs = Store(results).runs_frame()
     assert len(runs) == 6
     assert sorted(runs["gamma"].unique()) == [0.0, 0.1, 1.0] and sorted(runs["seed"].unique()) == [0, 1]
-    assert "Launching 6 jobs locally" in proc.stdout + proc.stderr or len(runs) == 6
     ls = run_cli(["ls", "gamma=0.1"], results)
     assert ls.returncode == 0 and "2 runs" in ls.stdout
 
 
 def test_named_experiment_and_report(results):
-    proc = run_cli(["run", "-m", "+experiment=fig3_3", "n_samples=30", "verbose=0"], results)
+    proc = run_cli(["run", "-m", "+experiment=fig3_3", "verbose=0"], results)
     assert proc.returncode == 0, proc.stderr
     runs = Store(results).runs_frame()
     assert sorted(runs["gamma"]) == [0.0, 0.01, 0.1, 1.0, 10.0, 100.0]
@@ -110,7 +109,7 @@ def test_killed_sweep_resumes_where_it_stopped(results):
     assert len(store.run_ids()) == 4
     assert again.stderr.count("already in the store, skipped") == len(done)  # finished runs are not redone
     assert all((results / "runs" / rid / "manifest.json").stat().st_mtime_ns == t for rid, t in mtimes.items())
-    assert not [p for p in (results / "runs").iterdir() if p.name.startswith(".tmp") and (p / "manifest.json").exists()]
+    assert not [p for p in (results / "runs").iterdir() if p.name.startswith(".")]  # stale temp folders cleared
 
 
 BAD = [
@@ -125,6 +124,12 @@ BAD = [
     (["n_iterations=0"], r"n_iterations=0 is out of range; allowed: an integer >= 1"),
     (["-m", "gamma=0,-1"], r"gamma=-1 is out of range"),
     (["results_dir=/proc/mpadapt-no"], r"results_dir='/proc/mpadapt-no' is not writable"),
+    (["+algorithm.foo=1"], r"algorithm.foo is not a key of algorithm=adapter; known: reward_estimator"),
+    (["+task.typo=3"], r"task.typo is not a key of task 'toy_gamma'; known: optimum"),
+    (["algorithm.expectation_term=maybe"], r"expectation_term='maybe' is not allowed; allowed: true or false"),
+    (["algorithm.reward_estimator=best"], r"reward_estimator='best' is unknown; known: joint, mean"),
+    (["gamma=["], r"cannot parse the overrides"),
+    (["--config-name", "other"], r"option --config-name is not supported"),
 ]
 
 

@@ -40,21 +40,6 @@ def test_without_expectation_term_steps_meet_both_epsilons():
     assert info["kl_step_a_sample"] == pytest.approx(0.2, rel=1e-5)
 
 
-def test_joint_dual_minimum_is_not_above_separate_solution():
-    rng = np.random.default_rng(3)
-    pd = Gaussian(np.zeros(2), np.eye(2))
-    opt = Adapter(pd, Gaussian([0.5], [[0.1]]), pd, gamma=0.1, epsilon_w=0.5, epsilon_a=0.5)
-    w, a = opt.ask(300, rng)
-    r = -np.sum((w - 1) ** 2, 1) - (a[:, 0] - 1) ** 2
-    info = opt.tell(w, a, r)
-    f = r + 0.1 * (pd.logpdf(w) - pd.logpdf(w))
-    sep = Adapter(pd, Gaussian([0.5], [[0.1]]), pd, gamma=0.1, epsilon_w=0.5, epsilon_a=0.5, expectation_term=False)
-    sep.ask(300, np.random.default_rng(3))
-    info_sep = sep.tell(w, a, r)
-    g_sep = joint_dual(np.log([info_sep["eta_w"], info_sep["eta_a"]]), f, r, r, 0.5, 0.5, 0.1)[0]
-    assert info["dual"] <= g_sep + 1e-9
-
-
 @pytest.mark.parametrize("estimator", ["joint", "mean"])
 def test_adapter_learns_activation_and_weights(estimator):
     rng = np.random.default_rng(4)
@@ -104,3 +89,29 @@ def test_bad_estimator_and_row_count():
     w, a = opt.ask(10, np.random.default_rng(0))
     with pytest.raises(ValueError, match="expects the 30 rows"):
         opt.tell(w[:10], a[:10], np.zeros(10))
+
+
+def test_constant_activation_rewards_keep_the_expectation_term_finite():
+    """With the "mean" estimator on a reward that ignores a, R(a_i) is constant: eta_a is held, eta_w optimised."""
+    rng = np.random.default_rng(8)
+    pd = Gaussian(np.zeros(2), np.eye(2))
+    opt = Adapter(pd, Gaussian([0.5], [[0.1]]), pd, gamma=0.0, epsilon_w=0.5, epsilon_a=0.5, reward_estimator="mean")
+    w, a = opt.ask(200, rng)
+    info = opt.tell(w, a, -np.sum((w - 1) ** 2, 1))
+    assert info["dual_status"] == "joint"
+    assert info["eta_a"] > 1e8 and info["ess_a"] == pytest.approx(200, rel=1e-9)  # uniform weights
+    assert np.all(np.isfinite(opt.policy_w.mean)) and info["eta_w"] > 1e-6
+
+
+def test_joint_dual_optimum_is_stationary():
+    """At the returned temperatures the joint dual's gradient vanishes (interior optimum, eq. 2.6)."""
+    rng = np.random.default_rng(9)
+    pd = Gaussian(np.zeros(3), np.eye(3))
+    opt = Adapter(pd, Gaussian(np.zeros(2), np.eye(2)), pd, gamma=0.0, epsilon_w=0.3, epsilon_a=0.3)
+    w, a = opt.ask(500, rng)
+    r = -np.sum((w - 1) ** 2, 1) - np.sum((a + 1) ** 2, 1)
+    info = opt.tell(w, a, r)
+    assert info["dual_status"] == "joint"
+    _, grad = joint_dual(np.log([info["eta_w"], info["eta_a"]]), r, r, r, 0.3, 0.3, 0.0)
+    np.testing.assert_allclose(grad, 0.0, atol=1e-4)
+    assert info["dual"] < joint_dual(np.log([info["eta_w"], info["eta_a"]]) + 0.1, r, r, r, 0.3, 0.3, 0.0)[0]

@@ -66,3 +66,9 @@ def test_learn_demo_policy_and_band():
 def test_bad_demo_shape():
     with pytest.raises(ValueError, match="n_demos >= 2"):
         learn_demo_policy(RBFBasis(3, 10), np.zeros((10, 2)))
+
+
+def test_integer_weights_give_float_trajectories():
+    b = RBFBasis(5, 20)
+    np.testing.assert_allclose(b.trajectories(np.arange(5), 1), b.trajectories(np.arange(5.0), 1))
+    assert np.abs(b.trajectories(np.arange(5), 1)).max() > 1.0

@@ -9,14 +9,21 @@ matplotlib.use("Agg")
 from cli.run import run_one  # noqa: E402
 from cli.validate import validate  # noqa: E402
 from experiments import MissingRuns, registry  # noqa: E402
+from experiments.selection import TASK_CONF  # noqa: E402
 from mpadapt.store import Store  # noqa: E402
+from omegaconf import OmegaConf  # noqa: E402
 
-BASE = {"epsilon": 0.25, "epsilon_w": 0.25, "epsilon_a": 0.25, "delta": 0.9, "eval_samples": 100, "seed": 0,
+BASE = {"epsilon": 0.25, "epsilon_w": 0.25, "epsilon_a": 0.25, "delta": 0.9, "eval_samples": 500, "seed": 0,
         "repeats": 1, "n_jobs": 1, "verbose": 0, "dask_address": None, "experiment": None}
 
 
 def _run(root, task, algorithm="adapter", repeat=0, **kw):
-    cfg = dict(BASE, task=task, algorithm={"name": algorithm}, results_dir=str(root), **kw)
+    task = dict(OmegaConf.to_container(OmegaConf.load(TASK_CONF / f"{task['name']}.yaml")), **task)
+    algo = {"name": algorithm}
+    if algorithm == "adapter":
+        algo.update(reward_estimator="joint", expectation_term=True, delta_a=0.0)
+    cfg = dict(BASE, task=task, algorithm=algo, results_dir=str(root))
+    cfg.update(kw)
     return run_one(validate(cfg), repeat, verbose=0)
 
 
@@ -26,6 +33,9 @@ def hole_store(tmp_path_factory):
     for gamma in (0.0, 1e-5):
         for rep in range(2):
             _run(root, {"name": "hole_reach"}, gamma=gamma, n_samples=250, n_iterations=40, repeat=rep)
+    # runs of the gamma sweep and of another epsilon must not leak into Figure 4.1
+    _run(root, {"name": "hole_reach"}, gamma=1e-7, n_samples=250, n_iterations=40)
+    _run(root, {"name": "hole_reach"}, gamma=1e-5, n_samples=250, n_iterations=40, epsilon_w=0.5, epsilon_a=0.5)
     bj = {"name": "hole_reach_broken_joint"}
     _run(root, bj, gamma=50.0, n_samples=2500, n_iterations=30)
     _run(root, bj, algorithm="reps", gamma=0.0, n_samples=2500, n_iterations=30)
@@ -46,7 +56,8 @@ def test_table4_1_numbers_are_the_stored_rates(hole_store):
     ev = hole_store.read_table("eval")
     runs = hole_store.runs_frame().set_index("run_id")
     ev = ev[ev["run_id"].map(runs["task.name"]) == "hole_reach"]
-    ours = ev[(ev["policy"] == "combined") & (ev["run_id"].map(runs["gamma"]) == 1e-5)]["collision_free_rate"]
+    chosen = (runs["gamma"] == 1e-5) & (runs["epsilon_w"] == 0.25)
+    ours = ev[(ev["policy"] == "combined") & ev["run_id"].map(chosen)]["collision_free_rate"]
     row = table.set_index("policy").loc["ours"]
     assert row["collision_free_%_mean"] == pytest.approx(100 * ours.mean(), abs=0.01)
     assert row["repeats"] == 2 and row["thesis_%"] == 68.0
@@ -58,7 +69,9 @@ def test_fig4_1_draws_three_scenes_with_the_stored_rates(hole_store):
     fig = registry()["fig4_1"].func(hole_store)
     axes = fig.get_axes()
     assert len(axes) == 3
-    assert "0.0 %" in axes[0].get_title() or "%" in axes[0].get_title()
+    ev = hole_store.read_table("eval")
+    demo_rate = ev[ev["policy"] == "demo"]["collision_free_rate"].iloc[0]
+    assert f"{100 * demo_rate:.1f} % of 500 samples collision free" in axes[0].get_title()
     assert all(len(ax.lines) > 10 and len(ax.patches) >= 2 for ax in axes)  # arm poses, ground and obstacle
 
 
@@ -87,7 +100,7 @@ def test_rescoring_from_the_store_alone(hole_store):
     from experiments.hole_reach_store import stored_basis, task_of
 
     runs = hole_store.runs_frame()
-    rid = runs[(runs["task.name"] == "hole_reach") & (runs["gamma"] == 1e-5)]["run_id"].iloc[0]
+    rid = runs[(runs["task.name"] == "hole_reach") & (runs["gamma"] == 1e-5) & (runs["epsilon_w"] == 0.25)]["run_id"].iloc[0]
     phi = stored_basis(hole_store, rid)
     assert phi.shape == (200, 10)
     task = task_of(hole_store, rid)
@@ -96,5 +109,5 @@ def test_rescoring_from_the_store_alone(hole_store):
     w = pol.sample(2000, np.random.default_rng(0))
     rate = 1 - task.evaluate(w)["collision"].mean()
     stored = hole_store.read_table("eval", [rid]).set_index("policy").loc["combined", "collision_free_rate"]
-    # stored rate from 100 samples: binomial sd <= 0.05; 4 sd
-    assert rate == pytest.approx(stored, abs=0.2)
+    # stored rate from 500 samples, ours from 2000: binomial sd of the difference <= 0.025; 4 sd
+    assert rate == pytest.approx(stored, abs=0.1)

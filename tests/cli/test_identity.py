@@ -1,0 +1,51 @@
+"""Run identity: what is hashed into a run_id and what is not."""
+
+import pytest
+
+from cli.errors import CliError
+from cli.run import CONF_DIR
+from cli.sweep import jobs
+from cli.validate import identity, validate
+from mpadapt.store import run_id_of
+
+
+def _rid(*overrides, repeat=0):
+    (cfg,) = jobs(list(overrides), CONF_DIR)
+    return run_id_of(identity(validate(cfg), repeat))
+
+
+def test_same_value_written_differently_is_the_same_run():
+    assert _rid("gamma=1e-7") == _rid("gamma=1e-07") == _rid("gamma=0.0000001")
+    assert _rid("task.disc_penalty=4") == _rid("task.disc_penalty=4.0") == _rid()
+    assert _rid("epsilon=0.3") == _rid("epsilon_w=0.3", "epsilon_a=0.3")
+
+
+def test_operational_keys_are_not_identity():
+    assert _rid("n_jobs=1", "verbose=0", "repeats=7", "results_dir=/tmp/x") == _rid()
+
+
+def test_every_scientific_key_is_identity():
+    base = _rid()
+    for ov in ("gamma=0.1", "seed=1", "n_samples=101", "delta=0.5", "task.init_std=1.5",
+               "algorithm.reward_estimator=mean", "algorithm=reps"):
+        assert _rid(ov) != base, ov
+    assert _rid(repeat=1) != base
+
+
+def test_reps_ignores_epsilon_a_and_large_seeds_stay_exact():
+    assert _rid("algorithm=reps", "epsilon_a=0.9") == _rid("algorithm=reps")
+    assert _rid(f"seed={2**53 + 1}") != _rid(f"seed={2**53}")
+
+
+def test_relative_results_dir_is_made_absolute(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (cfg,) = jobs(["results_dir=rel"], CONF_DIR)
+    assert validate(cfg)["results_dir"] == str(tmp_path / "rel")
+
+
+def test_validate_names_key_value_and_range():
+    (cfg,) = jobs([], CONF_DIR)
+    with pytest.raises(CliError, match=r"n_jobs=0 is not allowed; allowed: an integer >= 1, or -1"):
+        validate(dict(cfg, n_jobs=0))
+    with pytest.raises(CliError, match=r"algorithm.delta_a=1.5 is out of range; allowed: a number in \[0, 1\)"):
+        validate(dict(cfg, algorithm=dict(cfg["algorithm"], delta_a=1.5)))
