@@ -44,6 +44,8 @@ class Progress:
         left = elapsed / done * (total - done)
         if res.get("skipped"):
             what = "already in the store, skipped"
+            if res.get("versions_changed"):
+                what += f" (made with other versions: {res['versions_changed']}; delete it to recompute)"
         else:
             free = res.get("free")
             free_txt = "" if free is None or free != free else f", collision free {100 * free:.1f} %"

@@ -49,7 +49,11 @@ def run_one(cfg, repeat, verbose=1):
     ident = identity(cfg, repeat)
     rid = run_id_of(ident)
     if store.is_complete(rid):
-        return {"run_id": rid, "skipped": True}
+        old = store.manifest(rid).get("versions", {})
+        now = package_versions()
+        changed = sorted(k for k in now if k in old and old[k] != now[k])
+        note = ", ".join(f"{k} {old[k]} -> {now[k]}" for k in changed)
+        return {"run_id": rid, "skipped": True, "versions_changed": note}
     progress = Progress(verbose)
     res = execute(cfg["task"], cfg["algorithm"], cfg["gamma"], cfg["epsilon_w"], cfg["epsilon_a"], cfg["delta"],
                   cfg["n_samples"], cfg["n_iterations"], cfg["seed"], repeat, eval_samples=cfg["eval_samples"],

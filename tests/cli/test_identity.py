@@ -49,3 +49,21 @@ def test_validate_names_key_value_and_range():
         validate(dict(cfg, n_jobs=0))
     with pytest.raises(CliError, match=r"algorithm.delta_a=1.5 is out of range; allowed: a number in \[0, 1\)"):
         validate(dict(cfg, algorithm=dict(cfg["algorithm"], delta_a=1.5)))
+
+
+def test_skipped_run_made_with_other_versions_says_so(tmp_path):
+    import json
+
+    from cli.run import run_one
+
+    (raw,) = jobs(["n_iterations=2", f"results_dir={tmp_path}"], CONF_DIR)
+    cfg = validate(raw)
+    first = run_one(cfg, 0, verbose=0)
+    assert not first["skipped"]
+    path = tmp_path / "runs" / first["run_id"] / "manifest.json"
+    man = json.loads(path.read_text())
+    assert run_one(cfg, 0, verbose=0) == {"run_id": first["run_id"], "skipped": True, "versions_changed": ""}
+    man["versions"]["numpy"] = "0.1"
+    path.write_text(json.dumps(man))
+    again = run_one(cfg, 0, verbose=0)
+    assert again["skipped"] and again["versions_changed"].startswith("numpy 0.1 -> ")
