@@ -18,7 +18,7 @@ from .selection import select_runs
 
 COMMAND = "mpadapt run -m +experiment=fig4_1"
 THESIS = {"demonstrations (pi_d)": 0.008, "gamma = 0": 0.45, "ours": 68.0}  # percent, thesis 4.1.1
-OURS_GAMMA = 1e-5  # picked by the fig4_1_gamma sweep (conf/experiment/fig4_1.yaml)
+OURS_GAMMA = 1e-6  # picked by the fig4_1_gamma sweep (conf/experiment/fig4_1.yaml)
 SWEEP = {"n_iterations": 40, "n_samples": 250, "delta": 0.9, "epsilon_w": 0.25, "epsilon_a": 0.25,
          "eval_samples": 500, "algorithm__name": "adapter", "algorithm__reward_estimator": "joint",
          "algorithm__expectation_term": True, "algorithm__delta_a": 0.0}
@@ -44,7 +44,7 @@ def _best_run(store, ids):
         "for gamma = 0 and ours (the median repeat by collision-free rate).")
 def fig4_1(store):
     runs, gamma = _runs(store)
-    fig = Figure(figsize=(15, 5.2), layout="constrained")
+    fig = Figure(figsize=(15, 6.2), layout="constrained")
     axes = fig.subplots(1, 3)
     first = runs["run_id"].iloc[0]
     task = task_of(store, first)
@@ -75,7 +75,7 @@ def table4_1(store):
         rows.append({"policy": label, "collision_free_%_mean": round(100 * float(np.mean(rates)), 2),
                      "collision_free_%_std": round(100 * float(np.std(rates, ddof=1)) if len(rates) > 1 else 0.0, 2),
                      "kl_to_pi_d_mean": round(float(np.mean(kls)), 1) if len(kls) else float("nan"),
-                     "repeats": n, "thesis_%": THESIS[label]})
+                     "runs": n, "thesis_%": THESIS[label]})
 
     demo = ev[ev["policy"] == "demo"]
     add("demonstrations (pi_d)", demo["collision_free_rate"], [0.0], len(demo))

@@ -40,7 +40,7 @@ def _eval(store, rid, policy):
 def fig4_2(store):
     ours, reps = _pair(store)
     task = task_of(store, ours)
-    fig = Figure(figsize=(15, 5.4), layout="constrained")
+    fig = Figure(figsize=(15, 6.4), layout="constrained")
     axes = fig.subplots(1, 3)
     panels = (("a) demonstrations (all joints working): pi_d", ours, "demo", "0.25"),
               (f"b) ours: pi+ (gamma = {OURS_GAMMA:g}, activations)", ours, "combined", "C3"),

@@ -9,7 +9,7 @@ n_iterations: 40
 n_samples: 250
 delta: 0.9
 epsilon: 0.25
-repeats: 3
+repeats: 5
 eval_samples: 500
 hydra:
   sweeper:

@@ -8,7 +8,7 @@ from cli.sweep import jobs
 
 @pytest.mark.parametrize("name, n_jobs, key, values", [
     ("fig3_3", 6, "gamma", [0.0, 0.01, 0.1, 1.0, 10.0, 100.0]),
-    ("fig4_1", 2, "gamma", [0.0, 1e-5]),
+    ("fig4_1", 2, "gamma", [0.0, 1e-6]),
     ("fig4_1_gamma", 7, "gamma", [0.0, 1e-7, 1e-6, 1e-5, 1e-4, 1e-3, 1e-2]),
     ("fig4_2", 4, "gamma", [0.0, 0.0, 50.0, 50.0]),
 ])

@@ -30,12 +30,12 @@ def _run(root, task, algorithm="adapter", repeat=0, **kw):
 @pytest.fixture(scope="module")
 def hole_store(tmp_path_factory):
     root = tmp_path_factory.mktemp("hole")
-    for gamma in (0.0, 1e-5):
+    for gamma in (0.0, 1e-6):
         for rep in range(2):
             _run(root, {"name": "hole_reach"}, gamma=gamma, n_samples=250, n_iterations=40, repeat=rep)
     # runs of the gamma sweep and of another epsilon must not leak into Figure 4.1
     _run(root, {"name": "hole_reach"}, gamma=1e-7, n_samples=250, n_iterations=40)
-    _run(root, {"name": "hole_reach"}, gamma=1e-5, n_samples=250, n_iterations=40, epsilon_w=0.5, epsilon_a=0.5)
+    _run(root, {"name": "hole_reach"}, gamma=1e-6, n_samples=250, n_iterations=40, epsilon_w=0.5, epsilon_a=0.5)
     bj = {"name": "hole_reach_broken_joint"}
     _run(root, bj, gamma=50.0, n_samples=2500, n_iterations=30)
     _run(root, bj, algorithm="reps", gamma=0.0, n_samples=2500, n_iterations=30)
@@ -56,11 +56,11 @@ def test_table4_1_numbers_are_the_stored_rates(hole_store):
     ev = hole_store.read_table("eval")
     runs = hole_store.runs_frame().set_index("run_id")
     ev = ev[ev["run_id"].map(runs["task.name"]) == "hole_reach"]
-    chosen = (runs["gamma"] == 1e-5) & (runs["epsilon_w"] == 0.25)
+    chosen = (runs["gamma"] == 1e-6) & (runs["epsilon_w"] == 0.25)
     ours = ev[(ev["policy"] == "combined") & ev["run_id"].map(chosen)]["collision_free_rate"]
     row = table.set_index("policy").loc["ours"]
     assert row["collision_free_%_mean"] == pytest.approx(100 * ours.mean(), abs=0.01)
-    assert row["repeats"] == 2 and row["thesis_%"] == 68.0
+    assert row["runs"] == 2 and row["thesis_%"] == 68.0
     demo = table.set_index("policy").loc["demonstrations (pi_d)"]
     assert demo["collision_free_%_mean"] <= 1.0  # the obstacle blocks pi_d (issue: at most 1 %)
 
@@ -100,7 +100,7 @@ def test_rescoring_from_the_store_alone(hole_store):
     from experiments.hole_reach_store import stored_basis, task_of
 
     runs = hole_store.runs_frame()
-    rid = runs[(runs["task.name"] == "hole_reach") & (runs["gamma"] == 1e-5) & (runs["epsilon_w"] == 0.25)]["run_id"].iloc[0]
+    rid = runs[(runs["task.name"] == "hole_reach") & (runs["gamma"] == 1e-6) & (runs["epsilon_w"] == 0.25)]["run_id"].iloc[0]
     phi = stored_basis(hole_store, rid)
     assert phi.shape == (200, 10)
     task = task_of(hole_store, rid)
