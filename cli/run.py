@@ -59,7 +59,8 @@ def run_one(cfg, repeat, verbose=1):
                   cfg["n_samples"], cfg["n_iterations"], cfg["seed"], repeat, eval_samples=cfg["eval_samples"],
                   progress=progress.iteration, run_id=rid)
     config = dict(ident, epsilon=cfg["epsilon"], experiment=cfg.get("experiment"), repeats=cfg["repeats"])
-    manifest = {"config": config, "versions": package_versions(), "wall_s": res.wall_s,
+    rng = {"bit_generator": "PCG64", "seed_sequence_entropy": cfg["seed"], "spawn_key": [repeat]}
+    manifest = {"config": config, "rng": rng, "versions": package_versions(), "wall_s": res.wall_s,
                 "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
     store.write_run(rid, manifest, res.metrics, res.policies, res.evaluation, res.basis)
     last = res.metrics[-1]

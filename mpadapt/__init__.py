@@ -7,7 +7,7 @@ eq. 2.3-2.9, A.27-A.41), the linear combination of primitives (2.10) and ProMP
 blending (A.10-A.11).
 """
 
-from .gaussian import Gaussian, repair_covariance, weighted_moments
+from .gaussian import Gaussian, pin_dimensions, repair_covariance, scale_variances, weighted_moments
 from .primitives import RBFBasis, fit_weights, learn_demo_policy
 from .combination import ActivationMap, blend, combine
 from .reps import REPS
@@ -17,7 +17,7 @@ from . import tasks
 __version__ = "0.1.0"
 
 __all__ = [
-    "Gaussian", "repair_covariance", "weighted_moments",
+    "Gaussian", "pin_dimensions", "repair_covariance", "scale_variances", "weighted_moments",
     "RBFBasis", "fit_weights", "learn_demo_policy",
     "ActivationMap", "blend", "combine",
     "REPS", "Adapter", "tasks",

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import cho_solve, solve_triangular
 
-__all__ = ["Gaussian", "PSDRepair", "pin_dimensions", "repair_covariance", "weighted_moments"]
+__all__ = ["Gaussian", "PSDRepair", "pin_dimensions", "repair_covariance", "scale_variances", "weighted_moments"]
 
 _LOG_2PI = np.log(2.0 * np.pi)
 
@@ -391,6 +391,30 @@ def pin_dimensions(policy, mask):
     cov[mask, :] = 0.0
     cov[:, mask] = 0.0
     return Gaussian(mean, cov)
+
+
+def scale_variances(policy, factors):
+    """Scale the variances of chosen dimensions, keeping the correlations: ``D Sigma D``.
+
+    This is the widened initial covariance of thesis 4.1.1 ("only the variances
+    belonging to the middle of the trajectory were scaled up").
+
+    Parameters
+    ----------
+    policy : Gaussian, dimension d
+    factors : array, shape (d,)
+        Variance factor per dimension (1 keeps a dimension as it is); ``D = diag(sqrt(factors))``.
+
+    Returns
+    -------
+    Gaussian
+        Same mean; covariance ``D Sigma D``.
+    """
+    f = np.broadcast_to(np.asarray(factors, dtype=float), (policy.dim,))
+    if np.any(f <= 0):
+        raise ValueError("variance factors must be > 0")
+    d = np.sqrt(f)
+    return Gaussian(policy.mean, d[:, None] * policy.cov * d[None, :])
 
 
 def _check_same_dim(p, q):

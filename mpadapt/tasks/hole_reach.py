@@ -48,7 +48,7 @@ import numpy as np
 from scipy.interpolate import PchipInterpolator
 
 from ..combination import ACTIVATION_KINDS, ActivationMap
-from ..gaussian import Gaussian
+from ..gaussian import Gaussian, scale_variances
 from ..primitives import RBFBasis, learn_demo_policy
 from . import planar
 from .base import Task, pin_dimensions
@@ -604,21 +604,11 @@ class HoleReach(Task):
                 "goal_distance": goal_dist, "start_deviation": start_dev}
 
     # ------------------------------------------------------------ policies
-    def scaled_covariance(self, cov):
-        """``D cov D`` with ``D = diag(sqrt(init_scale))`` on the scaled basis indices of every joint.
-
-        Parameters
-        ----------
-        cov : array, shape (dim_w, dim_w)
-
-        Returns
-        -------
-        array, shape (dim_w, dim_w)
-        """
-        d = np.ones((N_LINKS, self.n_basis))
-        d[:, list(self.init_scale_basis)] = np.sqrt(self.init_scale)
-        d = d.reshape(-1)
-        return d[:, None] * np.asarray(cov) * d[None, :]
+    def variance_factors(self):
+        """array, shape (dim_w,): ``init_scale`` on the scaled basis indices of every joint, 1 elsewhere."""
+        f = np.ones((N_LINKS, self.n_basis))
+        f[:, list(self.init_scale_basis)] = self.init_scale
+        return f.reshape(-1)
 
     def init_policy_w(self):
         """Initial ``pi(w)``: pi_d with the middle variances scaled by ``init_scale`` (thesis 4.1.1).
@@ -627,8 +617,7 @@ class HoleReach(Task):
         middle basis functions grow, so start and end stay as demonstrated and
         the correlations between joints are kept.
         """
-        p = self.demo_policy
-        return Gaussian(p.mean, self.scaled_covariance(p.cov))
+        return scale_variances(self.demo_policy, self.variance_factors())
 
     def describe(self):
         """dict: dimensions, scene and how the demonstrations fare (cheap)."""

@@ -29,6 +29,7 @@ def test_single_run_writes_complete_run_with_schema(results):
     cfg = man["config"]
     assert cfg["task"]["name"] == "toy_gamma" and cfg["gamma"] == 1e-7 and cfg["seed"] == 0
     assert cfg["n_samples"] == 20 and cfg["epsilon"] == 0.5 and "numpy" in man["versions"]
+    assert man["rng"] == {"bit_generator": "PCG64", "seed_sequence_entropy": 0, "spawn_key": [0]}
     m = pq.read_table(results / "runs" / rid / "metrics.parquet").to_pandas()
     for col in ("run_id", "iteration", "reward_mean", "reward_max", "kl_target", "kl_combined", "kl_step",
                 "eta_w", "eta_a", "ess", "collision_rate", "wall_s"):

@@ -130,3 +130,16 @@ def test_repair_covariance_adds_minimal_jitter():
     fixed, rep = repair_covariance(cov)
     assert rep.action == "jitter" and rep.jitter == pytest.approx(3e-12, rel=1e-3)
     np.linalg.cholesky(fixed)
+
+
+def test_scale_variances_keeps_correlations():
+    from mpadapt import scale_variances
+
+    g = Gaussian([0.0, 1.0, 2.0], [[1.0, 0.5, 0.2], [0.5, 2.0, 0.3], [0.2, 0.3, 1.5]])
+    s = scale_variances(g, [1.0, 4.0, 1.0])
+    np.testing.assert_allclose(np.diag(s.cov), [1.0, 8.0, 1.5])
+    corr = lambda c: c / np.sqrt(np.outer(np.diag(c), np.diag(c)))  # noqa: E731
+    np.testing.assert_allclose(corr(s.cov), corr(g.cov), rtol=1e-12)
+    np.testing.assert_array_equal(s.mean, g.mean)
+    with pytest.raises(ValueError, match="factors must be > 0"):
+        scale_variances(g, [1.0, 0.0, 1.0])
