@@ -9,6 +9,7 @@ after the other.
 from __future__ import annotations
 
 import json
+import os
 import platform
 import sys
 import time
@@ -25,7 +26,8 @@ from .errors import CliError
 from .progress import Progress
 from .validate import identity, validate
 
-CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
+#: the Hydra configs: the repository's conf/ (installs are editable), or $MPADAPT_CONF
+CONF_DIR = os.environ.get("MPADAPT_CONF") or str(Path(__file__).resolve().parent.parent / "conf")
 _VERSIONED = ("mpadapt", "numpy", "scipy", "pandas", "pyarrow", "hydra-core", "omegaconf", "joblib", "matplotlib")
 
 
@@ -127,6 +129,9 @@ def main(argv):
     """Entry for ``mpadapt run ARGS``: validate every job of the sweep first, then hand over to Hydra."""
     from .sweep import prevalidate
 
+    if not os.path.isfile(os.path.join(CONF_DIR, "config.yaml")):
+        raise CliError(f"the config folder {CONF_DIR} has no config.yaml; install mpadapt from its source "
+                       "checkout with `pip install -e .`, or point $MPADAPT_CONF at a copy of conf/")
     if not any(a in ("--help", "-h", "--hydra-help", "--info", "--cfg", "-c", "--shell-completion")
                or a.startswith(("--cfg", "--info")) for a in argv):
         prevalidate(argv, CONF_DIR)
