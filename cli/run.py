@@ -79,29 +79,25 @@ def run_config(cfg, in_multirun=False):
     except StoreError as exc:
         raise CliError(str(exc)) from None
     repeats, verbose = cfg["repeats"], cfg["verbose"]
-    n_jobs = 1 if in_multirun else min(cfg["n_jobs"], repeats) if cfg["n_jobs"] > 0 else cfg["n_jobs"]
+    if in_multirun:
+        n_jobs = 1  # the launcher already runs the jobs in parallel
+    else:
+        n_jobs = min(cfg["n_jobs"], repeats) if cfg["n_jobs"] > 0 else cfg["n_jobs"]
     label = f"task={cfg['task']['name']} gamma={cfg['gamma']:g} seed={cfg['seed']}"
     start = time.perf_counter()
-    if n_jobs == 1 and not cfg.get("dask_address"):
-        results = []
-        for i in range(repeats):
-            results.append(run_one(cfg, i, verbose))
-            Progress.run_done(label, results[-1], len(results), repeats, start, verbose)
-        return results
     from joblib import Parallel, delayed, parallel_config
 
-    backend = {}
-    client = None
+    backend, client = {}, None
     if cfg.get("dask_address"):
         from distributed import Client
 
         client = Client(cfg["dask_address"])
         backend = {"backend": "dask"}
+    results = []
     try:
-        with parallel_config(**backend):
+        with parallel_config(**backend):  # n_jobs=1 without Dask runs in this process, in order
             gen = Parallel(n_jobs=n_jobs, return_as="generator_unordered")(
                 delayed(run_one)(cfg, i, verbose) for i in range(repeats))
-            results = []
             for res in gen:
                 results.append(res)
                 Progress.run_done(label, res, len(results), repeats, start, verbose)

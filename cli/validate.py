@@ -117,9 +117,14 @@ def _keyword_names(factory):
     return known
 
 
+#: Adapter arguments set as algorithm.* (in conf/algorithm/adapter.yaml's order); the others come from the
+#: task or from top-level keys.  tests/cli/test_identity.py checks this against Adapter's signature.
+ADAPTER_OPTIONS = ("reward_estimator", "expectation_term", "delta_a")
+
+
 def _check_algorithm(algorithm):
     """Validate the optimiser options against the optimiser (the keys beyond the top-level ones)."""
-    from mpadapt.adapter import REWARD_ESTIMATORS, Adapter
+    from mpadapt.adapter import REWARD_ESTIMATORS
 
     algorithm = dict(algorithm)
     if algorithm["name"] == "reps":
@@ -128,11 +133,10 @@ def _check_algorithm(algorithm):
             raise CliError(f"algorithm.{extra[0]} is not a key of algorithm=reps; it has none besides "
                            "the top-level gamma, epsilon, delta")
         return algorithm
-    allowed = ("reward_estimator", "expectation_term", "delta_a")
+    allowed = ADAPTER_OPTIONS
     for key in algorithm:
         if key != "name" and key not in allowed:
             raise CliError(f"algorithm.{key} is not a key of algorithm=adapter; known: {', '.join(allowed)}")
-    assert set(allowed) <= set(inspect.signature(Adapter).parameters)
     if "reward_estimator" in algorithm and algorithm["reward_estimator"] not in REWARD_ESTIMATORS:
         raise CliError(f"algorithm.reward_estimator={algorithm['reward_estimator']!r} is unknown; "
                        f"known: {', '.join(REWARD_ESTIMATORS)}")

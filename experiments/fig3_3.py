@@ -12,10 +12,8 @@ import matplotlib
 from matplotlib.figure import Figure
 from scipy.stats import chi2
 
-from mpadapt import tasks
-
 from . import figure
-from .selection import select_runs
+from .selection import select_runs, task_of
 
 COMMAND = "mpadapt run -m +experiment=fig3_3"
 
@@ -37,9 +35,7 @@ def fig3_3(store):
                        algorithm__expectation_term=True)
     gammas = sorted(runs["gamma"].astype(float).unique())
     metrics = store.read_table("metrics", list(runs["run_id"]))
-    cfg = {k[5:]: v for k, v in runs.iloc[0].items() if k.startswith("task.") and k != "task.name"
-           and not (isinstance(v, float) and np.isnan(v))}
-    task = tasks.make("toy_gamma", **cfg)
+    task = task_of(store, runs["run_id"].iloc[0])
     fig = Figure(figsize=(13, 7.5), layout="constrained")
     grid = fig.add_gridspec(2, 4)
     panels = [fig.add_subplot(grid[i // 3, i % 3]) for i in range(min(len(gammas), 6))]

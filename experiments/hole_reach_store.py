@@ -1,17 +1,12 @@
-"""Rebuild what hole-reaching figures need from the store alone: the task geometry and trajectories."""
+"""Rebuild what hole-reaching figures need from the store alone: joint trajectories of stored policies."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from mpadapt import tasks
 from mpadapt.primitives import trajectory_moments
 
-
-def task_of(store, run_id):
-    """The task object a run was made with (from its manifest's config)."""
-    cfg = dict(store.manifest(run_id)["config"]["task"])
-    return tasks.make(cfg.pop("name"), **cfg)
+from .selection import task_of  # noqa: F401  (re-exported for the figure modules)
 
 
 def stored_basis(store, run_id):

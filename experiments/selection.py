@@ -13,6 +13,8 @@ from pathlib import Path
 import numpy as np
 from omegaconf import OmegaConf
 
+from mpadapt import tasks
+
 from . import MissingRuns
 
 TASK_CONF = Path(__file__).resolve().parent.parent / "conf" / "task"
@@ -71,3 +73,9 @@ def select_runs(store, command, task, default_task=True, **criteria):
     if runs.empty:
         raise MissingRuns(command)
     return runs
+
+
+def task_of(store, run_id):
+    """The task object a run was made with, rebuilt from its manifest's config."""
+    cfg = dict(store.manifest(run_id)["config"]["task"])
+    return tasks.make(cfg.pop("name"), **cfg)

@@ -44,10 +44,9 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import minimize
 
-from .gaussian import pin_dimensions
 from .reps import (
-    check_hyperparameters, check_rewards, dual, effective_sample_size, forced_support, log_eta_bounds,
-    normalised_weights, sample_kl, solve_dual, weighted_update,
+    check_hyperparameters, check_rewards, dual, effective_sample_size, log_eta_bounds,
+    normalised_weights, pinned_start, sample_kl, solve_dual, weighted_update,
 )
 
 __all__ = ["Adapter", "joint_dual", "REWARD_ESTIMATORS"]
@@ -154,8 +153,7 @@ class Adapter:
         self.target_w = target_w
         self.reward_estimator = reward_estimator
         self.expectation_term = bool(expectation_term)
-        self._support = forced_support(init_w.dim, forced_zero)
-        self.policy_w = init_w if self._support is None else pin_dimensions(init_w, ~self._support)
+        self.policy_w, self._support = pinned_start(init_w, forced_zero)
         self.policy_a = init_a
         self.iteration = 0
         self._n = None

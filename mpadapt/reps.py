@@ -26,7 +26,7 @@ from .gaussian import Gaussian, pin_dimensions, repair_covariance, weighted_mome
 
 __all__ = [
     "REPS", "dual", "solve_dual", "normalised_weights", "sample_kl", "effective_sample_size",
-    "weighted_update", "check_hyperparameters", "check_rewards", "forced_support", "log_eta_bounds",
+    "weighted_update", "check_hyperparameters", "check_rewards", "forced_support", "log_eta_bounds", "pinned_start",
 ]
 
 # log(eta) is searched within this many e-folds around log(spread of f)
@@ -226,6 +226,12 @@ def check_hyperparameters(**values):
             raise ValueError(f"{key}={value!r} must lie in [0, 1)")
 
 
+def pinned_start(init, forced_zero):
+    """The initial policy with forced-zero dimensions pinned, and the support mask (None: all free)."""
+    support = forced_support(init.dim, forced_zero)
+    return (init if support is None else pin_dimensions(init, ~support)), support
+
+
 def forced_support(dim, forced_zero):
     """Support mask (True = free) from a forced-zero mask of shape (dim,); None stays None."""
     if forced_zero is None:
@@ -276,8 +282,7 @@ class REPS:
             raise ValueError(f"target has dimension {target.dim}, init has {init.dim}")
         self.epsilon, self.gamma, self.delta = float(epsilon), float(gamma), float(delta)
         self.target = target
-        self._support = forced_support(init.dim, forced_zero)
-        self.policy = init if self._support is None else pin_dimensions(init, ~self._support)
+        self.policy, self._support = pinned_start(init, forced_zero)
         self.iteration = 0
 
     def ask(self, n, rng):
