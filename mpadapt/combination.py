@@ -3,6 +3,17 @@
 Convention: activation 1 selects the adapted primitive ``pi*`` and 0 the
 demonstrated ``pi_d``.  (The thesis prints the mean and the covariance of eq. 2.10
 with the two swapped; its text and Figures 2.1 and 4.5 mean this reading.)
+
+Pinned ends: the thesis clips the activation "at the first and last value"
+(4.1.1), which :class:`ActivationMap` does with ``pin_ends``.  Because the
+radial basis functions overlap, that alone does not pin the trajectory's ends:
+index 2 still carries about a third of the first step.  :class:`EndStatePin`
+makes the ends exact: after ``w+ = A w* + (1 - A) w_d`` it moves every joint's
+``w+`` by the smallest amount (Euclidean norm in weight space) that gives it the
+positions and velocities of ``w_d`` at the first and the last step.  The
+result is still linear, ``w+ = M w* + (I - M) w_d`` with the matrix
+``M = (I - P) diag(A)``, so :func:`combine` accepts such a matrix for the
+Gaussian ``pi+`` (eq. A.2-A.3).
 """
 
 from __future__ import annotations
@@ -11,7 +22,7 @@ import numpy as np
 
 from .gaussian import Gaussian
 
-__all__ = ["combine", "blend", "ActivationMap", "ACTIVATION_KINDS"]
+__all__ = ["combine", "blend", "ActivationMap", "EndStatePin", "ACTIVATION_KINDS"]
 
 ACTIVATION_KINDS = ("per_weight", "per_basis", "sigmoid_diff", "constant")
 
@@ -19,30 +30,182 @@ ACTIVATION_KINDS = ("per_weight", "per_basis", "sigmoid_diff", "constant")
 def combine(pi_star, pi_d, activation):
     """Combine the adapted and the demonstrated primitive in weight space, eq. 2.10.
 
-    ``pi+ = A pi* + (1 - A) pi_d`` for independent Gaussians (eq. A.2, A.3):
-    ``mu+ = A mu* + (1 - A) mu_d`` and
-    ``Sigma+ = A Sigma* A + (1 - A) Sigma_d (1 - A)`` with ``A = diag(activation)``.
+    ``w+ = A w* + (1 - A) w_d`` for independent ``w* ~ pi*`` and ``w_d ~ pi_d``
+    is Gaussian (eq. A.2, A.3): ``mu+ = A mu* + (1 - A) mu_d`` and
+    ``Sigma+ = A Sigma* A^T + (1 - A) Sigma_d (1 - A)^T``.  ``A`` is
+    ``diag(activation)`` for a scalar or a vector, or the matrix itself (e.g.
+    :meth:`EndStatePin.matrix`, which adds the end-state constraint).
 
     Parameters
     ----------
     pi_star, pi_d : Gaussian, dimension d
-    activation : float or array, shape (d,)
-        Per-weight activations; 1 means ``pi_star``, 0 means ``pi_d``.
+    activation : float, array of shape (d,) or array of shape (d, d)
+        Per-weight activations in [0, 1] (1 means ``pi_star``, 0 means
+        ``pi_d``), or a combination matrix ``M`` (any real entries).
 
     Returns
     -------
     Gaussian
-        ``pi_d`` exactly for activation 0, ``pi_star`` exactly for activation 1.
+        ``pi_d`` exactly for activation 0, ``pi_star`` exactly for activation 1
+        (scalar or vector form).  Dimensions pinned (zero variance) in both
+        ``pi_star`` and ``pi_d`` stay pinned when ``M`` maps them onto themselves.
+
+    Raises
+    ------
+    ValueError
+        If the dimensions disagree, a vector activation lies outside [0, 1],
+        or the activation is neither a scalar, nor (d,), nor (d, d).
     """
     if pi_star.dim != pi_d.dim:
         raise ValueError(f"pi_star has dimension {pi_star.dim}, pi_d has {pi_d.dim}")
-    a = np.broadcast_to(np.asarray(activation, dtype=float), (pi_star.dim,))
+    d = pi_star.dim
+    act = np.asarray(activation, dtype=float)
+    if act.ndim == 2:
+        if act.shape != (d, d):
+            raise ValueError(f"a combination matrix must have shape ({d}, {d}) for primitives of dimension {d}, "
+                             f"got {act.shape}")
+        if not np.all(np.isfinite(act)):
+            raise ValueError("the combination matrix must be finite")
+        m = act
+        b = np.eye(d) - m  # I - M
+        mean = m @ pi_star.mean + b @ pi_d.mean  # eq. 2.10 / A.3, mean: M mu* + (I - M) mu_d
+        cov = m @ pi_star.cov @ m.T + b @ pi_d.cov @ b.T  # eq. A.3: M Sigma* M^T + (I - M) Sigma_d (I - M)^T
+        return Gaussian(mean, 0.5 * (cov + cov.T))
+    if act.ndim > 2 or (act.ndim == 1 and act.shape != (d,)):
+        raise ValueError(f"activation must be a scalar, shape ({d},) or shape ({d}, {d}) for primitives of "
+                         f"dimension {d}, got shape {act.shape}")
+    a = np.broadcast_to(act, (d,))
     if np.any((a < 0) | (a > 1)):
         raise ValueError("activations must lie in [0, 1]")
     b = 1.0 - a
     mean = a * pi_star.mean + b * pi_d.mean  # eq. 2.10, mean (activation 1 = pi*)
     cov = a[:, None] * pi_star.cov * a[None, :] + b[:, None] * pi_d.cov * b[None, :]  # eq. 2.10, covariance
     return Gaussian(mean, cov)
+
+
+class EndStatePin:
+    """Exact start and end states for the combined primitive: a minimum-norm correction in weight space.
+
+    For one joint let ``C`` (4, n_basis) hold the basis rows ``phi(t_0)``,
+    ``phi'(t_0)``, ``phi(t_T)``, ``phi'(t_T)`` (position and velocity at the
+    first and the last step) and ``P = C^+ C = C^T (C C^T)^{-1} C`` the
+    orthogonal projector onto its row space.  After the combination of
+    eq. 2.10, ``w+ = A w* + (1 - A) w_d``, each joint is corrected by
+
+        ``w+ <- w+ + P (w_d - w+)``,
+
+    the smallest change (Euclidean norm) with ``C w+ = C w_d``: every sample of
+    ``pi+`` starts and ends (positions and velocities) where its sample of
+    ``pi_d`` does.  Weights marked ``frozen`` (a broken joint's) are never
+    moved: for joint ``j`` with free weights ``f`` the correction is
+    ``K_j = E_f C_f^+ C`` (``E_f`` puts the free entries back in place), which
+    is ``P`` when nothing is frozen, zero when the whole joint is frozen, and a
+    least-squares fit of the end states otherwise.
+
+    The corrected sample is ``w+ = M w* + (I - M) w_d`` with
+    ``M = (I - K) diag(A)`` (``K`` block-diagonal over joints), i.e. eq. 2.10
+    with the diagonal ``A`` replaced by ``M``; pass :meth:`matrix` to
+    :func:`combine` for the Gaussian ``pi+``.
+
+    Parameters
+    ----------
+    basis : mpadapt.primitives.RBFBasis
+        With ``n_basis >= 4`` (``C`` must have full row rank).
+    n_dofs : int
+        Number of joints; weights are joint-major, ``w.reshape(n_dofs, n_basis)``.
+    frozen : array of bool, shape (n_dofs * n_basis,), optional
+        Weights the correction leaves untouched.
+
+    Attributes
+    ----------
+    constraints : array, shape (4, n_basis)
+        ``C``.
+    projector : array, shape (n_basis, n_basis)
+        ``P = C^+ C`` (symmetric, idempotent).
+    corrections : array, shape (n_dofs, n_basis, n_basis)
+        ``K_j`` per joint (``P`` for joints without frozen weights).
+    dim : int
+        ``n_dofs * n_basis``.
+
+    Raises
+    ------
+    ValueError
+        For ``n_basis < 4``, a rank-deficient ``C`` or a ``frozen`` mask of the wrong shape.
+    """
+
+    def __init__(self, basis, n_dofs, frozen=None):
+        self.n_dofs, self.n_basis = int(n_dofs), int(basis.n_basis)
+        self.dim = self.n_dofs * self.n_basis
+        if self.n_basis < 4:
+            raise ValueError(f"pinning start and end states (4 constraints per joint) needs n_basis >= 4, "
+                             f"got {self.n_basis}")
+        c = np.stack((basis.phi[0], basis.dphi[0], basis.phi[-1], basis.dphi[-1]))  # (4, S)
+        if np.linalg.matrix_rank(c) < 4:
+            raise ValueError("the end-state constraints (phi, phi' at the first and last step) are rank deficient")
+        self.constraints = c
+        q, _ = np.linalg.qr(c.T)  # orthonormal basis of the row space of C, (S, 4)
+        self.projector = q @ q.T  # P = C^+ C = C^T (C C^T)^{-1} C, without forming (C C^T)^{-1}
+        if frozen is None:
+            frozen = np.zeros(self.dim, dtype=bool)
+        frozen = np.asarray(frozen, dtype=bool)
+        if frozen.shape != (self.dim,):
+            raise ValueError(f"frozen must have shape ({self.dim},) (n_dofs * n_basis), got {frozen.shape}")
+        self.frozen = frozen
+        k = np.empty((self.n_dofs, self.n_basis, self.n_basis))
+        for j, fz in enumerate(frozen.reshape(self.n_dofs, self.n_basis)):
+            if not fz.any():
+                k[j] = self.projector
+                continue
+            k[j] = 0.0
+            free = ~fz
+            if free.any():
+                k[j][free] = np.linalg.lstsq(c[:, free], c, rcond=None)[0]  # K_j = E_f C_f^+ C
+        self.corrections = k
+
+    def apply(self, w_plus, w_d):
+        """Correct combined weights so that their end states are those of ``w_d``.
+
+        Parameters
+        ----------
+        w_plus : array, shape (n, d) or (d,)
+            Combined weights ``A w* + (1 - A) w_d`` (eq. 2.10), joint-major.
+        w_d : array, shape (n, d) or (d,)
+            The samples of ``pi_d`` they were combined with (broadcast against ``w_plus``).
+
+        Returns
+        -------
+        array, shape of ``w_plus``
+            ``w+ + K (w_d - w+)`` per joint.
+        """
+        w_plus = np.asarray(w_plus, dtype=float)
+        w_d = np.asarray(w_d, dtype=float)
+        if w_plus.shape[-1] != self.dim or w_d.shape[-1] != self.dim:
+            raise ValueError(f"weights must have {self.dim} columns, got {w_plus.shape} and {w_d.shape}")
+        diff = np.broadcast_to(w_d, np.broadcast_shapes(w_plus.shape, w_d.shape)) - w_plus
+        diff = diff.reshape(-1, self.n_dofs, self.n_basis)
+        corr = np.einsum("jrs,njs->njr", self.corrections, diff)  # K_j (w_d - w+)_j
+        return w_plus + corr.reshape(w_plus.shape)
+
+    def matrix(self, activation):
+        """The combination matrix ``M = (I - K) diag(A)`` of the corrected eq. 2.10.
+
+        Parameters
+        ----------
+        activation : float or array, shape (d,)
+            Per-weight activations ``A`` (1 means ``pi*``).
+
+        Returns
+        -------
+        M : array, shape (d, d)
+            ``w+ = M w* + (I - M) w_d`` equals :meth:`apply` of ``A w* + (1 - A) w_d``.
+        """
+        a = np.broadcast_to(np.asarray(activation, dtype=float), (self.dim,))
+        m = np.zeros((self.dim, self.dim))
+        s = self.n_basis
+        for j in range(self.n_dofs):
+            blk = slice(j * s, (j + 1) * s)
+            m[blk, blk] = (np.eye(s) - self.corrections[j]) * a[None, blk]  # (I - K_j) diag(A_j)
+        return m
 
 
 def blend(means, covs, activations):
@@ -106,7 +269,10 @@ class ActivationMap:
     binarize : bool
         Threshold at 0.5 to {0, 1}.
     pin_ends : bool
-        Force the first and last basis index to 0 (the demonstration).
+        Force the first and last basis index to 0 (the demonstration, thesis
+        4.1.1).  With overlapping basis functions this does not make the
+        trajectory's ends those of the demonstration; a task with a basis adds
+        the exact end-state constraint of :class:`EndStatePin`.
     init_mean, init_std : float or sequence
         Mean and standard deviation of the initial ``lambda(a)``.
 

@@ -3,7 +3,11 @@
 A task evaluates whole batches.  When activations are given, the weights that
 are scored are those of the combined primitive (eq. 2.10 applied per sample):
 ``w+ = A(a) w + (1 - A(a)) w_d`` with ``w_d`` a sample of ``pi_d`` (or its mean
-when no generator is passed).  Subclasses implement :meth:`Task.evaluate_weights`.
+when no generator is passed).  With pinned ends (``activation.pin_ends`` and a
+basis) every joint of ``w+`` is then moved by the minimum-norm correction that
+gives it ``w_d``'s positions and velocities at the first and the last step
+(:class:`~mpadapt.combination.EndStatePin`); :meth:`Task.combined_policy` is
+the Gaussian of those samples.  Subclasses implement :meth:`Task.evaluate_weights`.
 """
 
 from __future__ import annotations
@@ -12,6 +16,7 @@ from typing import Mapping
 
 import numpy as np
 
+from ..combination import EndStatePin, combine
 from ..gaussian import Gaussian, pin_dimensions
 
 __all__ = ["Task"]
@@ -72,8 +77,36 @@ class Task:
             act[:, self.forced_zero] = 1.0
         return act
 
+    @property
+    def end_state_pin(self):
+        """:class:`~mpadapt.combination.EndStatePin` or None: the exact end-state constraint of pinned ends.
+
+        Present when ``activation.pin_ends`` is set and the task has a
+        ``basis``; built on first use and cached (rebuilt if ``forced_zero``
+        changes).  Forced-zero weights are frozen: a broken joint keeps the
+        end state of the broken arm, its weights stay exactly zero.
+        """
+        if self.activation is None or not getattr(self.activation, "pin_ends", False) or self.basis is None:
+            return None
+        n_basis = self.basis.n_basis
+        n_dofs = self.n_dofs if self.n_dofs is not None else self.dim_w // n_basis
+        if n_dofs * n_basis != self.dim_w:
+            raise ValueError(f"{self.name}: dim_w = {self.dim_w} is not n_dofs * n_basis = {n_dofs} * {n_basis}")
+        frozen = np.zeros(self.dim_w, bool) if self.forced_zero is None else np.asarray(self.forced_zero, bool)
+        key = (n_dofs, frozen.tobytes())
+        cached = getattr(self, "_end_state_pin_cache", None)  # (basis, key, pin)
+        if cached is None or cached[0] is not self.basis or cached[1] != key:
+            cached = (self.basis, key, EndStatePin(self.basis, n_dofs, frozen=frozen))
+            self._end_state_pin_cache = cached
+        return cached[2]
+
     def combined_weights(self, w, a, rng=None):
         """Weights of the combined primitive per sample, eq. 2.10 applied to samples.
+
+        ``w+ = A w + (1 - A) w_d`` (eq. 2.10), then, with pinned ends,
+        ``w+ <- w+ + K (w_d - w+)`` per joint (:meth:`EndStatePin.apply`): every
+        ``w+`` has the positions and velocities of its ``w_d`` at the first and
+        the last step.
 
         Parameters
         ----------
@@ -89,7 +122,39 @@ class Task:
         """
         act = self.activation_matrix(a)
         w_d = self.demo_policy.mean if rng is None else self.demo_policy.sample(w.shape[0], rng)
-        return act * w + (1.0 - act) * w_d
+        w_plus = act * w + (1.0 - act) * w_d  # eq. 2.10 per sample
+        pin = self.end_state_pin
+        return w_plus if pin is None else pin.apply(w_plus, w_d)
+
+    def combined_policy(self, policy_w, a_mean):
+        """The combined primitive ``pi+`` (eq. 2.10, A.2-A.3) for fixed activation parameters.
+
+        The Gaussian of :meth:`combined_weights` for ``w ~ policy_w``,
+        ``w_d ~ pi_d`` and every ``a = a_mean``: ``combine(policy_w, pi_d, A)``
+        with ``A`` the per-weight activations, or, with pinned ends, the matrix
+        ``M = (I - K) diag(A)`` of :meth:`EndStatePin.matrix`
+        (``mu+ = M mu* + (I - M) mu_d``, ``Sigma+ = M Sigma* M^T + (I - M) Sigma_d (I - M)^T``).
+
+        Parameters
+        ----------
+        policy_w : Gaussian, dimension dim_w
+            The adapted primitive ``pi*``.
+        a_mean : array, shape (dim_a,)
+            Activation parameters, e.g. the mean of ``lambda(a)``.
+
+        Returns
+        -------
+        Gaussian
+            ``pi+``; ``policy_w`` itself for a task without activations.
+        """
+        if self.activation is None:
+            return policy_w
+        a_mean = np.asarray(a_mean, dtype=float)
+        if a_mean.shape != (self.dim_a,):
+            raise ValueError(f"{self.name}: a_mean must have shape ({self.dim_a},), got {a_mean.shape}")
+        act = self.activation_matrix(a_mean[None, :])[0]
+        pin = self.end_state_pin
+        return combine(policy_w, self.demo_policy, act if pin is None else pin.matrix(act))
 
     def evaluate(self, w, a=None, rng=None) -> Mapping[str, np.ndarray]:
         """Score a batch.
