@@ -12,6 +12,7 @@ import matplotlib
 matplotlib.use("Agg")
 
 from mpadapt.store import Store, StoreError  # noqa: E402
+from experiments.tables import markdown  # noqa: E402
 
 from .errors import CliError  # noqa: E402
 
@@ -29,21 +30,13 @@ def write_entry(entry, store, out_dir):
             os.replace(tmp, path)
             paths.append(path)
     else:
-        for ext, text in (("csv", result.to_csv(index=False)), ("md", _markdown(result))):
+        for ext, text in (("csv", result.to_csv(index=False)), ("md", markdown(result))):
             path = out_dir / f"{entry.name}.{ext}"
             tmp = path.with_name(f".{path.name}.tmp")
             tmp.write_text(text)
             os.replace(tmp, path)
             paths.append(path)
     return paths
-
-
-def _markdown(df):
-    """A GitHub-flavoured Markdown table without extra dependencies."""
-    head = "| " + " | ".join(map(str, df.columns)) + " |"
-    sep = "| " + " | ".join("---" for _ in df.columns) + " |"
-    rows = ["| " + " | ".join(str(v) for v in row) + " |" for row in df.itertuples(index=False)]
-    return "\n".join([head, sep, *rows]) + "\n"
 
 
 def main(argv):

@@ -88,7 +88,8 @@ class EndStatePin:
 
     For one joint let ``C`` (4, n_basis) hold the basis rows ``phi(t_0)``,
     ``phi'(t_0)``, ``phi(t_T)``, ``phi'(t_T)`` (position and velocity at the
-    first and the last step) and ``P = C^+ C = C^T (C C^T)^{-1} C`` the
+    first and the last step; only the first two or the last two with
+    ``ends=("start",)`` or ``("end",)``) and ``P = C^+ C = C^T (C C^T)^{-1} C`` the
     orthogonal projector onto its row space.  After the combination of
     eq. 2.10, ``w+ = A w* + (1 - A) w_d``, each joint is corrected by
 
@@ -115,10 +116,12 @@ class EndStatePin:
         Number of joints; weights are joint-major, ``w.reshape(n_dofs, n_basis)``.
     frozen : array of bool, shape (n_dofs * n_basis,), optional
         Weights the correction leaves untouched.
+    ends : tuple of {"start", "end"}
+        Which ends to pin (default both).
 
     Attributes
     ----------
-    constraints : array, shape (4, n_basis)
+    constraints : array, shape (2 or 4, n_basis)
         ``C``.
     projector : array, shape (n_basis, n_basis)
         ``P = C^+ C`` (symmetric, idempotent).
@@ -133,15 +136,20 @@ class EndStatePin:
         For ``n_basis < 4``, a rank-deficient ``C`` or a ``frozen`` mask of the wrong shape.
     """
 
-    def __init__(self, basis, n_dofs, frozen=None):
+    def __init__(self, basis, n_dofs, frozen=None, ends=("start", "end")):
         self.n_dofs, self.n_basis = int(n_dofs), int(basis.n_basis)
         self.dim = self.n_dofs * self.n_basis
-        if self.n_basis < 4:
-            raise ValueError(f"pinning start and end states (4 constraints per joint) needs n_basis >= 4, "
-                             f"got {self.n_basis}")
-        c = np.stack((basis.phi[0], basis.dphi[0], basis.phi[-1], basis.dphi[-1]))  # (4, S)
-        if np.linalg.matrix_rank(c) < 4:
-            raise ValueError("the end-state constraints (phi, phi' at the first and last step) are rank deficient")
+        self.ends = pinned_ends(tuple(ends) if not isinstance(ends, (str, bool)) else ends)
+        if not self.ends:
+            raise ValueError("EndStatePin needs at least one end to pin ('start', 'end')")
+        n_rows = 2 * len(self.ends)
+        if self.n_basis < n_rows:
+            raise ValueError(f"pinning {' and '.join(self.ends)} states ({n_rows} constraints per joint) needs "
+                             f"n_basis >= {n_rows}, got {self.n_basis}")
+        rows = {"start": (basis.phi[0], basis.dphi[0]), "end": (basis.phi[-1], basis.dphi[-1])}
+        c = np.stack([r for end in self.ends for r in rows[end]])  # (2 or 4, S)
+        if np.linalg.matrix_rank(c) < n_rows:
+            raise ValueError("the end-state constraints (phi, phi' at the pinned steps) are rank deficient")
         self.constraints = c
         q, _ = np.linalg.qr(c.T)  # orthonormal basis of the row space of C, (S, 4)
         self.projector = q @ q.T  # P = C^+ C = C^T (C C^T)^{-1} C, without forming (C C^T)^{-1}
@@ -268,9 +276,10 @@ class ActivationMap:
         Clip to [0, 1] (always true in effect when ``binarize``).
     binarize : bool
         Threshold at 0.5 to {0, 1}.
-    pin_ends : bool
+    pin_ends : bool or {"both", "start", "end", "none"}
         Force the first and last basis index to 0 (the demonstration, thesis
-        4.1.1).  With overlapping basis functions this does not make the
+        4.1.1); ``"start"`` or ``"end"`` pins one end only (the broken joint
+        keeps the demonstrated start, thesis 4.1.2, but must end elsewhere).  With overlapping basis functions this does not make the
         trajectory's ends those of the demonstration; a task with a basis adds
         the exact end-state constraint of :class:`EndStatePin`.
     init_mean, init_std : float or sequence
@@ -288,7 +297,9 @@ class ActivationMap:
             raise ValueError(f"activation kind {kind!r} is unknown; known: {', '.join(ACTIVATION_KINDS)}")
         self.kind, self.n_dofs, self.n_basis = kind, int(n_dofs), int(n_basis)
         self.centers = np.linspace(0, 1, self.n_basis) if centers is None else np.asarray(centers, float)
-        self.steepness, self.clip, self.binarize, self.pin_ends = float(steepness), clip, binarize, pin_ends
+        self.steepness, self.clip, self.binarize = float(steepness), clip, binarize
+        self.pinned_ends = pinned_ends(pin_ends)  # () , ("start",), ("end",) or ("start", "end")
+        self.pin_ends = bool(self.pinned_ends)
         self.dim = {"per_weight": self.n_dofs * self.n_basis, "per_basis": self.n_basis,
                     "sigmoid_diff": 2, "constant": 1}[kind]
         self.init_mean, self.init_std = init_mean, init_std
@@ -326,8 +337,10 @@ class ActivationMap:
             act = (act >= 0.5).astype(float)
         if self.pin_ends:
             ends = act.reshape(act.shape[0], -1, self.n_basis)
-            ends[:, :, 0] = 0.0
-            ends[:, :, -1] = 0.0
+            if "start" in self.pinned_ends:
+                ends[:, :, 0] = 0.0
+            if "end" in self.pinned_ends:
+                ends[:, :, -1] = 0.0
         return act
 
     def __call__(self, a):
@@ -345,6 +358,28 @@ class ActivationMap:
         if self.kind == "per_weight":
             return act
         return np.tile(act, (1, self.n_dofs))
+
+
+#: Values of ``pin_ends`` and the ends they pin.
+PIN_ENDS = {True: ("start", "end"), "both": ("start", "end"), "start": ("start",), "end": ("end",),
+            False: (), "none": (), None: ()}
+
+
+def pinned_ends(value):
+    """The ends pinned by a ``pin_ends`` value: a tuple drawn from ("start", "end").
+
+    Raises
+    ------
+    ValueError
+        For a value not in :data:`PIN_ENDS` (or a tuple of "start"/"end").
+    """
+    if isinstance(value, tuple) and set(value) <= {"start", "end"}:
+        return tuple(e for e in ("start", "end") if e in value)
+    try:
+        return PIN_ENDS[value]
+    except (KeyError, TypeError):
+        raise ValueError(f"pin_ends={value!r} is not allowed; allowed: true (both), false (none), "
+                         "'both', 'start', 'end', 'none'") from None
 
 
 def _sigmoid(x):

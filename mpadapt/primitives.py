@@ -13,7 +13,10 @@ import numpy as np
 
 from .gaussian import Gaussian, repair_covariance
 
-__all__ = ["RBFBasis", "fit_weights", "learn_demo_policy", "trajectory_moments"]
+__all__ = [
+    "RBFBasis", "fit_weights", "learn_demo_policy", "demo_covariance", "shrinkage_intensity", "trajectory_kl",
+    "trajectory_moments", "PRIORS",
+]
 
 
 class RBFBasis:
@@ -179,13 +182,135 @@ def fit_weights(basis, y, ridge=1e-6):
     return w[0] if single else w
 
 
-def learn_demo_policy(basis, demos, ridge=1e-6, cov_reg=1e-6):
+#: Demonstration priors of :func:`learn_demo_policy` (the config key ``task.prior``).
+PRIORS = ("shrinkage", "floor", "ridge")
+
+
+def shrinkage_intensity(w):
+    """Analytic shrinkage intensity towards the diagonal (Schaefer & Strimmer 2005, target "D").
+
+    The covariance estimate ``(1 - rho) S + rho diag(S)`` keeps every weight's
+    demonstrated variance and shrinks the correlations by ``1 - rho``.  The
+    intensity that minimises the expected squared error is estimated from the
+    standardised samples ``x`` as
+    ``rho = sum_{i != j} Var(r_ij) / sum_{i != j} r_ij^2`` with ``r`` the sample
+    correlations and ``Var(r_ij) = n / (n - 1)^3 sum_k (x_ki x_kj - mean_k(x_ki x_kj))^2``.
+
+    Parameters
+    ----------
+    w : array, shape (n_demos, n_params)
+        Fitted weights of the demonstrations, ``n_demos >= 2``.
+
+    Returns
+    -------
+    rho : float in [0, 1]
+        1 when fewer than two weights vary (nothing to correlate).
+
+    References
+    ----------
+    J. Schaefer, K. Strimmer, "A shrinkage approach to large-scale covariance
+    matrix estimation", Stat. Appl. Genet. Mol. Biol. 4(1), 2005, Table 1 target D.
+    """
+    w = np.asarray(w, dtype=float)
+    n = w.shape[0]
+    sd = w.std(0, ddof=1)
+    vary = sd > 0
+    if n < 3 or np.count_nonzero(vary) < 2:
+        return 1.0
+    x = (w[:, vary] - w[:, vary].mean(0)) / sd[vary]
+    prods = x[:, :, None] * x[:, None, :]  # (n, p, p): x_ki x_kj
+    r = prods.sum(0) / (n - 1)  # sample correlations
+    var_r = n / (n - 1) ** 3 * ((prods - prods.mean(0)) ** 2).sum(0)
+    off = ~np.eye(r.shape[0], dtype=bool)
+    denom = float(np.sum(r[off] ** 2))
+    if denom <= 0.0:
+        return 1.0
+    return float(np.clip(np.sum(var_r[off]) / denom, 0.0, 1.0))
+
+
+def demo_covariance(w, n_dofs, prior="shrinkage", strength="auto", cov_reg=1e-6):
+    """Covariance of the demonstration prior from the demonstrations' fitted weights.
+
+    With fewer demonstrations than weights the sample covariance ``S`` is
+    singular: 10 demonstrations span 9 of the 50 hole-reaching weights.  A KL
+    to a Gaussian with ``S + 1e-6 I`` then measures the regulariser, not the
+    demonstrations.  The priors give the directions that the demonstrations do
+    not span a variance on the scale of the demonstrated variation:
+
+    ``"shrinkage"`` (default)
+        ``(1 - rho) S + rho diag(S)``: every weight keeps its demonstrated
+        variance, correlations shrink by ``1 - rho``.  ``strength="auto"``
+        estimates ``rho`` (:func:`shrinkage_intensity`); a number in [0, 1]
+        sets it.
+    ``"floor"``
+        ``S + strength * v_j I`` on the block of joint ``j``, with ``v_j`` the
+        mean demonstrated weight variance of that joint (``strength > 0``).
+    ``"ridge"``
+        ``S`` alone (the numerical ``cov_reg`` only): the demonstrations'
+        own, nearly singular distribution.
+
+    ``cov_reg * I`` is added in every case, to keep the matrix numerically
+    positive definite.
+
+    Parameters
+    ----------
+    w : array, shape (n_demos, n_dofs * n_basis)
+        Joint-major fitted weights.
+    n_dofs : int
+    prior : {"shrinkage", "floor", "ridge"}
+    strength : "auto", float or None
+        ``rho`` for shrinkage, the floor fraction for floor; ignored for ridge.
+    cov_reg : float, >= 0
+
+    Returns
+    -------
+    cov : array, shape (n_params, n_params)
+    strength : float
+        The strength used (the estimated ``rho`` for ``"auto"``; 0 for ridge).
+    """
+    w = np.asarray(w, dtype=float)
+    d = w.shape[1]
+    s = np.cov(w.T).reshape(d, d)
+    if prior not in PRIORS:
+        raise ValueError(f"task.prior={prior!r} is unknown; allowed: {', '.join(PRIORS)}")
+    if prior == "ridge":
+        used, cov = 0.0, s
+    elif prior == "shrinkage":
+        if strength is None or (isinstance(strength, str) and strength == "auto"):
+            used = shrinkage_intensity(w)
+        else:
+            used = _check_strength(strength, 0.0, 1.0, "a number in [0, 1] or 'auto'")
+        cov = (1.0 - used) * s + used * np.diag(np.diag(s))
+    else:
+        if isinstance(strength, str) or strength is None:
+            raise ValueError(f"task.prior_strength={strength!r} must be a number > 0 for prior=floor")
+        used = _check_strength(strength, 0.0, None, "a number > 0 for prior=floor")
+        if used <= 0:
+            raise ValueError(f"task.prior_strength={strength!r} must be a number > 0 for prior=floor")
+        v = np.diag(s).reshape(int(n_dofs), -1).mean(1)  # mean weight variance per joint
+        cov = s + used * np.diag(np.repeat(v, d // int(n_dofs)))
+    return cov + cov_reg * np.eye(d), float(used)
+
+
+def _check_strength(value, lo, hi, allowed):
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"task.prior_strength={value!r} must be {allowed}") from None
+    if not np.isfinite(v) or v < lo or (hi is not None and v > hi):
+        raise ValueError(f"task.prior_strength={value!r} must be {allowed}")
+    return v
+
+
+def learn_demo_policy(basis, demos, ridge=1e-6, prior="shrinkage", prior_strength="auto", cov_reg=1e-6):
     """Learn the demonstration prior ``pi_d`` as a Gaussian over basis weights.
 
     Each demonstration is fitted by ridge regression (:func:`fit_weights`);
-    the Gaussian has the mean and the unbiased covariance of the fitted
-    weights plus ``cov_reg * I`` (a regulariser that keeps it positive
-    definite with fewer demonstrations than weights).
+    the Gaussian has the mean of the fitted weights and the covariance of
+    :func:`demo_covariance`: by default the sample covariance shrunk towards
+    its diagonal, so that ``KL(pi || pi_d)`` is measured in units of the
+    demonstrated variation.  ``prior="ridge"`` gives the demonstrations' own,
+    nearly singular distribution (what replaying them samples).
 
     Parameters
     ----------
@@ -193,8 +318,8 @@ def learn_demo_policy(basis, demos, ridge=1e-6, cov_reg=1e-6):
     demos : array, shape (n_demos, n_steps, n_dofs)
     ridge : float
         Ridge regulariser of the per-demonstration fit.
-    cov_reg : float
-        Added to the diagonal of the weight covariance.
+    prior, prior_strength, cov_reg
+        See :func:`demo_covariance`.
 
     Returns
     -------
@@ -205,6 +330,62 @@ def learn_demo_policy(basis, demos, ridge=1e-6, cov_reg=1e-6):
     if demos.ndim != 3 or demos.shape[0] < 2:
         raise ValueError(f"demos must have shape (n_demos >= 2, n_steps, n_dofs), got {demos.shape}")
     w = fit_weights(basis, demos, ridge)
-    cov = np.cov(w.T).reshape(w.shape[1], w.shape[1]) + cov_reg * np.eye(w.shape[1])
+    cov, _ = demo_covariance(w, demos.shape[2], prior, prior_strength, cov_reg)
     cov, _ = repair_covariance(cov)
     return Gaussian(w.mean(0), cov)
+
+
+def trajectory_kl(phi, p, q, n_dofs):
+    """KL between the per-step joint-position marginals of two weight Gaussians, averaged over steps.
+
+    At step ``t`` the joint positions ``y_t = Phi_t W`` of ``w ~ N(mu, Sigma)``
+    are Gaussian with mean ``Phi_t mu_j`` and covariance
+    ``C_t[j, k] = phi_t^T Sigma_jk phi_t`` (eq. A.3 with M = Phi_t); the result is
+    ``1/T sum_t KL(N_p,t || N_q,t)`` (eq. A.5 per step).  It is in the units of the
+    joints (rad for the hole-reaching arm), and does not grow with the number of
+    basis functions as the weight-space KL does.
+
+    A joint whose weights are all pinned in ``p`` (a broken joint) is a point
+    mass in every step; as in :meth:`Gaussian.kl`, ``q`` is then conditioned on
+    that joint taking ``p``'s values and the KL is over the other joints.
+
+    Parameters
+    ----------
+    phi : array, shape (n_steps, n_basis)
+    p, q : Gaussian
+        Over joint-major weights, dimension ``n_dofs * n_basis``.
+    n_dofs : int
+
+    Returns
+    -------
+    float
+        ``inf`` if ``q`` is pinned where ``p`` is not.
+    """
+    n_dofs, n_basis = int(n_dofs), phi.shape[1]
+
+    def moments(g):
+        mean = phi @ np.asarray(g.mean).reshape(n_dofs, n_basis).T  # (T, J)
+        cov = np.asarray(g.cov).reshape(n_dofs, n_basis, n_dofs, n_basis)
+        return mean, np.einsum("ts,jskr,tr->tjk", phi, cov, phi)  # (T, J, J)
+
+    mp, cp = moments(p)
+    mq, cq = moments(q)
+    pinned = ~np.asarray(p.support).reshape(n_dofs, n_basis).any(1)  # joints that are point masses in p
+    free = ~pinned
+    if np.any(~np.asarray(q.support).reshape(n_dofs, n_basis).any(1) & free):
+        return float("inf")
+    if np.any(pinned):  # condition q on the pinned joints: mean and Schur complement
+        f, c = np.flatnonzero(free), np.flatnonzero(pinned)
+        qff, qfc, qcc = cq[:, f][:, :, f], cq[:, f][:, :, c], cq[:, c][:, :, c]
+        gain = np.linalg.solve(qcc, np.swapaxes(qfc, 1, 2)).swapaxes(1, 2)  # Sigma_fc Sigma_cc^-1
+        mq = mq[:, f] + np.einsum("tfc,tc->tf", gain, mp[:, c] - mq[:, c])
+        cq = qff - gain @ np.swapaxes(qfc, 1, 2)
+        mp, cp = mp[:, f], cp[:, f][:, :, f]
+    k = mp.shape[1]
+    lq = np.linalg.cholesky(cq)
+    lp = np.linalg.cholesky(cp)
+    a = np.linalg.solve(lq, lp)  # L_q^-1 L_p, so tr(Sigma_q^-1 Sigma_p) = ||a||^2
+    b = np.linalg.solve(lq, (mq - mp)[:, :, None])[:, :, 0]
+    logdet = 2.0 * (np.log(np.diagonal(lq, axis1=1, axis2=2)).sum(1) - np.log(np.diagonal(lp, axis1=1, axis2=2)).sum(1))
+    kl = 0.5 * (logdet + np.sum(a * a, axis=(1, 2)) + np.sum(b * b, axis=1) - k)  # eq. A.5 per step
+    return float(np.mean(kl))

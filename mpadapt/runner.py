@@ -15,7 +15,7 @@ import numpy as np
 
 from . import tasks
 from .adapter import Adapter
-from .combination import combine
+from .primitives import trajectory_kl
 from .reps import REPS
 
 __all__ = ["RunResult", "execute", "make_rng", "build_optimizer", "ALGORITHMS"]
@@ -84,8 +84,24 @@ def _combined_policy(task, optimizer):
     """``pi+`` from the current policies (eq. 2.10), or ``pi*`` without activations."""
     if not isinstance(optimizer, Adapter):
         return optimizer.policy
-    act = task.activation_matrix(optimizer.policy_a.mean[None, :])[0]
-    return combine(optimizer.policy_w, task.demo_policy, act)
+    return task.combined_policy(optimizer.policy_w, optimizer.policy_a.mean)
+
+
+def trajectory_kl_to_target(task, policy):
+    """``kl_traj``: KL(policy || pi_d) of the per-step joint-position marginals, averaged over steps.
+
+    NaN for tasks without a primitive basis (:func:`mpadapt.primitives.trajectory_kl`).
+    """
+    if task.basis is None:
+        return float("nan")
+    return trajectory_kl(task.basis.phi, policy, task.demo_policy, task.n_dofs)
+
+
+def _rate(out, key, task_has):
+    """Share of True in ``out[key]``, NaN when the task does not define it."""
+    if not task_has or key not in out:
+        return float("nan")
+    return float(np.mean(out[key]))
 
 
 def _step(task, optimizer, n_samples, rng):
@@ -125,8 +141,10 @@ def execute(task_cfg, algorithm, gamma, epsilon_w, epsilon_a, delta, n_samples, 
     -------
     RunResult
         ``metrics`` records have: iteration, reward_mean, reward_max, reward_policy_mean (reward of
-        the mean of ``pi+``), kl_target (KL(pi||pi_d)), kl_combined (KL(pi+||pi_d)), kl_step,
-        kl_step_sample, eta_w, eta_a, ess, collision_rate, update, wall_s.
+        the mean of ``pi+``), kl_target (KL(pi||pi_d)), kl_combined (KL(pi+||pi_d)), kl_traj and
+        kl_traj_combined (the same KLs between per-step joint-position marginals, averaged over time),
+        kl_step, kl_step_sample, eta_w, eta_a, ess, collision_rate, success_rate (of the iteration's
+        samples; NaN where the task defines none), update, wall_s.
     """
     start = time.perf_counter()
     cfg = dict(task_cfg)
@@ -146,24 +164,27 @@ def execute(task_cfg, algorithm, gamma, epsilon_w, epsilon_a, delta, n_samples, 
             "reward_policy_mean": float(at_mean["reward"][0]),
             "kl_target": float(info["kl_target"]),
             "kl_combined": float(combined.kl(task.demo_policy)),
+            "kl_traj": trajectory_kl_to_target(task, optimizer.policy),
+            "kl_traj_combined": trajectory_kl_to_target(task, combined),
             "kl_step": float(info["kl_step"]),
             "kl_step_sample": float(info.get("kl_step_sample", info.get("kl_step_w_sample"))),
             "eta_w": float(info["eta"]),
             "eta_a": float(info["eta_a"]),
             "ess": float(info["ess"]),
-            "collision_rate": float(np.mean(out["collision"])) if task.has_collisions else float("nan"),
+            "collision_rate": _rate(out, "collision", task.has_collisions),
+            "success_rate": _rate(out, "success", True),
             "update": str(info.get("update", info.get("update_w"))),
             "wall_s": time.perf_counter() - start,
         }
         metrics.append(record)
         if progress is not None:
             progress(run_id, it, int(n_iterations), record)
-    policies = {"demo": task.demo_policy, "init": init_policy, "optimized": optimizer.policy,
-                "combined": _combined_policy(task, optimizer)}
+    policies = {"demo": task.demo_policy, "demo_replay": task.demo_replay, "init": init_policy,
+                "optimized": optimizer.policy, "combined": _combined_policy(task, optimizer)}
     if isinstance(optimizer, Adapter):
         policies["activation"] = optimizer.policy_a
     evaluation = [evaluate_policy(task, name, policies[name], eval_samples, rng)
-                  for name in ("demo", "optimized", "combined")]
+                  for name in ("demo", "demo_replay", "optimized", "combined")]
     basis = None if task.basis is None else (task.basis.t, task.basis.phi)
     return RunResult(metrics, policies, evaluation, basis, time.perf_counter() - start)
 
@@ -174,16 +195,21 @@ def evaluate_policy(task, name, policy, n_samples, rng):
     Returns
     -------
     dict
-        policy, n_samples, collision_free_rate (NaN without collisions), reward_mean, reward_std,
-        and the mean of every other numeric per-sample term of the task (``<term>_mean``).
+        policy, n_samples, collision_free_rate (NaN without collisions), success_rate (NaN where the
+        task defines no success), kl_target (KL(policy || pi_d) in weights), kl_traj (in trajectories),
+        reward_mean, reward_std, and the mean of every other numeric per-sample term of the task
+        (``<term>_mean``) and its value at the policy's mean (``<term>_at_mean``).
     """
     w = policy.sample(int(n_samples), rng)
     out = task.evaluate(w)
     row = {"policy": name, "n_samples": int(n_samples),
-           "collision_free_rate": float(1.0 - np.mean(out["collision"])) if task.has_collisions else float("nan"),
+           "collision_free_rate": 1.0 - _rate(out, "collision", task.has_collisions),
+           "success_rate": _rate(out, "success", True),
+           "kl_target": float(policy.kl(task.demo_policy)),
+           "kl_traj": trajectory_kl_to_target(task, policy),
            "reward_mean": float(np.mean(out["reward"])), "reward_std": float(np.std(out["reward"]))}
     for key, value in out.items():
-        if key in ("reward", "collision"):
+        if key in ("reward", "collision", "success"):
             continue
         value = np.asarray(value)
         if value.ndim == 1 and value.shape[0] == w.shape[0] and value.dtype.kind in "biuf":

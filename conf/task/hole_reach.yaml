@@ -12,7 +12,10 @@ hole_depth: 1.0
 obstacle: [2.5, 3.0, 3.5, 4.0]  # [x_min, y_min, x_max, y_max]; null = no obstacle
 demo_clearance: 0.03
 ridge: 1.0e-06
-cov_reg: 1.0e-06
+cov_reg: 1.0e-06          # numerical ridge on both demonstration Gaussians
+prior: shrinkage          # pi_d, the KL target: shrinkage | floor | ridge (mpadapt.primitives.demo_covariance)
+prior_strength: auto      # shrinkage intensity rho (auto = Schaefer-Strimmer estimate) or the floor fraction
+goal_tolerance: 0.05      # m: success = collision free and the tip ends this close to the hole bottom
 collision_penalty: 1.0
 collision_step_cost: 4.0
 acc_weight: 1.0e-04

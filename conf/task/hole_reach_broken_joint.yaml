@@ -13,7 +13,10 @@ hole_depth: 1.0
 obstacle: null
 demo_clearance: 0.03
 ridge: 1.0e-06
-cov_reg: 1.0e-06
+cov_reg: 1.0e-06          # numerical ridge on both demonstration Gaussians
+prior: shrinkage          # pi_d, the KL target: shrinkage | floor | ridge (mpadapt.primitives.demo_covariance)
+prior_strength: auto      # shrinkage intensity rho (auto = Schaefer-Strimmer estimate) or the floor fraction
+goal_tolerance: 0.05      # m: success = collision free and the tip ends this close to the hole bottom
 collision_penalty: 1.0
 collision_step_cost: 4.0
 acc_weight: 1.0e-04
@@ -23,6 +26,6 @@ init_scale_basis: [2, 3, 4, 5, 6, 7]
 use_activation: true
 activation_kind: per_basis
 binarize: false
-pin_ends: true
+pin_ends: start   # keep the demonstrated start; the end must move (the broken joint cannot reach it)
 activation_init_mean: 0.5
 activation_init_std: 0.25

@@ -28,7 +28,12 @@ class Task:
     Subclasses set, in their constructor:
 
     - ``name`` (str), ``dim_w`` (int);
-    - ``demo_policy`` (:class:`~mpadapt.gaussian.Gaussian`), the target ``pi_d``;
+    - ``demo_policy`` (:class:`~mpadapt.gaussian.Gaussian`), the target ``pi_d``
+      of ``KL(pi || pi_d)``, with a demonstration prior of stated scale;
+    - optionally ``demo_replay`` (Gaussian, same mean): what replaying the
+      demonstrations samples, when that must be tighter than the KL target
+      (their own, nearly singular covariance); the pi_d side of the combination
+      (eq. 2.10) draws from it.  Default: ``demo_policy``;
     - ``activation`` (:class:`~mpadapt.combination.ActivationMap` or None);
     - optionally ``forced_zero`` (bool array, shape (dim_w,)): weights that are
       always zero (a broken joint); ``basis`` and ``n_dofs`` for primitive tasks;
@@ -43,6 +48,15 @@ class Task:
     n_dofs = None
     has_collisions = False
     demo_policy: Gaussian
+
+    @property
+    def demo_replay(self):
+        """Gaussian: the demonstrations as replayed (default: ``demo_policy``); see the class docstring."""
+        return self.__dict__.get("_demo_replay", self.demo_policy)
+
+    @demo_replay.setter
+    def demo_replay(self, policy):
+        self._demo_replay = policy
 
     @property
     def dim_a(self):
@@ -93,10 +107,11 @@ class Task:
         if n_dofs * n_basis != self.dim_w:
             raise ValueError(f"{self.name}: dim_w = {self.dim_w} is not n_dofs * n_basis = {n_dofs} * {n_basis}")
         frozen = np.zeros(self.dim_w, bool) if self.forced_zero is None else np.asarray(self.forced_zero, bool)
-        key = (n_dofs, frozen.tobytes())
+        ends = self.activation.pinned_ends
+        key = (n_dofs, frozen.tobytes(), ends)
         cached = getattr(self, "_end_state_pin_cache", None)  # (basis, key, pin)
         if cached is None or cached[0] is not self.basis or cached[1] != key:
-            cached = (self.basis, key, EndStatePin(self.basis, n_dofs, frozen=frozen))
+            cached = (self.basis, key, EndStatePin(self.basis, n_dofs, frozen=frozen, ends=ends))
             self._end_state_pin_cache = cached
         return cached[2]
 
@@ -121,7 +136,7 @@ class Task:
         w_plus : array, shape (n, dim_w)
         """
         act = self.activation_matrix(a)
-        w_d = self.demo_policy.mean if rng is None else self.demo_policy.sample(w.shape[0], rng)
+        w_d = self.demo_replay.mean if rng is None else self.demo_replay.sample(w.shape[0], rng)
         w_plus = act * w + (1.0 - act) * w_d  # eq. 2.10 per sample
         pin = self.end_state_pin
         return w_plus if pin is None else pin.apply(w_plus, w_d)
@@ -154,7 +169,7 @@ class Task:
             raise ValueError(f"{self.name}: a_mean must have shape ({self.dim_a},), got {a_mean.shape}")
         act = self.activation_matrix(a_mean[None, :])[0]
         pin = self.end_state_pin
-        return combine(policy_w, self.demo_policy, act if pin is None else pin.matrix(act))
+        return combine(policy_w, self.demo_replay, act if pin is None else pin.matrix(act))
 
     def evaluate(self, w, a=None, rng=None) -> Mapping[str, np.ndarray]:
         """Score a batch.

@@ -47,9 +47,9 @@ from functools import lru_cache
 import numpy as np
 from scipy.interpolate import PchipInterpolator
 
-from ..combination import ACTIVATION_KINDS, ActivationMap
+from ..combination import ACTIVATION_KINDS, ActivationMap, pinned_ends
 from ..gaussian import Gaussian, scale_variances
-from ..primitives import RBFBasis, learn_demo_policy
+from ..primitives import PRIORS, RBFBasis, learn_demo_policy
 from . import planar
 from .base import Task, pin_dimensions
 
@@ -317,15 +317,17 @@ def acceleration_gram(basis):
 
 
 @lru_cache(maxsize=32)
-def _demos_cached(n_demos, n_basis, n_steps, demo_seed, link_lengths, hole_x, hole_depth, clearance, ridge, cov_reg):
-    """Demonstrations and pi_d, cached by their arguments (all hashable scalars/tuples)."""
+def _demos_cached(n_demos, n_basis, n_steps, demo_seed, link_lengths, hole_x, hole_depth, clearance, ridge, cov_reg,
+                  prior, prior_strength):
+    """Demonstrations, pi_d (the KL target) and the replay Gaussian, cached by their (hashable) arguments."""
     basis = RBFBasis(n_basis, n_steps)
     rng = np.random.default_rng(demo_seed)
     demos, raw = synthesize_demos(n_demos, basis, rng, np.asarray(link_lengths), hole_x, hole_depth, clearance)
-    policy = learn_demo_policy(basis, demos, ridge=ridge, cov_reg=cov_reg)
+    target = learn_demo_policy(basis, demos, ridge=ridge, prior=prior, prior_strength=prior_strength, cov_reg=cov_reg)
+    replay = learn_demo_policy(basis, demos, ridge=ridge, prior="ridge", cov_reg=cov_reg)
     demos.flags.writeable = False
     raw.flags.writeable = False
-    return basis, demos, raw, policy
+    return basis, demos, raw, target, replay
 
 
 # ==================================================================== checking
@@ -403,8 +405,19 @@ class HoleReach(Task):
         The demonstrations stop this far above the bottom of the hole (m).
     ridge, cov_reg : float
         Regularisers of :func:`mpadapt.primitives.learn_demo_policy`: the
-        ridge of the per-demo fit and the ``cov_reg * I`` added to the weight
-        covariance (10 demos span at most 9 of the 50 dimensions).
+        ridge of the per-demo fit and the numerical ``cov_reg * I`` added to
+        the weight covariance.
+    prior : {"shrinkage", "floor", "ridge"}
+    prior_strength : "auto" or float
+        The demonstration prior of ``pi_d``, the target of ``KL(pi || pi_d)``
+        (:func:`mpadapt.primitives.demo_covariance`).  10 demonstrations span
+        only 9 of the 50 weight dimensions; the default shrinks the sample
+        covariance towards its diagonal with the estimated intensity (about
+        0.45 here), so the other 41 directions get the demonstrated per-weight
+        variances instead of ``cov_reg``.
+    goal_tolerance : float, > 0
+        A sample succeeds when it is collision free and its tip ends within
+        this distance (m) of the hole bottom (default 0.05).
     collision_penalty, collision_step_cost, acc_weight, goal_weight : float, >= 0
         Reward coefficients (module docstring).
     init_scale : float, >= 1
@@ -443,7 +456,8 @@ class HoleReach(Task):
 
     def __init__(self, n_steps=200, n_basis=10, n_demos=10, demo_seed=0, link_lengths=(1.0, 1.0, 1.0, 1.0, 1.0),
                  hole_x=2.0, hole_width=0.6, hole_depth=1.0, obstacle=DEFAULT_OBSTACLE, demo_clearance=0.03,
-                 ridge=1e-6, cov_reg=1e-6, collision_penalty=1.0, collision_step_cost=4.0, acc_weight=1e-4,
+                 ridge=1e-6, cov_reg=1e-6, prior="shrinkage", prior_strength="auto", goal_tolerance=0.05,
+                 collision_penalty=1.0, collision_step_cost=4.0, acc_weight=1e-4,
                  goal_weight=0.0, init_scale=4.0, init_scale_basis=None, use_activation=True,
                  activation_kind="per_basis", binarize=True, pin_ends=True, activation_init_mean=0.5,
                  activation_init_std=0.25, name=None):
@@ -467,6 +481,11 @@ class HoleReach(Task):
         self.demo_clearance = _check_float("demo_clearance", demo_clearance, 0.0, 0.05)
         self.ridge = _check_float("ridge", ridge, 0.0)
         self.cov_reg = _check_float("cov_reg", cov_reg, 0.0, lo_open=True)
+        self.goal_tolerance = _check_float("goal_tolerance", goal_tolerance, 0.0, lo_open=True)
+        if prior not in PRIORS:
+            raise ValueError(f"task.prior={prior!r} is unknown; allowed: {', '.join(PRIORS)}")
+        if not (isinstance(prior_strength, str) and prior_strength == "auto"):
+            prior_strength = _check_float("prior_strength", prior_strength, 0.0)
         self.collision_penalty = _check_float("collision_penalty", collision_penalty, 0.0)
         self.collision_step_cost = _check_float("collision_step_cost", collision_step_cost, 0.0)
         self.acc_weight = _check_float("acc_weight", acc_weight, 0.0)
@@ -481,6 +500,10 @@ class HoleReach(Task):
         if any(i < 0 or i >= self.n_basis for i in idx):
             raise ValueError(f"task.init_scale_basis={init_scale_basis!r} must hold indices in [0, {self.n_basis - 1}]")
         self.init_scale_basis = idx
+        try:
+            pinned_ends(pin_ends)
+        except ValueError as err:
+            raise ValueError(f"task.{err}") from None
         if activation_kind not in ACTIVATION_KINDS:
             raise ValueError(f"task.activation_kind={activation_kind!r} is unknown; allowed: {', '.join(ACTIVATION_KINDS)}")
         std = np.asarray(activation_init_std, dtype=float) if np.ndim(activation_init_std) else None
@@ -490,9 +513,9 @@ class HoleReach(Task):
             raise ValueError(f"task.activation_init_std={activation_init_std!r} must be > 0")
 
         try:
-            self.basis, demos, raw, self.demo_policy = _demos_cached(
+            self.basis, demos, raw, self.demo_policy, self.demo_replay = _demos_cached(
                 self.n_demos, self.n_basis, self.n_steps, self.demo_seed, lengths, self.hole_x, self.hole_depth,
-                self.demo_clearance, self.ridge, self.cov_reg)
+                self.demo_clearance, self.ridge, self.cov_reg, prior, prior_strength)
         except ValueError as err:
             raise ValueError(f"task: demonstrations cannot be built for link_lengths={list(lengths)}, "
                              f"hole_x={self.hole_x}, hole_depth={self.hole_depth}: {err}") from None
@@ -506,7 +529,7 @@ class HoleReach(Task):
         self.forced_zero = None
         if use_activation:
             self.activation = ActivationMap(activation_kind, N_LINKS, self.n_basis, centers=self.basis.centers,
-                                            binarize=bool(binarize), pin_ends=bool(pin_ends),
+                                            binarize=bool(binarize), pin_ends=pin_ends,
                                             init_mean=activation_init_mean, init_std=activation_init_std)
         else:
             self.activation = None
@@ -578,7 +601,8 @@ class HoleReach(Task):
             ``acc_cost`` (mean squared joint acceleration, rad^2/s^4);
             ``goal_distance`` (m, tip at the last step to the hole bottom);
             ``start_deviation`` (rad, max abs joint deviation at t = 0 from
-            the demonstrations' mean start).
+            the demonstrations' mean start); ``success`` (bool, collision
+            free and ``goal_distance <= goal_tolerance``).
         """
         w = self._physical(np.atleast_2d(np.asarray(w, dtype=float)))
         if w.shape[1] != self.dim_w:
@@ -601,7 +625,8 @@ class HoleReach(Task):
         reward = -(self.collision_penalty * collision + self.collision_step_cost * frac
                    + self.acc_weight * acc + self.goal_weight * goal_dist ** 2)
         return {"reward": reward, "collision": collision, "collision_fraction": frac, "acc_cost": acc,
-                "goal_distance": goal_dist, "start_deviation": start_dev}
+                "goal_distance": goal_dist, "start_deviation": start_dev,
+                "success": ~collision & (goal_dist <= self.goal_tolerance)}
 
     # ------------------------------------------------------------ policies
     def variance_factors(self):
@@ -652,13 +677,15 @@ class HoleReachBrokenJoint(HoleReach):
         Default 4, the last joint.
     **kwargs
         As :class:`HoleReach`; defaults differ: ``obstacle=None``,
-        ``goal_weight=50``, ``binarize=False``.
+        ``goal_weight=50``, ``binarize=False`` and ``pin_ends="start"``: the
+        start stays the demonstrated one (thesis 4.1.2, Figure 4.3), the end
+        cannot, since the demonstrated end pose needs the broken joint.
     """
 
     name = "hole_reach_broken_joint"
 
-    def __init__(self, broken_joint=4, obstacle=None, goal_weight=50.0, binarize=False, **kwargs):
-        super().__init__(obstacle=obstacle, goal_weight=goal_weight, binarize=binarize, **kwargs)
+    def __init__(self, broken_joint=4, obstacle=None, goal_weight=50.0, binarize=False, pin_ends="start", **kwargs):
+        super().__init__(obstacle=obstacle, goal_weight=goal_weight, binarize=binarize, pin_ends=pin_ends, **kwargs)
         self.broken_joint = _check_int("broken_joint", broken_joint, 0, N_LINKS - 1)
         mask = np.zeros((N_LINKS, self.n_basis), dtype=bool)
         mask[self.broken_joint] = True

@@ -36,12 +36,12 @@ def test_single_run_writes_complete_run_with_schema(results):
         assert col in m.columns
     assert list(m["iteration"]) == [1, 2, 3] and m["collision_rate"].isna().all()
     pol = pq.read_table(results / "runs" / rid / "policies.parquet")
-    assert set(pol.column("name").to_pylist()) == {"demo", "init", "optimized", "combined", "activation"}
+    assert set(pol.column("name").to_pylist()) == {"demo", "demo_replay", "init", "optimized", "combined", "activation"}
     assert str(pol.schema.field("mean").type) == "list<element: double>"
     demo = store.policies(rid)["demo"]
     np.testing.assert_allclose(demo.cov, 0.09 * np.eye(2))  # task.target_std = 0.3, row-major d x d
     ev = pq.read_table(results / "runs" / rid / "eval.parquet").to_pandas()
-    assert set(ev["policy"]) == {"demo", "optimized", "combined"} and (ev["n_samples"] == 50).all()
+    assert set(ev["policy"]) == {"demo", "demo_replay", "optimized", "combined"} and (ev["n_samples"] == 50).all()
     # 1e-7 and 1e-07 are the same run: asking again skips it and says so
     again = run_cli(["run", *FAST[:-1], "gamma=1e-07"], results)
     assert again.returncode == 0 and "skipped" in again.stderr and store.run_ids() == [rid]

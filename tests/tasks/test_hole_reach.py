@@ -97,15 +97,39 @@ def test_insertion_pose_puts_the_tip_where_asked():
 
 
 # ------------------------------------------------------------------- pi_d
-def test_pi_d_is_collision_free_without_the_obstacle(free_task):
-    w = free_task.demo_policy.sample(500, np.random.default_rng(0))
+def test_replayed_demonstrations_succeed_without_the_obstacle(free_task):
+    """Samples of the demonstrations' own Gaussian (the replay) reach the hole bottom without collisions."""
+    w = free_task.demo_replay.sample(500, np.random.default_rng(0))
     out = free_task.evaluate_weights(w)
     assert 1.0 - out["collision"].mean() >= 0.95
     assert np.median(out["goal_distance"]) < 0.05
+    assert out["success"].mean() >= 0.95
+    np.testing.assert_array_equal(out["success"], ~out["collision"] & (out["goal_distance"] <= 0.05))
+
+
+def test_pi_d_is_the_shrinkage_prior_of_the_replay(task):
+    """pi_d (the KL target) and the replay share mean and per-weight variances; pi_d shrinks the correlations."""
+    from mpadapt.primitives import fit_weights, shrinkage_intensity
+    pd, rp = task.demo_policy, task.demo_replay
+    np.testing.assert_array_equal(pd.mean, rp.mean)
+    np.testing.assert_allclose(np.diag(pd.cov), np.diag(rp.cov), rtol=1e-9)
+    rho = shrinkage_intensity(fit_weights(task.basis, task.demos, task.ridge))
+    assert 0.3 < rho < 0.6  # measured 0.450 for demo_seed 0
+    off = ~np.eye(task.dim_w, dtype=bool)
+    np.testing.assert_allclose(pd.cov[off], (1 - rho) * (rp.cov[off]), atol=1e-12)
+    assert np.linalg.matrix_rank(rp.cov - 1e-6 * np.eye(task.dim_w), tol=1e-5) == task.n_demos - 1
+
+
+def test_kl_of_the_initial_policy_is_the_widening_not_the_regulariser(task):
+    """KL(init || pi_d) is tens of nats (30 widened variances: about 24 of it), not 1.2e4 as with a 1e-6 ridge."""
+    kl = task.init_policy_w().kl(task.demo_policy)
+    assert 20 < kl < 60
+    ridge = hr.HoleReach(prior="ridge")
+    assert ridge.init_policy_w().kl(ridge.demo_policy) > 1e4
 
 
 def test_obstacle_blocks_pi_d(task):
-    w = task.demo_policy.sample(500, np.random.default_rng(0))
+    w = task.demo_replay.sample(500, np.random.default_rng(0))
     out = task.evaluate_weights(w)
     assert 1.0 - out["collision"].mean() <= 0.01
     assert task.describe()["demo_collision_free"] == 0.0  # every demonstration hits it
@@ -181,7 +205,7 @@ def test_acc_cost_is_the_mean_squared_acceleration(task):
 
 
 def test_reward_scale_of_pi_d(task):
-    out = task.evaluate_weights(task.demo_policy.sample(500, np.random.default_rng(1)))
+    out = task.evaluate_weights(task.demo_replay.sample(500, np.random.default_rng(1)))
     # with the obstacle: about -1 (any collision) - 4 x 3 % of the steps - 1e-4 x ~900 (acceleration)
     assert -1.5 < np.median(out["reward"]) < -1.1
     assert 300 < np.median(out["acc_cost"]) < 3000
@@ -216,10 +240,16 @@ def test_activation_map_and_combination(task):
     assert task.activation.kind == "per_basis" and task.activation.binarize and task.activation.pin_ends
     w = task.demo_policy.sample(4, np.random.default_rng(6)) + 0.1
     a = np.ones((4, 10))
+    act = task.activation_matrix(a).reshape(4, 5, 10)
+    np.testing.assert_array_equal(act[:, :, 1:-1], 1.0)  # active in the middle
+    np.testing.assert_array_equal(act[:, :, [0, -1]], 0.0)  # pinned ends (thesis 4.1.1)
+    diag = (act * w.reshape(4, 5, 10) + (1 - act) * task.demo_policy.mean.reshape(5, 10)).reshape(4, 50)  # eq. 2.10
     comb = task.combined_weights(w, a).reshape(4, 5, 10)
-    np.testing.assert_array_equal(comb[:, :, 1:-1], w.reshape(4, 5, 10)[:, :, 1:-1])  # active in the middle
-    np.testing.assert_array_equal(comb[:, :, [0, -1]],
-                                  np.broadcast_to(task.demo_policy.mean.reshape(5, 10)[:, [0, -1]], (4, 5, 2)))
+    # plus the end-state correction: the start and end positions of the pi_d mean, exactly
+    np.testing.assert_allclose(comb.reshape(4, 50), task.end_state_pin.apply(diag, task.demo_policy.mean), atol=1e-12)
+    ends = task.basis.phi[[0, -1]].T
+    np.testing.assert_allclose(comb @ ends, np.broadcast_to(task.demo_policy.mean.reshape(5, 10) @ ends, (4, 5, 2)),
+                               atol=1e-9)
     out = task.evaluate(w, a)
     np.testing.assert_array_equal(out["reward"], task.evaluate_weights(comb.reshape(4, 50))["reward"])
     assert tasks.make("hole_reach", use_activation=False).activation is None
@@ -292,6 +322,10 @@ def test_config_keys_map_to_constructor_arguments(fname, cls):
     ({"init_scale": 0.5}, r"init_scale=0\.5"),
     ({"init_scale_basis": [2, 12]}, r"init_scale_basis=.*\[0, 9\]"),
     ({"cov_reg": 0.0}, r"cov_reg"),
+    ({"prior": "wishart"}, r"task\.prior='wishart' is unknown; allowed: shrinkage, floor, ridge"),
+    ({"prior_strength": -0.1}, r"task\.prior_strength=-0\.1 must be a finite number"),
+    ({"prior_strength": 2.0}, r"task\.prior_strength=2\.0 must be a number in \[0, 1\]"),
+    ({"goal_tolerance": 0.0}, r"task\.goal_tolerance=0\.0"),
     ({"acc_weight": -1.0}, r"acc_weight=-1\.0"),
     ({"demo_clearance": 0.2}, r"demo_clearance"),
     ({"name": "toy_gamma"}, r"task\.name='toy_gamma'"),

@@ -27,7 +27,7 @@ def broken():
 def _far_policy(task):
     """pi*: the initial policy with its mean moved by +1 rad on the middle basis weights (2 .. n_basis - 3)."""
     s = task.basis.n_basis
-    mean = task.demo_policy.mean.reshape(N_DOFS, s).copy()
+    mean = task.demo_replay.mean.reshape(N_DOFS, s).copy()
     mean[:, 2:s - 2] += 1.0
     return Gaussian(mean.reshape(-1), task.init_policy_w().cov)
 
@@ -48,16 +48,16 @@ def test_mean_of_combined_policy_starts_and_ends_at_the_demo_mean(task, seed):
     a_mean = np.random.default_rng(seed).uniform(0, 1, task.dim_a)
     plus = task.combined_policy(star, a_mean)
     for derivative, tol in ((0, 1e-3), (0, 1e-9), (1, 1e-9)):
-        (s_plus, e_plus), (s_d, e_d) = _ends(task, plus.mean, derivative), _ends(task, task.demo_policy.mean,
+        (s_plus, e_plus), (s_d, e_d) = _ends(task, plus.mean, derivative), _ends(task, task.demo_replay.mean,
                                                                                   derivative)
         assert np.abs(s_plus - s_d).max() < tol and np.abs(e_plus - e_d).max() < tol
     # the covariance of the end positions (all joints) is that of pi_d too: it is pi_d's end state (1e-9 rel.)
     c = np.kron(np.eye(N_DOFS), task.basis.phi[[0, -1]])  # (2 n_dofs, dim_w): start and end positions
-    np.testing.assert_allclose(c @ plus.cov @ c.T, c @ task.demo_policy.cov @ c.T, rtol=1e-9, atol=1e-14)
+    np.testing.assert_allclose(c @ plus.cov @ c.T, c @ task.demo_replay.cov @ c.T, rtol=1e-9, atol=1e-14)
     act = task.activation_matrix(a_mean[None])[0]
-    old = combine(star, task.demo_policy, act)  # per-basis pinning only
+    old = combine(star, task.demo_replay, act)  # per-basis pinning only
     s_old, e_old = _ends(task, old.mean)
-    s_d, e_d = _ends(task, task.demo_policy.mean)
+    s_d, e_d = _ends(task, task.demo_replay.mean)
     assert max(np.abs(s_old - s_d).max(), np.abs(e_old - e_d).max()) > 0.01
 
 
@@ -70,7 +70,7 @@ def test_every_combined_sample_starts_and_ends_at_its_demo_sample(task):
     w = star.sample(2000, rng)
     a = task.init_policy_a().sample(2000, rng)
     w_plus = task.combined_weights(w, a, np.random.default_rng(11))
-    w_d = task.demo_policy.sample(2000, np.random.default_rng(11))  # the same pi_d samples
+    w_d = task.demo_replay.sample(2000, np.random.default_rng(11))  # the same pi_d samples
     for derivative, tol in ((0, 1e-9), (1, 1e-8)):
         (s_plus, e_plus), (s_d, e_d) = _ends(task, w_plus, derivative), _ends(task, w_d, derivative)
         assert np.abs(s_plus - s_d).max() < tol and np.abs(e_plus - e_d).max() < tol
@@ -85,7 +85,7 @@ def test_combined_weights_follow_the_linear_map_of_combined_policy(task):
     a_mean = rng.uniform(0, 1, task.dim_a)
     w = _far_policy(task).sample(50, rng)
     w_plus = task.combined_weights(w, np.broadcast_to(a_mean, (50, task.dim_a)), np.random.default_rng(13))
-    w_d = task.demo_policy.sample(50, np.random.default_rng(13))
+    w_d = task.demo_replay.sample(50, np.random.default_rng(13))
     m = task.end_state_pin.matrix(task.activation_matrix(a_mean[None])[0])
     np.testing.assert_allclose(w_plus, w @ m.T + w_d @ (np.eye(task.dim_w) - m).T, rtol=0, atol=1e-12)
 
@@ -109,14 +109,14 @@ def test_sampling_pi_plus_equals_combining_samples(task):
 def test_binary_activation_one_in_the_middle(task):
     """All activations 1 (binarised; ends clipped to 0), combined with the pi_d mean: the result is the
     diagonal combination plus the end-state correction (1e-12) and has pi_d's mean start and end (1e-9 rad)."""
-    w = task.demo_policy.sample(4, np.random.default_rng(6)) + 0.1
+    w = task.demo_replay.sample(4, np.random.default_rng(6)) + 0.1
     a = np.ones((4, task.dim_a))
     act = task.activation_matrix(a)
     np.testing.assert_array_equal(act.reshape(4, N_DOFS, -1)[:, :, [0, -1]], 0.0)
-    diag = act * w + (1 - act) * task.demo_policy.mean
+    diag = act * w + (1 - act) * task.demo_replay.mean
     comb = task.combined_weights(w, a)
-    np.testing.assert_allclose(comb, task.end_state_pin.apply(diag, task.demo_policy.mean), rtol=0, atol=1e-12)
-    (s_c, e_c), (s_d, e_d) = _ends(task, comb), _ends(task, task.demo_policy.mean)
+    np.testing.assert_allclose(comb, task.end_state_pin.apply(diag, task.demo_replay.mean), rtol=0, atol=1e-12)
+    (s_c, e_c), (s_d, e_d) = _ends(task, comb), _ends(task, task.demo_replay.mean)
     assert np.abs(s_c - s_d).max() < 1e-9 and np.abs(e_c - e_d).max() < 1e-9
     np.testing.assert_array_equal(task.evaluate(w, a)["reward"], task.evaluate_weights(comb)["reward"])
 
@@ -137,9 +137,31 @@ def test_broken_joint_weights_stay_exactly_zero(broken):
     assert np.all(plus.mean[fz] == 0.0)
     assert np.all(plus.cov[fz] == 0.0) and np.all(plus.cov[:, fz] == 0.0)
     np.testing.assert_array_equal(plus.support, ~fz)
-    (s_p, e_p), (s_d, e_d) = _ends(broken, plus.mean), _ends(broken, broken.demo_policy.mean)
+    (s_p, e_p), (s_d, e_d) = _ends(broken, plus.mean), _ends(broken, broken.demo_replay.mean)
     working = [j for j in range(N_DOFS) if j != broken.broken_joint]
-    assert np.abs((s_p - s_d)[working]).max() < 1e-9 and np.abs((e_p - e_d)[working]).max() < 1e-9
+    assert np.abs((s_p - s_d)[working]).max() < 1e-9  # the start is pinned ...
+    assert broken.activation.pinned_ends == ("start",)
+    both = tasks.make("hole_reach_broken_joint", pin_ends=True)
+    (s_b, e_b) = _ends(both, both.combined_policy(init, a_mean).mean)
+    assert np.abs((e_b - e_d)[working]).max() < 1e-9  # ... the end only with pin_ends=true
+
+
+def test_pin_start_only_leaves_the_end_free(task):
+    """pin_ends='start': the start of pi+ is pi_d's (1e-9 rad), the end follows pi* (moved by > 0.01 rad)."""
+    t = tasks.make("hole_reach", pin_ends="start")
+    star = _far_policy(t)
+    star = Gaussian(star.mean + 0.3, star.cov)  # move every weight, the last ones too
+    plus = t.combined_policy(star, np.ones(t.dim_a))
+    (s_p, e_p), (s_d, e_d) = _ends(t, plus.mean), _ends(t, t.demo_replay.mean)
+    assert np.abs(s_p - s_d).max() < 1e-9
+    assert np.abs(e_p - e_d).max() > 0.01
+    assert t.end_state_pin.constraints.shape == (2, t.basis.n_basis)
+
+
+@pytest.mark.parametrize("value", ["middle", 2])
+def test_bad_pin_ends_value(value):
+    with pytest.raises(ValueError, match=r"task\.pin_ends=.* is not allowed; allowed: true \(both\), false"):
+        tasks.make("hole_reach", pin_ends=value)
 
 
 def test_without_pin_ends_the_combination_is_the_old_diagonal_one():
@@ -151,11 +173,11 @@ def test_without_pin_ends_the_combination_is_the_old_diagonal_one():
     w = star.sample(100, rng)
     a = t.init_policy_a().sample(100, rng)
     act = t.activation_matrix(a)
-    np.testing.assert_array_equal(t.combined_weights(w, a), act * w + (1 - act) * t.demo_policy.mean)
-    w_d = t.demo_policy.sample(100, np.random.default_rng(17))
+    np.testing.assert_array_equal(t.combined_weights(w, a), act * w + (1 - act) * t.demo_replay.mean)
+    w_d = t.demo_replay.sample(100, np.random.default_rng(17))
     np.testing.assert_array_equal(t.combined_weights(w, a, np.random.default_rng(17)), act * w + (1 - act) * w_d)
     a_mean = rng.uniform(0, 1, t.dim_a)
-    assert t.combined_policy(star, a_mean) == combine(star, t.demo_policy, t.activation_matrix(a_mean[None])[0])
+    assert t.combined_policy(star, a_mean) == combine(star, t.demo_replay, t.activation_matrix(a_mean[None])[0])
 
 
 def test_combined_policy_without_activations_and_for_the_toy_task():

@@ -1,0 +1,133 @@
+"""A figure's sweep, read from its experiment file ``conf/experiment/<name>.yaml`` (never copied into code).
+
+The file's fixed top-level keys (and the defaults of the algorithm it selects)
+become selection criteria for :func:`experiments.selection.select_runs`; its
+``hydra.sweeper.params`` are the swept values; its optional ``report`` block
+holds settings that only the report reads (e.g. the rule that picks "ours").
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import yaml
+from omegaconf import OmegaConf
+
+CONF = Path(__file__).resolve().parent.parent / "conf"
+
+#: keys of an experiment file that are not selection criteria
+_NOT_CRITERIA = ("defaults", "hydra", "experiment", "repeats", "report", "n_jobs", "verbose", "results_dir")
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """What an experiment file says.
+
+    Attributes
+    ----------
+    name : str
+    command : str
+        ``mpadapt run -m +experiment=<name>``.
+    task, algorithm : str
+        The task and algorithm the file selects.
+    criteria : dict
+        Flattened config keys (``algorithm.name`` with dots) and their fixed values.
+    params : dict of str -> list
+        The swept keys and their values, in the file's order.
+    repeats : int
+    report : dict
+        The file's ``report`` block (empty if none).
+    """
+
+    name: str
+    command: str
+    task: str
+    algorithm: str
+    criteria: dict = field(default_factory=dict)
+    params: dict = field(default_factory=dict)
+    repeats: int = 1
+    report: dict = field(default_factory=dict)
+
+
+def _parse_values(text):
+    """Hydra's ``a,b,c`` sweep syntax -> list of YAML-typed values."""
+    return [yaml.safe_load(v.strip()) if v.strip() not in ("null", "~") else None for v in str(text).split(",")]
+
+
+def _float_like(v):
+    """YAML 1.1 reads 1e-6 as a string; make such strings numbers."""
+    if isinstance(v, str):
+        try:
+            return float(v)
+        except ValueError:
+            return v
+    return v
+
+
+def load_sweep(name):
+    """Read ``conf/experiment/<name>.yaml``.
+
+    Raises
+    ------
+    FileNotFoundError
+        If there is no such experiment file.
+    """
+    path = CONF / "experiment" / f"{name}.yaml"
+    if not path.exists():
+        known = ", ".join(sorted(p.stem for p in (CONF / "experiment").glob("*.yaml")))
+        raise FileNotFoundError(f"experiment {name!r} has no file {path}; known: {known}")
+    raw = OmegaConf.to_container(OmegaConf.load(path))
+    overrides = {}
+    for item in raw.get("defaults", []):
+        if isinstance(item, dict):
+            for key, value in item.items():
+                overrides[key.replace("override ", "").strip().lstrip("/")] = value
+    task, algorithm = overrides.get("task"), overrides.get("algorithm", "adapter")
+    criteria = {}
+    algo_defaults = OmegaConf.to_container(OmegaConf.load(CONF / "algorithm" / f"{algorithm}.yaml"))
+    criteria.update({f"algorithm.{k}": v for k, v in algo_defaults.items()})
+    for key, value in raw.items():
+        if key not in _NOT_CRITERIA:
+            criteria[key] = _float_like(value)
+    if "epsilon" in criteria:
+        criteria.setdefault("epsilon_w", criteria["epsilon"])
+        if algorithm != "reps":
+            criteria.setdefault("epsilon_a", criteria["epsilon"])
+        criteria.pop("epsilon")
+    params = {k: [_float_like(v) for v in _parse_values(v)]
+              for k, v in ((raw.get("hydra") or {}).get("sweeper") or {}).get("params", {}).items()}
+    for key in params:
+        criteria.pop(key, None)
+        if key == "algorithm":  # a swept algorithm: its defaults no longer apply to every run
+            for k in [k for k in criteria if k.startswith("algorithm.")]:
+                criteria.pop(k)
+    return Sweep(name, f"mpadapt run -m +experiment={name}", task, algorithm, criteria, params,
+                 int(raw.get("repeats", 1)), dict(raw.get("report") or {}))
+
+
+def select_sweep(store, sweep, **extra):
+    """The store's runs of ``sweep`` (fixed keys match; swept keys take one of their values).
+
+    Raises
+    ------
+    MissingRuns
+        If none match.
+    """
+    from . import MissingRuns
+    from .selection import _equal, select_runs
+
+    criteria = {k.replace(".", "__"): v for k, v in sweep.criteria.items()}
+    criteria.update(extra)
+    runs = select_runs(store, sweep.command, sweep.task, **criteria)
+    for key, values in sweep.params.items():
+        col = key if key in runs.columns else f"{key}.name" if f"{key}.name" in runs.columns else None
+        if col is None or key in extra:
+            continue
+        mask = False
+        for v in values:
+            mask = mask | _equal(runs[col], v)
+        runs = runs[mask]
+    if runs.empty:
+        raise MissingRuns(sweep.command)
+    return runs

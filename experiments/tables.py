@@ -1,0 +1,33 @@
+"""Plain-text renderings of result tables (no extra dependencies)."""
+
+from __future__ import annotations
+
+import numbers
+
+__all__ = ["markdown"]
+
+
+def _cell(value, digits):
+    if isinstance(value, numbers.Real) and not isinstance(value, (bool, numbers.Integral)):
+        return "" if value != value else f"{value:.{digits}g}"  # NaN -> empty
+    return str(value)
+
+
+def markdown(df, digits=None):
+    """A GitHub-flavoured Markdown table of a DataFrame.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+    digits : int, optional
+        Significant digits of floats (default: ``str(value)``); NaN becomes an empty cell.
+
+    Returns
+    -------
+    str
+    """
+    fmt = (lambda v: str(v)) if digits is None else (lambda v: _cell(v, digits))
+    head = "| " + " | ".join(map(str, df.columns)) + " |"
+    sep = "| " + " | ".join("---" for _ in df.columns) + " |"
+    rows = ["| " + " | ".join(fmt(v) for v in row) + " |" for row in df.itertuples(index=False)]
+    return "\n".join([head, sep, *rows]) + "\n"
