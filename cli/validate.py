@@ -17,7 +17,7 @@ from mpadapt.runner import ALGORITHMS
 
 from .errors import CliError
 
-OPERATIONAL_KEYS = ("results_dir", "n_jobs", "verbose", "dask_address", "repeats", "experiment", "epsilon")
+OPERATIONAL_KEYS = ("results_dir", "n_jobs", "verbose", "dask_address", "repeats", "experiment", "epsilon", "report")
 
 
 def _number(cfg, key, low=None, high=None, low_open=False, high_open=False, integer=False, prefix=""):

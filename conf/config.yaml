@@ -22,6 +22,7 @@ dask_address: null    # a Dask scheduler address: run the repeats on that cluste
 results_dir: ${oc.env:MPADAPT_RESULTS,results}
 verbose: 1            # 0 quiet, 1 progress every few seconds, 2 every iteration
 experiment: null      # set by +experiment=NAME (informational, not part of the run identity)
+report: null          # set by some experiment files: settings only the report reads (not part of the run identity)
 
 hydra:
   job:

@@ -1,8 +1,15 @@
-"""Thesis Figure 4.1 and the collision-free table of 4.1.1 (hole reaching past an obstacle).
+"""Thesis Figure 4.1 and the table of 4.1.1 (hole reaching past an obstacle), with the gamma sweep behind them.
 
-Figure: a) the demonstrations' mean (pi_d), b) the mean trajectory of pi+ for gamma = 0, c) for ours,
-obstacle and hole drawn.  Table: collision-free rates of 500 samples of pi_d and of each run's pi+
-(mean +- std over the repeats), with the thesis's numbers beside them.
+- ``fig4_1``: mean trajectories of pi_d, of pi+ for gamma = 0 and of pi+ for ours.
+- ``table4_1``: for pi_d (replayed), gamma = 0 and ours: collision-free and success rates of 500
+  samples (mean +- std over the repeats), KL(pi* || pi_d) in weights and in trajectories, and the paired
+  differences against gamma = 0 (same seeds) with 95 % t intervals; the thesis's numbers beside them.
+- ``table4_1_gamma`` and ``fig4_1_tradeoff``: the same over the gamma sweep, success and collision-free
+  rate against the KL -- the trade-off the method exists for -- and the gamma that the rule in
+  ``conf/experiment/fig4_1_gamma.yaml`` (``report.ours_rule``) picks as "ours".
+- ``table4_1_estimators``: ``reward_estimator`` joint/mean x ``expectation_term`` on/off at ours' gamma.
+
+Every setting is read from the experiment files (:mod:`experiments.sweeps`).
 """
 
 from __future__ import annotations
@@ -14,84 +21,247 @@ from matplotlib.figure import Figure
 from . import MissingRuns, figure, table
 from .hole_reach_plots import draw_arm, draw_scene
 from .hole_reach_store import joint_mean_and_std, task_of
-from .selection import select_runs
+from .stats import mean_std, paired_difference
+from .sweeps import load_sweep, select_sweep
 
-COMMAND = "mpadapt run -m +experiment=fig4_1"
-THESIS = {"demonstrations (pi_d)": 0.008, "gamma = 0": 0.45, "ours": 68.0}  # percent, thesis 4.1.1
-OURS_GAMMA = 1e-6  # picked by the fig4_1_gamma sweep (conf/experiment/fig4_1.yaml)
-SWEEP = {"n_iterations": 40, "n_samples": 250, "delta": 0.9, "epsilon_w": 0.25, "epsilon_a": 0.25,
-         "eval_samples": 500, "algorithm__name": "adapter", "algorithm__reward_estimator": "joint",
-         "algorithm__expectation_term": True, "algorithm__delta_a": 0.0}
+FIG, GAMMA_SWEEP, ESTIMATORS = "fig4_1", "fig4_1_gamma", "fig4_1_estimators"
 
+#: The thesis's rates (4.1.1) as printed, and as we read them: with 500 samples a rate moves in steps of
+#: 0.2 %, so "0.008 %" and "0.45 %" cannot be percentages of 500 samples; read as fractions they are
+#: 0.8 % and 45 % ("68 %" is a percentage either way).
+THESIS_PRINTED = {"pi_d": "0.008 %", "gamma = 0": "0.45 %", "ours": "68 %"}
+THESIS_READ = {"pi_d": 0.8, "gamma = 0": 45.0, "ours": 68.0}
 
-def _runs(store):
-    """The runs of the fig4_1 sweep (gamma = 0 and ours), or MissingRuns."""
-    runs = select_runs(store, COMMAND, "hole_reach", **SWEEP)
-    runs = runs[np.isclose(runs["gamma"], 0.0) | np.isclose(runs["gamma"], OURS_GAMMA)]
-    if not (np.isclose(runs["gamma"], 0.0).any() and np.isclose(runs["gamma"], OURS_GAMMA).any()):
-        raise MissingRuns(COMMAND)
-    return runs, OURS_GAMMA
+#: per-run quantities of the tables: (column in the per-run frame, label)
+QUANTITIES = (("collision_free", "collision_free_%"), ("success", "success_%"), ("kl", "kl_w"),
+              ("kl_traj", "kl_traj"))
 
 
-def _best_run(store, ids):
-    """The median repeat by the collision-free rate of its combined policy (the one drawn)."""
+def _gamma_of(sweep):
+    """The non-zero gamma of a two-gamma sweep (ours)."""
+    nonzero = [float(g) for g in sweep.params["gamma"] if float(g) > 0]
+    if len(nonzero) != 1:
+        raise ValueError(f"{sweep.name}: expected gamma: 0,<ours>, got {sweep.params['gamma']}")
+    return nonzero[0]
+
+
+def per_run(store, runs):
+    """One row per run: config, pi+ rates, final KLs of pi* and pi+, mean step KLs.
+
+    Returns
+    -------
+    pandas.DataFrame
+        run_id, gamma, seed, repeat, collision_free, success (of 500 samples of pi+), kl, kl_traj (final
+        KL(pi* || pi_d) in weights and trajectories), kl_combined, kl_traj_combined, demo_collision_free,
+        demo_success (samples of the replayed pi_d), kl_step_sample, kl_step (means over iterations).
+    """
+    ids = list(runs["run_id"])
+    ev = store.read_table("eval", ids)
+    m = store.read_table("metrics", ids).sort_values("iteration")
+    last = m.groupby("run_id").tail(1).set_index("run_id")
+    steps = m.groupby("run_id")[["kl_step_sample", "kl_step"]].mean()
+    comb = ev[ev["policy"] == "combined"].set_index("run_id")
+    demo = ev[ev["policy"] == "demo_replay"].set_index("run_id")
+    out = runs[["run_id", "gamma", "seed", "repeat"]].copy().set_index("run_id")
+    for col in ("algorithm.reward_estimator", "algorithm.expectation_term", "epsilon_w"):
+        if col in runs.columns:
+            out[col] = runs.set_index("run_id")[col]
+    out["collision_free"] = 100 * comb["collision_free_rate"]
+    out["success"] = 100 * comb["success_rate"]
+    out["kl"], out["kl_traj"] = last["kl_target"], last["kl_traj"]
+    out["kl_combined"], out["kl_traj_combined"] = last["kl_combined"], last["kl_traj_combined"]
+    out["demo_collision_free"] = 100 * demo["collision_free_rate"]
+    out["demo_success"] = 100 * demo["success_rate"]
+    out["demo_kl"], out["demo_kl_traj"] = demo["kl_target"], demo["kl_traj"]
+    out[["kl_step_sample", "kl_step"]] = steps
+    return out.reset_index()
+
+
+def _summary_row(frame, base=None):
+    """mean, std and (with ``base``, paired by seed and repeat) the difference to ``base`` with its interval."""
+    row = {"runs": len(frame)}
+    for col, label in QUANTITIES:
+        row[f"{label}_mean"], row[f"{label}_std"] = mean_std(frame[col])
+    if base is not None:
+        pairs = frame.merge(base, on=["seed", "repeat"], suffixes=("", "_base"))
+        for col, label in QUANTITIES:
+            d = paired_difference(pairs[col], pairs[f"{col}_base"])
+            row[f"d_{label}"], row[f"d_{label}_lo"], row[f"d_{label}_hi"] = d["mean"], d["lo"], d["hi"]
+        row["pairs"] = len(pairs)
+    return row
+
+
+def gamma_summary(frame):
+    """One row per gamma: means, stds and paired differences against gamma = 0 (see :func:`_summary_row`)."""
+    base = frame[np.isclose(frame["gamma"], 0.0)]
+    rows = []
+    for g, grp in frame.groupby("gamma", sort=True):
+        row = {"gamma": float(g)}
+        row.update(_summary_row(grp, None if np.isclose(g, 0.0) else base))
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def pick_ours(summary, rule):
+    """The gamma that the sweep's rule picks as "ours".
+
+    ``lowest_kl_near_best_success`` (the one rule so far): among gamma > 0, the lowest mean final
+    KL(pi* || pi_d) whose mean success rate is within ``success_margin`` (a fraction; 0.02 = 2 points)
+    of the best mean success rate of the sweep (gamma = 0 included).
+
+    Parameters
+    ----------
+    summary : pandas.DataFrame
+        From :func:`gamma_summary`.
+    rule : dict
+        The ``report`` block of the sweep's experiment file.
+    """
+    name = rule.get("ours_rule", "lowest_kl_near_best_success")
+    if name != "lowest_kl_near_best_success":
+        raise ValueError(f"report.ours_rule={name!r} is unknown; known: lowest_kl_near_best_success")
+    margin = 100 * float(rule.get("success_margin", 0.02))
+    best = summary["success_%_mean"].max()
+    near = summary[(summary["gamma"] > 0) & (summary["success_%_mean"] >= best - margin)]
+    if near.empty:
+        return None
+    return float(near.sort_values("kl_w_mean")["gamma"].iloc[0])
+
+
+def _fig4_1_runs(store):
+    sweep = load_sweep(FIG)
+    runs = select_sweep(store, sweep)
+    gamma = _gamma_of(sweep)
+    if not (np.isclose(runs["gamma"], 0.0).any() and np.isclose(runs["gamma"], gamma).any()):
+        raise MissingRuns(sweep.command)
+    return runs, gamma
+
+
+def _median_run(store, ids):
+    """The median repeat by the success rate of its combined policy (the one drawn, not the best one)."""
     ev = store.read_table("eval", list(ids))
-    ev = ev[ev["policy"] == "combined"].sort_values("collision_free_rate")
-    return ev["run_id"].iloc[len(ev) // 2]  # the median repeat, not the best one
+    ev = ev[ev["policy"] == "combined"].sort_values(["success_rate", "run_id"])
+    return ev["run_id"].iloc[len(ev) // 2]
 
 
-@figure("fig4_1", COMMAND, "Obstacle avoidance in the hole-reaching task: mean trajectories of pi_d and of pi+ "
-        "for gamma = 0 and ours (the median repeat by collision-free rate).")
+@figure(FIG, load_sweep(FIG).command, "Obstacle avoidance in the hole-reaching task: mean trajectories of pi_d "
+        "and of pi+ for gamma = 0 and ours (the median repeat by success rate).")
 def fig4_1(store):
-    runs, gamma = _runs(store)
+    runs, gamma = _fig4_1_runs(store)
     fig = Figure(figsize=(15, 6.2), layout="constrained")
     axes = fig.subplots(1, 3)
     first = runs["run_id"].iloc[0]
     task = task_of(store, first)
-    panels = [("a) demonstrations: mean of pi_d", first, "demo", "0.2")]
+    panels = [("a) demonstrations: mean of pi_d", first, "demo_replay", "0.2")]
     for g, label, color in ((0.0, "b) gamma = 0: mean of pi+", "C0"), (gamma, f"c) ours, gamma = {gamma:g}: mean of pi+", "C3")):
         ids = runs[np.isclose(runs["gamma"], g)]["run_id"]
-        panels.append((label, _best_run(store, ids), "combined", color))
+        panels.append((label, _median_run(store, ids), "combined", color))
     for ax, (title, rid, policy, color) in zip(axes, panels):
         draw_scene(ax, task)
         mean, _ = joint_mean_and_std(store, rid, policy)
         draw_arm(ax, mean, task.link_lengths, every=12, color=color)
         ev = store.read_table("eval", [rid]).set_index("policy")
-        rate = ev.loc[policy, "collision_free_rate"]
-        ax.set_title(f"{title}\n{100 * rate:.1f} % of 500 samples collision free")
+        n = int(ev.loc[policy, "n_samples"])
+        ax.set_title(f"{title}\n{100 * ev.loc[policy, 'collision_free_rate']:.1f} % of {n} samples collision free, "
+                     f"{100 * ev.loc[policy, 'success_rate']:.1f} % successful")
     fig.suptitle("Figure 4.1: reaching into the hole without touching the obstacle or the ground")
     return fig
 
 
-@table("table4_1", COMMAND, "Collision-free rates (500 samples per policy) in the obstacle study.")
+@table("table4_1", load_sweep(FIG).command, "Obstacle study: pi_d replayed, gamma = 0 and ours -- collision-free "
+       "and success rates of 500 samples of pi+ (mean, std over repeats), final KL(pi* || pi_d) in weights (kl_w) "
+       "and trajectories (kl_traj), and paired differences to gamma = 0 (same seeds) with 95 % t intervals.")
 def table4_1(store):
-    runs, gamma = _runs(store)
-    ev = store.read_table("eval", list(runs["run_id"]))
-    m = store.read_table("metrics", list(runs["run_id"]))
-    last = m.sort_values("iteration").groupby("run_id").tail(1).set_index("run_id")
-    rows = []
-
-    def add(label, rates, kls, n):
-        rows.append({"policy": label, "collision_free_%_mean": round(100 * float(np.mean(rates)), 2),
-                     "collision_free_%_std": round(100 * float(np.std(rates, ddof=1)) if len(rates) > 1 else 0.0, 2),
-                     "kl_to_pi_d_mean": round(float(np.mean(kls)), 1) if len(kls) else float("nan"),
-                     "runs": n, "thesis_%": THESIS[label]})
-
-    demo = ev[ev["policy"] == "demo"]
-    add("demonstrations (pi_d)", demo["collision_free_rate"], [0.0], len(demo))
-    for g, label in ((0.0, "gamma = 0"), (gamma, "ours")):
-        ids = runs[np.isclose(runs["gamma"], g)]["run_id"]
-        comb = ev[(ev["policy"] == "combined") & ev["run_id"].isin(ids)]
-        add(label, comb["collision_free_rate"], last.loc[list(ids), "kl_target"], len(comb))
+    runs, gamma = _fig4_1_runs(store)
+    frame = per_run(store, runs)
+    base = frame[np.isclose(frame["gamma"], 0.0)]
+    ours = frame[np.isclose(frame["gamma"], gamma)]
+    demo = frame.assign(collision_free=frame["demo_collision_free"], success=frame["demo_success"],
+                        kl=frame["demo_kl"], kl_traj=frame["demo_kl_traj"])
+    rows = [dict(policy="pi_d", gamma=float("nan"), **_summary_row(demo)),
+            dict(policy="gamma = 0", gamma=0.0, **_summary_row(base)),
+            dict(policy="ours", gamma=gamma, **_summary_row(ours, base))]
     out = pd.DataFrame(rows)
-    out.insert(1, "gamma", [float("nan"), 0.0, gamma])
-    return out
+    out["thesis_printed"] = out["policy"].map(THESIS_PRINTED)
+    out["thesis_collision_free_%_read"] = out["policy"].map(THESIS_READ)
+    return out.round(4)
 
 
-@figure("hole_reach_demos", COMMAND, "The synthesised demonstrations of the hole-reaching task and the learned "
-        "pi_d (mean +- 2 sigma per joint).")
+def _gamma_runs(store):
+    sweep = load_sweep(GAMMA_SWEEP)
+    frame = per_run(store, select_sweep(store, sweep))
+    if not np.isclose(frame["gamma"], 0.0).any():
+        raise MissingRuns(sweep.command)
+    return sweep, frame
+
+
+@table("table4_1_gamma", load_sweep(GAMMA_SWEEP).command, "The gamma sweep of the obstacle study: rates and final "
+       "KLs per gamma (mean, std over repeats), paired differences to gamma = 0 with 95 % t intervals, and the "
+       "gamma the rule of conf/experiment/fig4_1_gamma.yaml picks as ours.")
+def table4_1_gamma(store):
+    sweep, frame = _gamma_runs(store)
+    summary = gamma_summary(frame)
+    ours = pick_ours(summary, sweep.report)
+    summary.insert(1, "ours", np.isclose(summary["gamma"], ours) if ours is not None else False)
+    return summary.round(4)
+
+
+@figure("fig4_1_tradeoff", load_sweep(GAMMA_SWEEP).command, "The trade-off of the obstacle study: success and "
+        "collision-free rate of pi+ against the final KL(pi* || pi_d), in weights (a) and in trajectories (b), one "
+        "point per gamma (mean +- std over repeats); the ring marks the gamma the sweep's rule picks as ours.")
+def fig4_1_tradeoff(store):
+    sweep, frame = _gamma_runs(store)
+    summary = gamma_summary(frame)
+    ours = pick_ours(summary, sweep.report)
+    fig = Figure(figsize=(13, 5.2), layout="constrained")
+    axes = fig.subplots(1, 2, sharey=True)
+    for ax, kl, xlabel in ((axes[0], "kl_w", "final KL(pi* || pi_d), weights (nats)"),
+                           (axes[1], "kl_traj", "final KL(pi* || pi_d), trajectories (nats, per-step mean)")):
+        x, xerr = summary[f"{kl}_mean"], summary[f"{kl}_std"]
+        for rate, marker, label, face in (("success_%", "o", "success (collision free, tip within tolerance)", None),
+                                          ("collision_free_%", "s", "collision free", "none")):
+            ax.errorbar(x, summary[f"{rate}_mean"], xerr=xerr, yerr=summary[f"{rate}_std"], fmt=marker,
+                        mfc=face, ms=7, capsize=3, label=label, color="C3" if rate == "success_%" else "C0", lw=1)
+        for _, row in summary.iterrows():
+            ax.annotate(f"{row['gamma']:g}", (row[f"{kl}_mean"], row["success_%_mean"]), textcoords="offset points",
+                        xytext=(6, 6), fontsize=8)
+        if ours is not None:
+            r = summary[np.isclose(summary["gamma"], ours)].iloc[0]
+            ax.plot(r[f"{kl}_mean"], r["success_%_mean"], "o", ms=18, mfc="none", mec="k", mew=1.5,
+                    label=f"ours: gamma = {ours:g} ({sweep.report.get('ours_rule', 'rule')})")
+        ax.set_xscale("log")
+        ax.set_xlabel(xlabel)
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("rate of 500 samples of pi+ (%)")
+    axes[0].legend(loc="lower right", fontsize=8)
+    n = int(frame.groupby("gamma").size().min())
+    fig.suptitle(f"Obstacle study: the higher gamma, the closer pi* stays to pi_d -- and the fewer samples succeed "
+                 f"(labels: gamma; {n}+ repeats each)")
+    return fig
+
+
+@table("table4_1_estimators", load_sweep(ESTIMATORS).command, "How R(w_i) and R(a_i) are estimated "
+       "(algorithm.reward_estimator) and whether -E[R] stays in the joint dual (algorithm.expectation_term), at "
+       "ours' gamma: rates, final KL(pi* || pi_d), and the step KLs actually taken against epsilon.")
+def table4_1_estimators(store):
+    sweep = load_sweep(ESTIMATORS)
+    frame = per_run(store, select_sweep(store, sweep))
+    rows = []
+    for (est, term), grp in frame.groupby(["algorithm.reward_estimator", "algorithm.expectation_term"]):
+        row = {"reward_estimator": est, "expectation_term": bool(term)}
+        row.update(_summary_row(grp))
+        row["epsilon_w"] = float(grp["epsilon_w"].iloc[0])
+        row["kl_step_sample_mean"], _ = mean_std(grp["kl_step_sample"])
+        row["kl_step_gaussian_mean"], _ = mean_std(grp["kl_step"])
+        rows.append(row)
+    if not rows:
+        raise MissingRuns(sweep.command)
+    return pd.DataFrame(rows).round(4)
+
+
+@figure("hole_reach_demos", load_sweep(FIG).command, "The synthesised demonstrations of the hole-reaching task and "
+        "the learned pi_d (mean +- 2 sigma per joint).")
 def hole_reach_demos(store):
     from .hole_reach_plots import demo_figure
 
-    runs, _ = _runs(store)
+    runs, _ = _fig4_1_runs(store)
     return demo_figure(task_of(store, runs["run_id"].iloc[0]))

@@ -1,55 +1,126 @@
-"""Thesis Figures 4.2-4.4: the broken-joint scenario of the hole-reaching task (4.1.2).
+"""Thesis Figures 4.2-4.4 and table 4.2: the broken-joint scenario of the hole-reaching task (4.1.2).
 
 4.2: the arm along the mean trajectory -- a) pi_d on the working arm, b) ours (pi+ with learned
-activations, gamma = 50), c) REPS (pi*, gamma = 0, no activations).  4.3: the five joint trajectories,
-mean +- 2 sigma, of pi_d, ours and REPS.  4.4: KL(pi* || pi_d) per iteration for both.
+activations), c) REPS (pi*, gamma = 0, no activations).  4.3: the five joint trajectories, mean +- 2 sigma,
+of pi_d, ours and REPS.  4.4: KL(pi* || pi_d) per iteration for both (mean +- std over repeats).
+table4_2: every (algorithm, gamma) of the sweep.  "Ours" is the gamma that the rule in
+``conf/experiment/fig4_2.yaml`` (``report``) picks; the thesis's gamma = 50 belongs to its own reward scale.
 """
 
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 from matplotlib.figure import Figure
 
-from . import figure
+from . import MissingRuns, figure, table
 from .hole_reach_plots import draw_arm, draw_scene
 from .hole_reach_store import joint_mean_and_std, task_of
-from .selection import select_runs
+from .stats import mean_std
+from .sweeps import load_sweep, select_sweep
 
-COMMAND = "mpadapt run -m +experiment=fig4_2"
-OURS_GAMMA = 50.0
+NAME = "fig4_2"
+COMMAND = load_sweep(NAME).command
 
 
-SWEEP = {"n_iterations": 30, "n_samples": 2500, "delta": 0.9, "epsilon_w": 0.25, "eval_samples": 500}
+def per_run(store):
+    """One row per run of the sweep: algorithm, gamma, seed, repeat and the numbers of the policy it executes.
+
+    Ours executes pi+ (``combined``), REPS pi* (``optimized``; the same without activations).  Columns:
+    goal_distance, start_deviation (at the policy's mean), success and collision_free (% of 500 samples),
+    kl, kl_traj (final KL(pi* || pi_d)), demo_goal_distance (pi_d's mean replayed on the broken arm).
+    """
+    sweep = load_sweep(NAME)
+    runs = select_sweep(store, sweep)
+    ids = list(runs["run_id"])
+    ev = store.read_table("eval", ids)
+    last = store.read_table("metrics", ids).sort_values("iteration").groupby("run_id").tail(1).set_index("run_id")
+    rows = []
+    for _, run in runs.iterrows():
+        rid = run["run_id"]
+        e = ev[ev["run_id"] == rid].set_index("policy")
+        pol = "combined" if run["algorithm.name"] == "adapter" else "optimized"
+        rows.append({"run_id": rid, "algorithm": run["algorithm.name"], "gamma": float(run["gamma"]),
+                     "seed": run["seed"], "repeat": run["repeat"],
+                     "goal_distance": e.loc[pol, "goal_distance_at_mean"],
+                     "start_deviation": e.loc[pol, "start_deviation_at_mean"],
+                     "success": 100 * e.loc[pol, "success_rate"], "collision_free": 100 * e.loc[pol, "collision_free_rate"],
+                     "kl": last.loc[rid, "kl_target"], "kl_traj": last.loc[rid, "kl_traj"],
+                     "demo_goal_distance": e.loc["demo_replay", "goal_distance_at_mean"]})
+    return sweep, pd.DataFrame(rows)
+
+
+def summary(frame):
+    """Mean and std per (algorithm, gamma) of the columns of :func:`per_run`."""
+    rows = []
+    for (algo, g), grp in frame.groupby(["algorithm", "gamma"], sort=True):
+        row = {"algorithm": algo, "gamma": g, "runs": len(grp)}
+        for col in ("goal_distance", "start_deviation", "success", "collision_free", "kl", "kl_traj"):
+            row[f"{col}_mean"], row[f"{col}_std"] = mean_std(grp[col])
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def pick_ours(table_, rule):
+    """The gamma the sweep's rule picks for ours (the Adapter with activations).
+
+    ``lowest_kl_reaching_goal``: among the Adapter's gamma > 0, the lowest mean final KL(pi* || pi_d) whose
+    mean goal distance (of pi+'s mean, m) is at most ``goal_distance`` and whose mean start deviation (rad) is
+    at most ``start_deviation``.  None if no gamma qualifies.
+    """
+    name = rule.get("ours_rule", "lowest_kl_reaching_goal")
+    if name != "lowest_kl_reaching_goal":
+        raise ValueError(f"report.ours_rule={name!r} is unknown; known: lowest_kl_reaching_goal")
+    ok = table_[(table_["algorithm"] == "adapter") & (table_["gamma"] > 0)
+                & (table_["goal_distance_mean"] <= float(rule.get("goal_distance", 0.05)))
+                & (table_["start_deviation_mean"] <= float(rule.get("start_deviation", 0.03)))]
+    return None if ok.empty else float(ok.sort_values("kl_mean")["gamma"].iloc[0])
 
 
 def _pair(store):
-    """(ours run_id, REPS run_id) of the broken-joint study (the lowest seed of each)."""
-    ours = select_runs(store, COMMAND, "hole_reach_broken_joint", **SWEEP, gamma=OURS_GAMMA, epsilon_a=0.25,
-                       algorithm__name="adapter", algorithm__reward_estimator="joint",
-                       algorithm__expectation_term=True, algorithm__delta_a=0.0)
-    reps = select_runs(store, COMMAND, "hole_reach_broken_joint", **SWEEP, gamma=0.0, algorithm__name="reps")
-    return ours.sort_values("seed")["run_id"].iloc[0], reps.sort_values("seed")["run_id"].iloc[0]
+    """(ours gamma, ours run_ids, REPS run_ids), sorted by seed and repeat."""
+    sweep, frame = per_run(store)
+    ours = pick_ours(summary(frame), sweep.report)
+    reps = frame[(frame["algorithm"] == "reps") & np.isclose(frame["gamma"], 0.0)]
+    if ours is None or reps.empty:
+        raise MissingRuns(COMMAND)
+    mine = frame[(frame["algorithm"] == "adapter") & np.isclose(frame["gamma"], ours)]
+    order = ["seed", "repeat"]
+    return ours, list(mine.sort_values(order)["run_id"]), list(reps.sort_values(order)["run_id"])
 
 
 def _eval(store, rid, policy):
     return store.read_table("eval", [rid]).set_index("policy").loc[policy]
 
 
+@table("table4_2", COMMAND, "Broken joint: goal distance and start deviation of the executed policy's mean (pi+ "
+       "for the Adapter, pi* for REPS), success and collision-free rates of 500 samples, final KL(pi* || pi_d) in "
+       "weights and trajectories, per algorithm and gamma (mean, std over repeats); ours marked.")
+def table4_2(store):
+    sweep, frame = per_run(store)
+    out = summary(frame)
+    ours = pick_ours(out, sweep.report)
+    out.insert(2, "ours", (out["algorithm"] == "adapter") & np.isclose(out["gamma"], ours if ours is not None else -1))
+    out["demo_goal_distance_broken_arm"] = float(frame["demo_goal_distance"].mean())
+    return out.round(4)
+
+
 @figure("fig4_2", COMMAND, "Broken last joint: the arm along the mean trajectory of a) pi_d (working arm), "
-        "b) ours pi+ (gamma = 50, learned activations), c) REPS pi* (gamma = 0).")
+        "b) ours pi+ (learned activations, the rule's gamma), c) REPS pi* (gamma = 0); first repeat of each.")
 def fig4_2(store):
-    ours, reps = _pair(store)
+    gamma, ours_ids, reps_ids = _pair(store)
+    ours, reps = ours_ids[0], reps_ids[0]
     task = task_of(store, ours)
     fig = Figure(figsize=(15, 6.4), layout="constrained")
     axes = fig.subplots(1, 3)
-    panels = (("a) demonstrations (all joints working): pi_d", ours, "demo", "0.25"),
-              (f"b) ours: pi+ (gamma = {OURS_GAMMA:g}, activations)", ours, "combined", "C3"),
+    panels = (("a) demonstrations (all joints working): pi_d", ours, "demo_replay", "0.25"),
+              (f"b) ours: pi+ (gamma = {gamma:g}, activations)", ours, "combined", "C3"),
               ("c) REPS: pi* (gamma = 0, no activations)", reps, "optimized", "C0"))
     for ax, (title, rid, policy, color) in zip(axes, panels):
         draw_scene(ax, task)
         mean, _ = joint_mean_and_std(store, rid, policy)
         draw_arm(ax, mean, task.link_lengths, every=12, color=color)
-        if policy != "demo":
+        if policy != "demo_replay":
             ev = _eval(store, rid, policy)
             title += (f"\ngoal distance {ev['goal_distance_at_mean']:.3f} m, start deviation "
                       f"{ev['start_deviation_at_mean']:.3f} rad")
@@ -61,8 +132,9 @@ def fig4_2(store):
 @figure("fig4_3", COMMAND, "The five joint trajectories (mean +- 2 sigma) of pi_d, ours (pi+) and REPS (pi*) "
         "with the 5th joint broken.")
 def fig4_3(store):
-    ours, reps = _pair(store)
-    curves = (("pi_d (demonstrations)", ours, "demo", "0.3"), ("ours: pi+, gamma = 50", ours, "combined", "C3"),
+    gamma, ours_ids, reps_ids = _pair(store)
+    ours, reps = ours_ids[0], reps_ids[0]
+    curves = (("pi_d (demonstrations)", ours, "demo_replay", "0.3"), (f"ours: pi+, gamma = {gamma:g}", ours, "combined", "C3"),
               ("REPS: pi*, gamma = 0", reps, "optimized", "C0"))
     stats = [(label, *joint_mean_and_std(store, rid, pol), color) for label, rid, pol, color in curves]
     n_steps, n_dofs = stats[0][1].shape
@@ -80,19 +152,24 @@ def fig4_3(store):
     return fig
 
 
-@figure("fig4_4", COMMAND, "KL(pi* || pi_d) per iteration in the broken-joint scenario: gamma = 50 (ours) "
-        "against REPS (gamma = 0).")
+@figure("fig4_4", COMMAND, "KL(pi* || pi_d) per iteration in the broken-joint scenario, in weights and in "
+        "trajectories: ours (the rule's gamma) against REPS (gamma = 0), mean +- std over repeats.")
 def fig4_4(store):
-    ours, reps = _pair(store)
-    m = store.read_table("metrics", [ours, reps])
-    fig = Figure(figsize=(7, 4.5), layout="constrained")
-    ax = fig.subplots()
-    for rid, label, color in ((ours, f"ours (gamma = {OURS_GAMMA:g}, activations)", "C3"),
-                              (reps, "REPS (gamma = 0)", "C0")):
-        mm = m[m["run_id"] == rid].sort_values("iteration")
-        ax.semilogy(mm["iteration"], mm["kl_target"], color=color, lw=2, label=label)
-    ax.set_xlabel("iteration")
-    ax.set_ylabel("KL(pi* || pi_d)")
-    ax.legend()
-    ax.set_title("Figure 4.4: KL to the demonstrations during optimisation (broken joint)")
+    gamma, ours_ids, reps_ids = _pair(store)
+    m = store.read_table("metrics", ours_ids + reps_ids)
+    fig = Figure(figsize=(12, 4.6), layout="constrained")
+    axes = fig.subplots(1, 2)
+    for ax, col, ylabel in ((axes[0], "kl_target", "KL(pi* || pi_d), weights"),
+                            (axes[1], "kl_traj", "KL(pi* || pi_d), trajectories (per-step mean)")):
+        for ids, label, color in ((ours_ids, f"ours (gamma = {gamma:g}, activations)", "C3"),
+                                  (reps_ids, "REPS (gamma = 0)", "C0")):
+            per_it = m[m["run_id"].isin(ids)].groupby("iteration")[col]
+            mean, std = per_it.mean(), per_it.std().fillna(0.0)
+            ax.semilogy(mean.index, mean, color=color, lw=2, label=f"{label}, {len(ids)} runs")
+            ax.fill_between(mean.index, np.maximum(mean - std, 1e-3), mean + std, color=color, alpha=0.2, lw=0)
+        ax.set_xlabel("iteration")
+        ax.set_ylabel(ylabel)
+        ax.grid(alpha=0.3, which="both")
+    axes[0].legend()
+    fig.suptitle("Figure 4.4: KL to the demonstrations during optimisation (broken joint)")
     return fig

@@ -38,6 +38,8 @@ class Sweep:
     repeats : int
     report : dict
         The file's ``report`` block (empty if none).
+    per_algorithm : dict of str -> dict
+        With a swept algorithm: the criteria that apply only to that algorithm's runs.
     """
 
     name: str
@@ -48,6 +50,7 @@ class Sweep:
     params: dict = field(default_factory=dict)
     repeats: int = 1
     report: dict = field(default_factory=dict)
+    per_algorithm: dict = field(default_factory=dict)
 
 
 def _parse_values(text):
@@ -97,13 +100,22 @@ def load_sweep(name):
         criteria.pop("epsilon")
     params = {k: [_float_like(v) for v in _parse_values(v)]
               for k, v in ((raw.get("hydra") or {}).get("sweeper") or {}).get("params", {}).items()}
+    per_algorithm = {}
     for key in params:
         criteria.pop(key, None)
-        if key == "algorithm":  # a swept algorithm: its defaults no longer apply to every run
+        if key == "algorithm":  # a swept algorithm: each run must match its own algorithm's defaults
             for k in [k for k in criteria if k.startswith("algorithm.")]:
                 criteria.pop(k)
+            for algo in params[key]:
+                opts = OmegaConf.to_container(OmegaConf.load(CONF / "algorithm" / f"{algo}.yaml"))
+                per_algorithm[algo] = {f"algorithm.{k}": v for k, v in opts.items()}
+            if "reps" in per_algorithm and "epsilon_a" in criteria:  # REPS has no lambda(a): no epsilon_a
+                for algo in per_algorithm:
+                    if algo != "reps":
+                        per_algorithm[algo]["epsilon_a"] = criteria["epsilon_a"]
+                criteria.pop("epsilon_a")
     return Sweep(name, f"mpadapt run -m +experiment={name}", task, algorithm, criteria, params,
-                 int(raw.get("repeats", 1)), dict(raw.get("report") or {}))
+                 int(raw.get("repeats", 1)), dict(raw.get("report") or {}), per_algorithm)
 
 
 def select_sweep(store, sweep, **extra):
@@ -128,6 +140,14 @@ def select_sweep(store, sweep, **extra):
         for v in values:
             mask = mask | _equal(runs[col], v)
         runs = runs[mask]
+    if sweep.per_algorithm and not runs.empty:
+        keep = False
+        for name, crit in sweep.per_algorithm.items():
+            mine = runs["algorithm.name"] == name
+            for col, value in crit.items():
+                mine = mine & (_equal(runs[col], value) if col in runs.columns else value is None)
+            keep = keep | mine
+        runs = runs[keep]
     if runs.empty:
         raise MissingRuns(sweep.command)
     return runs
