@@ -37,6 +37,12 @@ With the expectation term the step bounds are no longer met exactly: the
 A.37, where the bilinear reward is counted once per sub-policy;
 ``expectation_term=False`` gives two independent REPS duals that meet both
 bounds exactly.  The default follows the thesis.
+
+The joint dual is minimised in normalised units (rewards shifted by their
+maximum and divided by their spread, see :meth:`Adapter._solve`), so the update
+does not change when a constant is added to the rewards, or when the rewards
+and ``gamma`` are scaled by the same ``c > 0`` (the temperatures then scale by
+``c``).
 """
 
 from __future__ import annotations
@@ -257,30 +263,170 @@ class Adapter:
         A sub-policy whose values are all equal (e.g. activations that do not
         change the reward) has uniform weights for every temperature: its eta
         is held at the separate solution and only the other one is optimised.
-        ``status`` is ``"separate"`` (no expectation term), ``"joint"`` or
-        ``"fallback"`` (the optimiser did not improve on the separate solution).
-        """
-        eta_w, _ = solve_dual(f_w, self.epsilon_w, self.gamma)
-        eta_a, _ = solve_dual(r_a, self.epsilon_a, 0.0)
-        args = (f_w, r_a, r_joint, self.epsilon_w, self.epsilon_a, self.gamma, self.expectation_term)
-        x0 = np.log([eta_w, eta_a])
-        g0 = joint_dual(x0, *args)[0]
-        bounds = [log_eta_bounds(f_w), log_eta_bounds(r_a)]
-        free = [b is not None for b in bounds]
-        if not self.expectation_term or not any(free):
-            return eta_w, eta_a, g0, "separate"
-        idx = np.flatnonzero(free)
 
-        def objective(x_free):
+        The dual is minimised in normalised units, so that no tolerance of the
+        solver depends on the units of the rewards: each input is shifted by
+        its maximum ``k`` and all of them, and ``gamma``, are divided by one
+        common scale ``s``, the largest spread of ``f_w``, ``r_a`` and
+        ``r_joint`` (1 if all are constant).  The dual is shift-equivariant in
+        each input separately (the weights are softmaxes; ``E[R]`` moves by
+        ``k_joint``) and positively homogeneous of degree one in ``(eta, f_w,
+        r_a, r_joint, gamma)``, so with hats for normalised quantities
+
+            g(eta) = s g^(eta / s) + k_w + k_a - k_joint    (``- k_joint`` only with the expectation term)
+
+        and the minimiser is ``eta = s eta^``, the same as without the
+        normalisation.  Scaling the rewards and ``gamma`` by ``c > 0`` scales
+        ``s`` by ``c`` and leaves ``eta^`` unchanged; adding a constant to the
+        rewards changes only the ``k``.
+
+        ``eta_1`` is searched as ``log(gamma + eta_1)``, since the dual depends
+        on it only through ``tau_1 = gamma + eta_1`` and is flat in ``log eta_1``
+        for ``eta_1 << gamma``; L-BFGS-B's result is polished by Newton steps
+        (:func:`_newton_polish`) so that it does not depend on where the solver
+        stopped.
+
+        Parameters
+        ----------
+        f_w : array, shape (n,)
+            ``R(w_i) + gamma (log pi_d(w_i) - log q_w(w_i))``.
+        r_a : array, shape (n,)
+            ``R(a_i)``.
+        r_joint : array, shape (n,)
+            ``R(w_i, a_i)``.
+
+        Returns
+        -------
+        eta_w, eta_a : float
+            ``eta_1``, ``eta_2``, in the units of the rewards.
+        g : float
+            The joint dual (eq. 2.6) at ``(eta_w, eta_a)``, in the units of the rewards.
+        status : str
+            ``"separate"`` (no expectation term, or both sub-policies' values
+            constant), ``"joint"`` or ``"fallback"`` (the optimiser did not
+            improve on the separate solution).
+        """
+        s = _reward_scale(f_w, r_a, r_joint)
+        k_w, k_a, k_joint = float(np.max(f_w)), float(np.max(r_a)), float(np.max(r_joint))
+        f_n, r_a_n, r_joint_n = (f_w - k_w) / s, (r_a - k_a) / s, (r_joint - k_joint) / s  # all in [-1, 0]
+        gamma_n = self.gamma / s
+        offset = k_w + k_a - (k_joint if self.expectation_term else 0.0)  # g = s g^ + offset
+
+        eta_w, _ = solve_dual(f_n, self.epsilon_w, gamma_n)  # eq. A.25 for pi alone
+        eta_a, _ = solve_dual(r_a_n, self.epsilon_a, 0.0)  # eq. A.25 for lambda alone
+        args = (f_n, r_a_n, r_joint_n, self.epsilon_w, self.epsilon_a, gamma_n, self.expectation_term)
+        x0 = np.log([eta_w, eta_a])
+        g0 = joint_dual(x0, *args)[0]  # eq. 2.6 with 2.8
+        bounds = [log_eta_bounds(f_n), log_eta_bounds(r_a_n)]
+        idx = [i for i, b in enumerate(bounds) if b is not None]
+        if not self.expectation_term or not idx:
+            return s * eta_w, s * eta_a, s * g0 + offset, "separate"
+        tau_coordinate = gamma_n > 0 and idx[0] == 0  # y_1 = log tau_1 rather than log eta_1
+
+        def log_eta(y):
             x = x0.copy()
-            x[idx] = x_free
-            g, grad = joint_dual(x, *args)
+            x[idx] = y
+            if tau_coordinate:
+                x[0] = np.log(max(np.exp(y[0]) - gamma_n, np.exp(bounds[0][0])))
+            return x
+
+        def objective(y):
+            x = log_eta(y)
+            g, grad = joint_dual(x, *args)  # eq. 2.6 with 2.8; grad = (eta_1 dg/deta_1, eta_2 dg/deta_2)
+            if tau_coordinate:
+                grad[0] *= (gamma_n + np.exp(x[0])) / np.exp(x[0])  # tau_1 dg/dtau_1
             return g, grad[idx]
 
-        res = minimize(objective, np.clip(x0[idx], [bounds[i][0] for i in idx], [bounds[i][1] for i in idx]),
-                       jac=True, method="L-BFGS-B", bounds=[bounds[i] for i in idx])
-        if not (np.all(np.isfinite(res.x)) and np.isfinite(res.fun) and res.fun <= g0):
-            return eta_w, eta_a, g0, "fallback"
-        x = x0.copy()
-        x[idx] = res.x
-        return float(np.exp(x[0])), float(np.exp(x[1])), float(res.fun), "joint"
+        y_bounds = np.array([bounds[i] for i in idx])
+        y_start = x0[idx]
+        if tau_coordinate:
+            y_bounds[0] = np.log(gamma_n + np.exp(y_bounds[0]))
+            y_start[0] = np.log(gamma_n + eta_w)
+        lo, hi = y_bounds[:, 0], y_bounds[:, 1]
+        res = minimize(objective, np.clip(y_start, lo, hi), jac=True, method="L-BFGS-B", bounds=y_bounds,
+                       options={"ftol": 1e-12, "gtol": 1e-9})  # g^ is O(1): tolerances in normalised units
+        g = np.nan
+        if np.all(np.isfinite(res.x)):
+            y = _newton_polish(objective, res.x, lo, hi)
+            x = log_eta(y)
+            if tau_coordinate and y[0] <= lo[0]:
+                x[0] = bounds[0][0]  # eta_1 on its lower bound
+            g = joint_dual(x, *args)[0]
+        if not (np.isfinite(g) and g <= g0):
+            return s * eta_w, s * eta_a, s * g0 + offset, "fallback"
+        return s * float(np.exp(x[0])), s * float(np.exp(x[1])), s * float(g) + offset, "joint"
+
+
+def _reward_scale(f_w, r_a, r_joint):
+    """The common unit ``s > 0`` of the joint dual's inputs: their largest spread, 1 if all are constant.
+
+    Parameters
+    ----------
+    f_w, r_a, r_joint : array, shape (n,)
+
+    Returns
+    -------
+    s : float
+        ``max(ptp(f_w), ptp(r_a), ptp(r_joint))``, or 1.0 if that is 0.
+
+    Raises
+    ------
+    ValueError
+        If an input has non-finite entries.
+    """
+    s = max(float(np.ptp(f_w)), float(np.ptp(r_a)), float(np.ptp(r_joint)))
+    if not np.isfinite(s):
+        raise ValueError("rewards (and log densities) must be finite")
+    return s if s > 0.0 else 1.0
+
+
+def _newton_polish(objective, y, lo, hi, max_steps=10):
+    """Newton steps to the stationary point of a smooth objective from a minimiser found to a tolerance.
+
+    L-BFGS-B stops on tolerances, so the point where it stops depends on its
+    path.  Newton steps on the coordinates that are not within a difference
+    step of a bound (Hessian from central differences of the gradient) move
+    them to the stationary point to rounding precision, so that the result
+    does not depend on the path.  A step is taken only while the Hessian is
+    positive definite, the gradient shrinks and the objective does not rise
+    beyond rounding.
+
+    Parameters
+    ----------
+    objective : callable
+        ``y -> (g, grad)`` with ``grad`` of shape (k,).
+    y : array, shape (k,)
+    lo, hi : array, shape (k,)
+        Bounds of ``y``.
+    max_steps : int
+
+    Returns
+    -------
+    y : array, shape (k,)
+    """
+    y = np.array(y, dtype=float)
+    g, grad = objective(y)
+    for _ in range(max_steps):
+        h = 1e-5 * np.maximum(1.0, np.abs(y))
+        inner = np.flatnonzero((y - h > lo) & (y + h < hi))
+        if inner.size == 0 or not np.all(np.isfinite(grad)):
+            break
+        hess = np.empty((y.size, y.size))
+        for j in range(y.size):
+            e = np.zeros(y.size)
+            e[j] = h[j]
+            hess[:, j] = (objective(y + e)[1] - objective(y - e)[1]) / (2.0 * h[j])
+        hess = 0.5 * (hess + hess.T)[np.ix_(inner, inner)]
+        if not (np.all(np.isfinite(hess)) and np.all(np.linalg.eigvalsh(hess) > 0.0)):
+            break
+        y_new = y.copy()
+        y_new[inner] = np.clip(y[inner] - np.linalg.solve(hess, grad[inner]), lo[inner], hi[inner])
+        g_new, grad_new = objective(y_new)
+        if not (np.linalg.norm(grad_new[inner]) < np.linalg.norm(grad[inner])
+                and g_new <= g + 4 * np.finfo(float).eps * max(1.0, abs(g))):
+            break
+        converged = np.all(np.abs(y_new - y) <= 4 * np.finfo(float).eps * np.maximum(1.0, np.abs(y)))
+        y, g, grad = y_new, g_new, grad_new
+        if converged:
+            break
+    return y

@@ -115,3 +115,102 @@ def test_joint_dual_optimum_is_stationary():
     _, grad = joint_dual(np.log([info["eta_w"], info["eta_a"]]), r, r, r, 0.3, 0.3, 0.0)
     np.testing.assert_allclose(grad, 0.0, atol=1e-4)
     assert info["dual"] < joint_dual(np.log([info["eta_w"], info["eta_a"]]) + 0.1, r, r, r, 0.3, 0.3, 0.0)[0]
+
+
+def _toy_run(c=1.0, shift=0.0, expectation_term=True, reward_estimator="joint", iterations=5, seed=10):
+    """Adapter on a 6-D toy (Gaussian target pi_d, 2-D activation) fed rewards ``c R + shift`` and gamma ``0.5 c``."""
+    rng = np.random.default_rng(seed)
+    opt = Adapter(Gaussian(np.zeros(6), np.eye(6)), Gaussian(np.zeros(2), np.eye(2)),
+                  Gaussian(np.zeros(6), 0.5 * np.eye(6)), gamma=0.5 * c, epsilon_w=0.5, epsilon_a=0.4,
+                  reward_estimator=reward_estimator, expectation_term=expectation_term)
+    infos = []
+    for _ in range(iterations):
+        w, a = opt.ask(100, rng)
+        r = -np.sum((w - 1) ** 2, 1) - np.sum((a + 1) ** 2, 1) - 0.5 * w[:, 0] * a[:, 0]
+        infos.append(opt.tell(w, a, c * r + shift))
+    return opt, infos
+
+
+def _max_rel(actual, expected):
+    """Largest deviation relative to the largest entry of ``expected``."""
+    return float(np.max(np.abs(np.asarray(actual) - expected)) / np.max(np.abs(expected)))
+
+
+@pytest.mark.parametrize("estimator", ["joint", "mean"])
+@pytest.mark.parametrize("expectation_term", [True, False])
+@pytest.mark.parametrize("c", [1e-3, 1e3])
+def test_scaling_rewards_and_gamma_leaves_the_update_unchanged(c, expectation_term, estimator):
+    """Rewards and gamma times c: after 5 seeded iterations both policies agree to 1e-8, eta_w, eta_a are c times."""
+    ref, ref_infos = _toy_run(1.0, expectation_term=expectation_term, reward_estimator=estimator)
+    opt, infos = _toy_run(c, expectation_term=expectation_term, reward_estimator=estimator)
+    assert [i["dual_status"] for i in infos] == [i["dual_status"] for i in ref_infos]
+    assert {i["dual_status"] for i in infos} == {"joint" if expectation_term else "separate"}
+    assert ref.policy_w.kl(Gaussian(np.zeros(6), np.eye(6))) > 1.0  # the policy did move
+    for new, old in ((opt.policy_w, ref.policy_w), (opt.policy_a, ref.policy_a)):
+        assert _max_rel(new.mean, old.mean) < 1e-8
+        assert _max_rel(new.cov, old.cov) < 1e-8
+    for key in ("eta_w", "eta_a"):
+        np.testing.assert_allclose([i[key] for i in infos], [c * i[key] for i in ref_infos], rtol=1e-8)
+    assert _max_rel([i["dual"] for i in infos], [c * i["dual"] for i in ref_infos]) < 1e-8
+
+
+@pytest.mark.parametrize("estimator", ["joint", "mean"])
+@pytest.mark.parametrize("expectation_term", [True, False])
+def test_shifting_rewards_leaves_the_update_unchanged(expectation_term, estimator):
+    """Rewards plus 100: after 5 seeded iterations both policies and eta_w, eta_a agree to 1e-8.
+
+    The shift is kept at 100 because adding a constant rounds the rewards (at
+    1e4 by about 1e-12 of their spread of ~10), and five iterations amplify
+    such input rounding to about 1e-8 whatever the solver does.
+    """
+    ref, ref_infos = _toy_run(expectation_term=expectation_term, reward_estimator=estimator)
+    opt, infos = _toy_run(shift=100.0, expectation_term=expectation_term, reward_estimator=estimator)
+    for new, old in ((opt.policy_w, ref.policy_w), (opt.policy_a, ref.policy_a)):
+        assert _max_rel(new.mean, old.mean) < 1e-8
+        assert _max_rel(new.cov, old.cov) < 1e-8
+    for key in ("eta_w", "eta_a"):
+        np.testing.assert_allclose([i[key] for i in infos], [i[key] for i in ref_infos], rtol=1e-8)
+
+
+@pytest.mark.parametrize("expectation_term", [True, False])
+def test_reported_dual_is_the_joint_dual_in_reward_units(expectation_term):
+    """info["dual"] is joint_dual at (eta_w, eta_a) on the raw f_w, r_a, r_joint (solved in normalised units)."""
+    rng = np.random.default_rng(11)
+    pd = Gaussian(np.zeros(3), 0.5 * np.eye(3))
+    opt = Adapter(Gaussian(np.ones(3), np.eye(3)), Gaussian(np.zeros(1), np.eye(1)), pd, gamma=2.0,
+                  epsilon_w=0.4, epsilon_a=0.3, reward_estimator="mean", expectation_term=expectation_term)
+    w, a = opt.ask(300, rng)
+    r = 1e3 * (5.0 - np.sum((w - 1) ** 2, 1) - (a[:, 0] + 1) ** 2)
+    f_w = r[300:600] + 2.0 * (pd.logpdf(w[:300]) - opt.policy_w.logpdf(w[:300]))
+    info = opt.tell(w, a, r)
+    g, _ = joint_dual(np.log([info["eta_w"], info["eta_a"]]), f_w, r[600:], r[:300], 0.4, 0.3, 2.0,
+                      expectation_term)
+    assert info["dual"] == pytest.approx(g, rel=1e-10)
+
+
+def test_joint_optimum_is_stationary_in_eta_with_gamma():
+    """With gamma > 0 the returned temperatures make dg/deta vanish to 1e-9 (relative to the reward spread)."""
+    rng = np.random.default_rng(12)
+    pd = Gaussian(np.zeros(4), 0.5 * np.eye(4))
+    opt = Adapter(Gaussian(np.zeros(4), np.eye(4)), Gaussian(np.zeros(2), np.eye(2)), pd, gamma=0.3,
+                  epsilon_w=0.3, epsilon_a=0.3)
+    w, a = opt.ask(500, rng)
+    r = -np.sum((w - 1) ** 2, 1) - np.sum((a + 1) ** 2, 1)
+    f_w = r + 0.3 * (pd.logpdf(w) - opt.policy_w.logpdf(w))
+    info = opt.tell(w, a, r)
+    assert info["dual_status"] == "joint"
+    eta = np.array([info["eta_w"], info["eta_a"]])
+    _, grad = joint_dual(np.log(eta), f_w, r, r, 0.3, 0.3, 0.3)
+    np.testing.assert_allclose(grad / eta, 0.0, atol=1e-9)  # dg/deta_1, dg/deta_2
+
+
+def test_constant_weight_rewards_keep_eta_w_and_optimise_eta_a():
+    """With the "mean" estimator on a reward that ignores w (gamma = 0), eta_w is held and eta_a optimised."""
+    rng = np.random.default_rng(13)
+    pd = Gaussian(np.zeros(2), np.eye(2))
+    opt = Adapter(pd, Gaussian([0.5], [[1.0]]), pd, gamma=0.0, epsilon_w=0.5, epsilon_a=0.5, reward_estimator="mean")
+    w, a = opt.ask(200, rng)
+    info = opt.tell(w, a, -(a[:, 0] - 1) ** 2)
+    assert info["dual_status"] == "joint"
+    assert info["ess_w"] == pytest.approx(200, rel=1e-9)  # uniform weights on w
+    assert 1e-6 < info["eta_a"] < 1e3 and np.isfinite(opt.policy_a.mean[0])

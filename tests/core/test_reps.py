@@ -51,6 +51,27 @@ def test_weights_invariant_to_reward_shift():
     np.testing.assert_allclose(a.policy.cov, b.policy.cov, rtol=1e-7, atol=1e-10)
 
 
+@pytest.mark.parametrize("c", [1e-3, 1e3])
+def test_scaling_rewards_and_gamma_leaves_the_update_unchanged(c):
+    """Rewards and gamma times c: after 5 seeded iterations the policy agrees to 1e-8 and eta is c times."""
+    def run(scale):
+        rng = np.random.default_rng(8)
+        opt = REPS(Gaussian(np.zeros(6), np.eye(6)), 0.5, target=Gaussian(np.zeros(6), 0.5 * np.eye(6)),
+                   gamma=0.5 * scale)
+        etas = []
+        for _ in range(5):
+            x = opt.ask(100, rng)
+            etas.append(opt.tell(x, scale * _quadratic(x, 1.0))["eta"])
+        return opt, np.array(etas)
+
+    ref, ref_eta = run(1.0)
+    opt, eta = run(c)
+    assert ref.policy.kl(Gaussian(np.zeros(6), np.eye(6))) > 1.0  # the policy did move
+    for new, old in ((opt.policy.mean, ref.policy.mean), (opt.policy.cov, ref.policy.cov)):
+        assert np.max(np.abs(new - old)) < 1e-8 * np.max(np.abs(old))
+    np.testing.assert_allclose(eta, c * ref_eta, rtol=1e-8)
+
+
 def test_gamma_zero_is_plain_reps():
     rng = np.random.default_rng(3)
     init = Gaussian(np.zeros(2), np.eye(2))
