@@ -178,7 +178,8 @@ def test_hole_reach_run_stores_basis_and_collision_rates(results):
     m = store.read_table("metrics")
     assert m["collision_rate"].between(0, 1).all()
     ev = store.read_table("eval").set_index("policy")
-    assert ev.loc["demo", "collision_free_rate"] <= 0.05  # the obstacle blocks the demonstrations
+    assert ev.loc["demo_replay", "collision_free_rate"] <= 0.05  # the obstacle blocks the demonstrations
+    assert ev.loc["combined", "success_rate"] <= ev.loc["combined", "collision_free_rate"] + 1e-12
     pols = store.policies(rid)
     assert pols["optimized"].dim == 50 and pols["activation"].dim == 10
 

@@ -1,22 +1,38 @@
-"""Every named sweep composes, validates and expands to the jobs its figure needs."""
+"""Every named sweep composes, validates and expands to the jobs its figure needs (read from its file)."""
+
+import itertools
 
 import pytest
 
 from cli.run import CONF_DIR
 from cli.sweep import jobs
+from experiments.sweeps import CONF, load_sweep
+
+NAMES = sorted(p.stem for p in (CONF / "experiment").glob("*.yaml"))
 
 
-@pytest.mark.parametrize("name, n_jobs, key, values", [
-    ("fig3_3", 6, "gamma", [0.0, 0.01, 0.1, 1.0, 10.0, 100.0]),
-    ("fig4_1", 2, "gamma", [0.0, 1e-6]),
-    ("fig4_1_gamma", 7, "gamma", [0.0, 1e-7, 1e-6, 1e-5, 1e-4, 1e-3, 1e-2]),
-    ("fig4_2", 4, "gamma", [0.0, 0.0, 50.0, 50.0]),
-])
-def test_experiment_expands(name, n_jobs, key, values):
+@pytest.mark.parametrize("name", NAMES)
+def test_experiment_expands_to_the_product_of_its_swept_values(name):
+    """One job per combination of the file's swept values, each with the file's fixed keys."""
+    sweep = load_sweep(name)
     cfgs = jobs([f"+experiment={name}"], CONF_DIR)
-    assert len(cfgs) == n_jobs
-    assert sorted(float(c[key]) for c in cfgs) == sorted(values)
-    assert all(c["experiment"] == name for c in cfgs)
+    assert len(cfgs) == len(list(itertools.product(*sweep.params.values())))
+    assert all(c["experiment"] == name and c["task"]["name"] == sweep.task for c in cfgs)
+    for key, value in sweep.criteria.items():
+        section, _, sub = key.partition(".")
+        got = [c[section][sub] if sub else c[key] for c in cfgs]
+        assert all(g == pytest.approx(value) if isinstance(value, float) else g == value for g in got), key
+    if "gamma" in sweep.params:
+        assert sorted({float(c["gamma"]) for c in cfgs}) == sorted({float(g) for g in sweep.params["gamma"]})
+
+
+def test_gamma_sweep_spans_zero_to_collapse():
+    """Issue 7: at least 8 gammas on a log grid from 0, 5 repeats each, and a stated rule for ours."""
+    sweep = load_sweep("fig4_1_gamma")
+    gammas = [float(g) for g in sweep.params["gamma"]]
+    assert gammas[0] == 0.0 and len(gammas) >= 8 and sweep.repeats >= 5
+    assert sweep.report["ours_rule"] == "lowest_kl_near_best_success"
+    assert load_sweep("fig4_1").repeats >= 10
 
 
 def test_command_line_wins_over_experiment_sweep():
@@ -25,7 +41,9 @@ def test_command_line_wins_over_experiment_sweep():
 
 
 def test_fig4_2_pairs_algorithms_and_gammas():
+    """The broken-joint sweep is the full product of algorithms and gammas at 30 x 2500."""
+    sweep = load_sweep("fig4_2")
     cfgs = jobs(["+experiment=fig4_2"], CONF_DIR)
-    pairs = sorted((c["algorithm"]["name"], c["gamma"]) for c in cfgs)
-    assert pairs == [("adapter", 0), ("adapter", 50), ("reps", 0), ("reps", 50)]
+    pairs = sorted((c["algorithm"]["name"], float(c["gamma"])) for c in cfgs)
+    assert pairs == sorted((a, float(g)) for a in sweep.params["algorithm"] for g in sweep.params["gamma"])
     assert all(c["task"]["name"] == "hole_reach_broken_joint" and c["n_samples"] == 2500 for c in cfgs)

@@ -37,7 +37,7 @@ def hole_store(tmp_path_factory):
     for gamma in (0.0, ours):
         for rep in range(2):
             _run(root, {"name": "hole_reach"}, gamma=gamma, n_samples=250, n_iterations=40, repeat=rep)
-    # runs of another gamma and of another epsilon must not leak into Figure 4.1
+    # a run of another gamma (in the gamma sweep) and of another epsilon must not leak into Figure 4.1
     _run(root, {"name": "hole_reach"}, gamma=0.3, n_samples=250, n_iterations=40)
     _run(root, {"name": "hole_reach"}, gamma=ours, n_samples=250, n_iterations=40, epsilon_w=0.5, epsilon_a=0.5)
     bj = {"name": "hole_reach_broken_joint"}
@@ -86,7 +86,9 @@ def test_gamma_table_and_tradeoff_figure(hole_store):
     """The two stored gammas of the sweep appear with their KLs; the rule marks one of them; two panels."""
     entries = registry()
     table = entries["table4_1_gamma"].func(hole_store)
-    assert len(table) == 2 and table["gamma"].iloc[0] == 0.0
+    ours = [float(g) for g in load_sweep("fig4_1").params["gamma"] if float(g) > 0][0]
+    np.testing.assert_allclose(table["gamma"], [0.0, ours, 0.3])  # the sweep's gammas that the store holds
+    assert list(table["runs"]) == [2, 2, 1]
     assert table["ours"].sum() <= 1
     fig = entries["fig4_1_tradeoff"].func(hole_store)
     assert len(fig.get_axes()) == 2
