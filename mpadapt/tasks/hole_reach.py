@@ -380,7 +380,7 @@ class HoleReach(Task):
     the base.  The demonstrations swing the nearly stretched arm over to the
     right and down, and their distal links sweep through the box (every
     demonstration hits it; with the default demo seed no sample of 500 from
-    ``pi_d`` is collision free), while the start (upright) and the end (in the
+    the replayed ``pi_d`` is collision free), while the start (upright) and the end (in the
     hole) are clear of it.  Folding the distal joints before lowering the arm
     keeps the tip left of the box, with the same start and goal (see
     ``tests/tasks/test_hole_reach.py``); about 1 % of the samples of the
@@ -422,9 +422,9 @@ class HoleReach(Task):
         Reward coefficients (module docstring).
     init_scale : float, >= 1
         Variance factor of the middle basis functions in the initial policy
-        (:meth:`init_policy_w`).  Default 4 (standard deviations doubled):
-        about 1 % of its samples pass the default obstacle (0 % of pi_d's) and
-        about 87 % are collision free without it; 9 gives about 3 % and 55 %.
+        (:meth:`init_policy_w`, which widens the shrinkage prior ``pi_d``).
+        Default 4 (standard deviations doubled): about 4 % of its samples
+        pass the default obstacle (0 % of the replayed pi_d's).
     init_scale_basis : sequence of int, optional
         Basis indices that are scaled; default the middle ones,
         ``2 .. n_basis - 3`` (2..7 for 10).
@@ -434,7 +434,9 @@ class HoleReach(Task):
         Passed to :class:`mpadapt.combination.ActivationMap` (with the basis
         centres, in phase units, as ``centers``); the thesis uses one
         activation per basis index shared by all joints (10 parameters),
-        binarised, with the first and last one pinned to the demonstration.
+        binarised, with the first and last one pinned to the demonstration
+        (``pin_ends``: true/"both", "start", "end" or false; pinned ends are
+        exact, see :class:`mpadapt.combination.EndStatePin`).
     name : str, optional
         Accepted so that a config's ``name`` key can be passed through; must
         be the registry name if given.
@@ -445,7 +447,11 @@ class HoleReach(Task):
         The demonstrations pi_d is learned from (read-only).
     basis : RBFBasis
     demo_policy : Gaussian
-        ``pi_d``, dimension ``dim_w``.
+        ``pi_d``, dimension ``dim_w``: the KL target, with the prior
+        ``prior`` (shrinkage by default).
+    demo_replay : Gaussian
+        The demonstrations' own Gaussian (sample covariance + ``cov_reg``):
+        what replaying them samples, and the pi_d side of the combination.
     goal : array, shape (2,)
         The bottom of the hole.
     """

@@ -149,3 +149,12 @@ def test_rescoring_from_the_store_alone(hole_store):
     stored = hole_store.read_table("eval", [rid]).set_index("policy").loc["combined", "collision_free_rate"]
     # stored rate from 500 samples, ours from 2000: binomial sd of the difference <= 0.025; 4 sd
     assert rate == pytest.approx(stored, abs=0.1)
+    # the stored trajectory KLs are those of the stored policies (no hidden state)
+    from mpadapt.primitives import trajectory_kl
+    pols = hole_store.policies(rid)
+    last = hole_store.read_table("metrics", [rid]).sort_values("iteration").iloc[-1]
+    assert last["kl_traj"] == pytest.approx(trajectory_kl(phi, pols["optimized"], pols["demo"], 5), rel=1e-9)
+    assert last["kl_target"] == pytest.approx(pols["optimized"].kl(pols["demo"]), rel=1e-9)
+    ev = hole_store.read_table("eval", [rid]).set_index("policy")
+    assert ev.loc["combined", "kl_traj"] == pytest.approx(trajectory_kl(phi, pols["combined"], pols["demo"], 5),
+                                                          rel=1e-9)
