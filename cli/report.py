@@ -30,7 +30,7 @@ def write_entry(entry, store, out_dir):
             os.replace(tmp, path)
             paths.append(path)
     else:
-        for ext, text in (("csv", result.to_csv(index=False)), ("md", markdown(result))):
+        for ext, text in (("csv", result.to_csv(index=False)), ("md", markdown(result, digits=4))):
             path = out_dir / f"{entry.name}.{ext}"
             tmp = path.with_name(f".{path.name}.tmp")
             tmp.write_text(text)

@@ -40,7 +40,7 @@ hydra:
 
       Examples:
         mpadapt run task=toy_gamma gamma=1.0 seed=0 repeats=5
-        mpadapt run task=hole_reach gamma=1e-7
+        mpadapt run task=hole_reach gamma=0.01
         mpadapt run -m task=toy_gamma gamma=0,0.1,1 seed=0,1
         mpadapt run -m +experiment=fig3_3
       Results go to $$MPADAPT_RESULTS (default ./results) or results_dir=PATH; list them with `mpadapt ls`,

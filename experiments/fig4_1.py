@@ -245,6 +245,7 @@ def fig4_1_tradeoff(store):
 def table4_1_estimators(store):
     sweep = load_sweep(ESTIMATORS)
     frame = per_run(store, select_sweep(store, sweep))
+    frame = frame[frame["repeat"] < sweep.repeats]  # the sweep's repeats (fig4_1 adds more of the default)
     rows = []
     for (est, term), grp in frame.groupby(["algorithm.reward_estimator", "algorithm.expectation_term"]):
         row = {"reward_estimator": est, "expectation_term": bool(term)}
