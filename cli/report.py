@@ -11,8 +11,8 @@ import matplotlib
 
 matplotlib.use("Agg")
 
-from mpadapt.store import Store, StoreError  # noqa: E402
 from experiments.tables import markdown  # noqa: E402
+from mpadapt.store import Store, StoreError  # noqa: E402
 
 from .errors import CliError  # noqa: E402
 

@@ -8,8 +8,8 @@ the others.  Functions never recompute results; they only read the store.
 from __future__ import annotations
 
 import importlib
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 __all__ = ["Entry", "MissingRuns", "figure", "table", "registry"]
 

@@ -7,8 +7,8 @@ iterations per gamma.
 
 from __future__ import annotations
 
-import numpy as np
 import matplotlib
+import numpy as np
 from matplotlib.figure import Figure
 from scipy.stats import chi2
 
@@ -42,7 +42,7 @@ def fig3_3(store):
     g = np.linspace(-4, 4, 161)
     xx, yy = np.meshgrid(g, g)
     reward = task.evaluate(np.stack([xx.ravel(), yy.ravel()], 1))["reward"].reshape(xx.shape)
-    for ax, gamma, letter in zip(panels, gammas, "abcdef"):
+    for ax, gamma, letter in zip(panels, gammas, "abcdef", strict=False):
         ax.contourf(xx, yy, reward, levels=30, cmap="viridis")
         demo = task.demo_policy
         e = ellipse_xy(demo.mean, demo.cov)
@@ -58,7 +58,7 @@ def fig3_3(store):
         ax.set_ylim(-4, 4)
     ax = fig.add_subplot(grid[:, 3])
     colors = matplotlib.colormaps["plasma"](np.linspace(0, 0.9, len(gammas)))
-    for gamma, color in zip(gammas, colors):
+    for gamma, color in zip(gammas, colors, strict=False):
         ids = runs[np.isclose(runs["gamma"].astype(float), gamma)]["run_id"]
         m = metrics[metrics["run_id"].isin(ids)].groupby("iteration")["kl_target"].mean()
         ax.semilogy(m.index, m.values, color=color, label=f"gamma = {gamma:g}")

@@ -152,10 +152,11 @@ def fig4_1(store):
     first = runs["run_id"].iloc[0]
     task = task_of(store, first)
     panels = [("a) demonstrations: mean of pi_d", first, "demo_replay", "0.2")]
-    for g, label, color in ((0.0, "b) gamma = 0: mean of pi+", "C0"), (gamma, f"c) ours, gamma = {gamma:g}: mean of pi+", "C3")):
+    for g, label, color in ((0.0, "b) gamma = 0: mean of pi+", "C0"),
+                            (gamma, f"c) ours, gamma = {gamma:g}: mean of pi+", "C3")):
         ids = runs[np.isclose(runs["gamma"], g)]["run_id"]
         panels.append((label, _median_run(store, ids), "combined", color))
-    for ax, (title, rid, policy, color) in zip(axes, panels):
+    for ax, (title, rid, policy, color) in zip(axes, panels, strict=True):
         draw_scene(ax, task)
         mean, _ = joint_mean_and_std(store, rid, policy)
         draw_arm(ax, mean, task.link_lengths, every=12, color=color)

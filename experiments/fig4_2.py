@@ -44,7 +44,8 @@ def per_run(store):
                      "seed": run["seed"], "repeat": run["repeat"],
                      "goal_distance": e.loc[pol, "goal_distance_at_mean"],
                      "start_deviation": e.loc[pol, "start_deviation_at_mean"],
-                     "success": 100 * e.loc[pol, "success_rate"], "collision_free": 100 * e.loc[pol, "collision_free_rate"],
+                     "success": 100 * e.loc[pol, "success_rate"],
+                     "collision_free": 100 * e.loc[pol, "collision_free_rate"],
                      "kl": last.loc[rid, "kl_target"], "kl_traj": last.loc[rid, "kl_traj"],
                      "demo_goal_distance": e.loc["demo_replay", "goal_distance_at_mean"]})
     return sweep, pd.DataFrame(rows)
@@ -116,7 +117,7 @@ def fig4_2(store):
     panels = (("a) demonstrations (all joints working): pi_d", ours, "demo_replay", "0.25"),
               (f"b) ours: pi+ (gamma = {gamma:g}, activations)", ours, "combined", "C3"),
               ("c) REPS: pi* (gamma = 0, no activations)", reps, "optimized", "C0"))
-    for ax, (title, rid, policy, color) in zip(axes, panels):
+    for ax, (title, rid, policy, color) in zip(axes, panels, strict=True):
         draw_scene(ax, task)
         mean, _ = joint_mean_and_std(store, rid, policy)
         draw_arm(ax, mean, task.link_lengths, every=12, color=color)
@@ -134,7 +135,8 @@ def fig4_2(store):
 def fig4_3(store):
     gamma, ours_ids, reps_ids = _pair(store)
     ours, reps = ours_ids[0], reps_ids[0]
-    curves = (("pi_d (demonstrations)", ours, "demo_replay", "0.3"), (f"ours: pi+, gamma = {gamma:g}", ours, "combined", "C3"),
+    curves = (("pi_d (demonstrations)", ours, "demo_replay", "0.3"),
+              (f"ours: pi+, gamma = {gamma:g}", ours, "combined", "C3"),
               ("REPS: pi*, gamma = 0", reps, "optimized", "C0"))
     stats = [(label, *joint_mean_and_std(store, rid, pol), color) for label, rid, pol, color in curves]
     n_steps, n_dofs = stats[0][1].shape

@@ -86,7 +86,7 @@ def draw_arm(ax, joint_angles, link_lengths, every=10, color="C0", alpha_range=(
     idx = np.unique(np.r_[np.arange(0, len(q), max(int(every), 1)), len(q) - 1])
     alphas = np.linspace(alpha_range[0], alpha_range[1], len(idx))
     artists = []
-    for k, a in zip(idx, alphas):
+    for k, a in zip(idx, alphas, strict=True):
         artists.append(ax.plot(pts[k, :, 0], pts[k, :, 1], "-o", color=to_rgba(color, a), lw=lw, ms=2.5,
                                zorder=3)[0])
     if show_tip_path:

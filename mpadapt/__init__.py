@@ -7,12 +7,12 @@ eq. 2.3-2.9, A.27-A.41), the linear combination of primitives (2.10) and ProMP
 blending (A.10-A.11).
 """
 
+from . import tasks
+from .adapter import Adapter
+from .combination import ActivationMap, blend, combine
 from .gaussian import Gaussian, pin_dimensions, repair_covariance, scale_variances, weighted_moments
 from .primitives import RBFBasis, fit_weights, learn_demo_policy
-from .combination import ActivationMap, blend, combine
 from .reps import REPS
-from .adapter import Adapter
-from . import tasks
 
 __version__ = "0.1.0"
 

@@ -51,8 +51,16 @@ import numpy as np
 from scipy.optimize import minimize
 
 from .reps import (
-    check_hyperparameters, check_rewards, dual, effective_sample_size, log_eta_bounds,
-    normalised_weights, pinned_start, sample_kl, solve_dual, weighted_update,
+    check_hyperparameters,
+    check_rewards,
+    dual,
+    effective_sample_size,
+    log_eta_bounds,
+    normalised_weights,
+    pinned_start,
+    sample_kl,
+    solve_dual,
+    weighted_update,
 )
 
 __all__ = ["Adapter", "joint_dual", "REWARD_ESTIMATORS"]
@@ -213,7 +221,8 @@ class Adapter:
         Returns
         -------
         info : dict
-            ``eta_w``, ``eta_a``, ``dual``, ``dual_status`` (see :meth:`_solve`), ``kl_step_w_sample``, ``kl_step_a_sample``,
+            ``eta_w``, ``eta_a``, ``dual``, ``dual_status`` (see :meth:`_solve`), ``kl_step_w_sample``,
+            ``kl_step_a_sample``,
             ``kl_step_w``, ``kl_step_a`` (Gaussian KL(new || old)), ``kl_target``
             (KL(pi || pi_d)), ``ess_w``, ``ess_a``, ``update_w``, ``update_a``,
             ``reward_joint_mean``.

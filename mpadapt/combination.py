@@ -279,7 +279,8 @@ class ActivationMap:
     pin_ends : bool or {"both", "start", "end", "none"}
         Force the first and last basis index to 0 (the demonstration, thesis
         4.1.1); ``"start"`` or ``"end"`` pins one end only (the broken joint
-        keeps the demonstrated start, thesis 4.1.2, but must end elsewhere).  With overlapping basis functions this does not make the
+        keeps the demonstrated start, thesis 4.1.2, but must end elsewhere).
+        With overlapping basis functions this does not make the
         trajectory's ends those of the demonstration; a task with a basis adds
         the exact end-state constraint of :class:`EndStatePin`.
     init_mean, init_std : float or sequence

@@ -98,9 +98,12 @@ def main(argv=None):
     print(f"task construction (first, uncached): {build * 1e3:.1f} ms")
     print(f"samples x steps: {n} x {task.n_steps}, obstacle {task.obstacle}, one thread")
     print(f"{'method':44s} {'time/batch':>12s} {'rollouts/s':>12s}")
-    print(f"{'task.evaluate(w, a, rng)  (best / median)':44s} {best * 1e3:9.1f} ms {rate:12,.0f}   (median {n / med:,.0f}/s)")
-    print(f"{'task.evaluate_weights(w)  (best / median)':44s} {best_w * 1e3:9.1f} ms {n / best_w:12,.0f}   (median {n / med_w:,.0f}/s)")
-    print(f"{'naive per-sample/per-step loop (' + str(m) + ' samples)':44s} {t_naive / m * n * 1e3:9.1f} ms {rate_naive:12,.0f}   (extrapolated to {n})")
+    print(f"{'task.evaluate(w, a, rng)  (best / median)':44s} {best * 1e3:9.1f} ms {rate:12,.0f}"
+          f"   (median {n / med:,.0f}/s)")
+    print(f"{'task.evaluate_weights(w)  (best / median)':44s} {best_w * 1e3:9.1f} ms {n / best_w:12,.0f}"
+          f"   (median {n / med_w:,.0f}/s)")
+    print(f"{'naive per-sample/per-step loop (' + str(m) + ' samples)':44s} {t_naive / m * n * 1e3:9.1f} ms"
+          f" {rate_naive:12,.0f}   (extrapolated to {n})")
     print(f"speed-up over naive: {rate / rate_naive:.0f}x; naive and vectorised collisions agree on {agree:.0%} of {m}")
     target = 20_000
     print(f"target >= {target:,} rollouts/s: {'met' if rate >= target else 'NOT met'}")

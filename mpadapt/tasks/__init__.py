@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import importlib
 
-from .base import Task
 from ..gaussian import pin_dimensions
+from .base import Task
 
 __all__ = ["Task", "make", "names", "pin_dimensions", "UnknownTaskError"]
 

@@ -12,7 +12,7 @@ the Gaussian of those samples.  Subclasses implement :meth:`Task.evaluate_weight
 
 from __future__ import annotations
 
-from typing import Mapping
+from collections.abc import Mapping
 
 import numpy as np
 

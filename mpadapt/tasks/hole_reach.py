@@ -48,7 +48,7 @@ import numpy as np
 from scipy.interpolate import PchipInterpolator
 
 from ..combination import ACTIVATION_KINDS, ActivationMap, pinned_ends
-from ..gaussian import Gaussian, scale_variances
+from ..gaussian import scale_variances
 from ..primitives import PRIORS, RBFBasis, learn_demo_policy
 from . import planar
 from .base import Task, pin_dimensions
@@ -476,7 +476,8 @@ class HoleReach(Task):
         try:
             lengths = tuple(float(v) for v in link_lengths)
         except (TypeError, ValueError):
-            raise ValueError(f"task.link_lengths={link_lengths!r} must be a list of {N_LINKS} positive numbers") from None
+            raise ValueError(f"task.link_lengths={link_lengths!r} must be a list of {N_LINKS} "
+                             "positive numbers") from None
         if len(lengths) != N_LINKS or not all(np.isfinite(lengths)) or min(lengths) <= 0:
             raise ValueError(f"task.link_lengths={link_lengths!r} must be a list of {N_LINKS} positive numbers")
         self.link_lengths = np.array(lengths)
@@ -511,7 +512,8 @@ class HoleReach(Task):
         except ValueError as err:
             raise ValueError(f"task.{err}") from None
         if activation_kind not in ACTIVATION_KINDS:
-            raise ValueError(f"task.activation_kind={activation_kind!r} is unknown; allowed: {', '.join(ACTIVATION_KINDS)}")
+            raise ValueError(f"task.activation_kind={activation_kind!r} is unknown; "
+                             f"allowed: {', '.join(ACTIVATION_KINDS)}")
         std = np.asarray(activation_init_std, dtype=float) if np.ndim(activation_init_std) else None
         if std is None:
             _check_float("activation_init_std", activation_init_std, 0.0, lo_open=True)

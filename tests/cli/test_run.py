@@ -1,6 +1,5 @@
 """mpadapt run through real processes: single runs, repeats, multiruns, resume, determinism, bad input."""
 
-import json
 import os
 import signal
 import subprocess

@@ -110,7 +110,9 @@ def test_combine_rejects_activations_of_the_wrong_shape():
 
 
 def test_end_state_pin_projector_and_exact_ends():
-    """P = C^+ C is a symmetric projector with C P = C (1e-12); apply gives w_d's end positions and velocities (1e-10)."""
+    """P = C^+ C is a symmetric projector with C P = C (1e-12).
+
+    apply gives w_d's end positions and velocities (1e-10)."""
     from mpadapt.combination import EndStatePin
 
     basis = _basis()

@@ -146,7 +146,6 @@ def test_bad_prior_keys(kwargs, match):
 # ------------------------------------------------------------ trajectory KL
 def _per_step_kl_loop(phi, p, q, n_dofs):
     """Reference: build each step's marginal Gaussian and use Gaussian.kl (eq. A.5)."""
-    n_basis = phi.shape[1]
     kls = []
     for t in range(phi.shape[0]):
         m = np.kron(np.eye(n_dofs), phi[t][None, :])  # (n_dofs, n_dofs * n_basis): y_t = M w

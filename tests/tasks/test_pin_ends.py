@@ -137,7 +137,7 @@ def test_broken_joint_weights_stay_exactly_zero(broken):
     assert np.all(plus.mean[fz] == 0.0)
     assert np.all(plus.cov[fz] == 0.0) and np.all(plus.cov[:, fz] == 0.0)
     np.testing.assert_array_equal(plus.support, ~fz)
-    (s_p, e_p), (s_d, e_d) = _ends(broken, plus.mean), _ends(broken, broken.demo_replay.mean)
+    (s_p, _), (s_d, e_d) = _ends(broken, plus.mean), _ends(broken, broken.demo_replay.mean)
     working = [j for j in range(N_DOFS) if j != broken.broken_joint]
     assert np.abs((s_p - s_d)[working]).max() < 1e-9  # the start is pinned ...
     assert broken.activation.pinned_ends == ("start",)
