@@ -41,7 +41,6 @@ puts half of the ``pi_d`` samples through the bottom of the hole.
 
 from __future__ import annotations
 
-import numbers
 from functools import lru_cache
 
 import numpy as np
@@ -52,6 +51,7 @@ from ..gaussian import scale_variances
 from ..primitives import PRIORS, RBFBasis, learn_demo_policy
 from . import planar
 from .base import Task, pin_dimensions
+from .checks import check_choice, check_float, check_int, check_obstacle, check_vector
 
 __all__ = [
     "HoleReach",
@@ -330,47 +330,6 @@ def _demos_cached(n_demos, n_basis, n_steps, demo_seed, link_lengths, hole_x, ho
     return basis, demos, raw, target, replay
 
 
-# ==================================================================== checking
-def _check_int(key, value, lo, hi=None):
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-        raise ValueError(f"task.{key}={value!r} must be an integer")
-    if value < lo or (hi is not None and value > hi):
-        rng = f">= {lo}" if hi is None else f"in [{lo}, {hi}]"
-        raise ValueError(f"task.{key}={value!r} must be an integer {rng}")
-    return int(value)
-
-
-def _check_float(key, value, lo=None, hi=None, lo_open=False):
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"task.{key}={value!r} must be a number") from None
-    bad = not np.isfinite(v)
-    if lo is not None:
-        bad |= v <= lo if lo_open else v < lo
-    if hi is not None:
-        bad |= v > hi
-    if bad:
-        left = "(" if lo_open else "["
-        allowed = f"{left}{'-inf' if lo is None else lo}, {'inf' if hi is None else hi}]"
-        raise ValueError(f"task.{key}={value!r} must be a finite number in {allowed}")
-    return v
-
-
-def _check_obstacle(obstacle):
-    if obstacle is None:
-        return None
-    try:
-        box = tuple(float(v) for v in obstacle)
-    except (TypeError, ValueError):
-        raise ValueError(f"task.obstacle={obstacle!r} must be null or [x_min, y_min, x_max, y_max]") from None
-    if len(box) != 4 or not all(np.isfinite(box)):
-        raise ValueError(f"task.obstacle={obstacle!r} must be null or 4 finite numbers [x_min, y_min, x_max, y_max]")
-    if not (box[0] < box[2] and box[1] < box[3]):
-        raise ValueError(f"task.obstacle={obstacle!r} must have x_min < x_max and y_min < y_max")
-    return box
-
-
 # ======================================================================= tasks
 class HoleReach(Task):
     """Planar 5-link arm reaching the bottom of a hole past an obstacle (thesis 4.1, 4.1.1).
@@ -469,35 +428,28 @@ class HoleReach(Task):
                  activation_init_std=0.25, name=None):
         if name is not None and name != type(self).name:
             raise ValueError(f"task.name={name!r} does not match this task ({type(self).name!r})")
-        self.n_steps = _check_int("n_steps", n_steps, 10)
-        self.n_basis = _check_int("n_basis", n_basis, 4)
-        self.n_demos = _check_int("n_demos", n_demos, 3)
-        self.demo_seed = _check_int("demo_seed", demo_seed, 0)
-        try:
-            lengths = tuple(float(v) for v in link_lengths)
-        except (TypeError, ValueError):
-            raise ValueError(f"task.link_lengths={link_lengths!r} must be a list of {N_LINKS} "
-                             "positive numbers") from None
-        if len(lengths) != N_LINKS or not all(np.isfinite(lengths)) or min(lengths) <= 0:
-            raise ValueError(f"task.link_lengths={link_lengths!r} must be a list of {N_LINKS} positive numbers")
-        self.link_lengths = np.array(lengths)
-        self.hole_x = _check_float("hole_x", hole_x)
-        self.hole_width = _check_float("hole_width", hole_width, 0.3, 0.6)
-        self.hole_depth = _check_float("hole_depth", hole_depth, 0.5, 1.5)
-        self.obstacle = _check_obstacle(obstacle)
-        self.demo_clearance = _check_float("demo_clearance", demo_clearance, 0.0, 0.05)
-        self.ridge = _check_float("ridge", ridge, 0.0)
-        self.cov_reg = _check_float("cov_reg", cov_reg, 0.0, lo_open=True)
-        self.goal_tolerance = _check_float("goal_tolerance", goal_tolerance, 0.0, lo_open=True)
-        if prior not in PRIORS:
-            raise ValueError(f"task.prior={prior!r} is unknown; allowed: {', '.join(PRIORS)}")
+        self.n_steps = check_int("n_steps", n_steps, 10)
+        self.n_basis = check_int("n_basis", n_basis, 4)
+        self.n_demos = check_int("n_demos", n_demos, 3)
+        self.demo_seed = check_int("demo_seed", demo_seed, 0)
+        self.link_lengths = check_vector("link_lengths", link_lengths, N_LINKS, positive=True)
+        lengths = tuple(float(v) for v in self.link_lengths)
+        self.hole_x = check_float("hole_x", hole_x)
+        self.hole_width = check_float("hole_width", hole_width, 0.3, 0.6)
+        self.hole_depth = check_float("hole_depth", hole_depth, 0.5, 1.5)
+        self.obstacle = check_obstacle(obstacle)
+        self.demo_clearance = check_float("demo_clearance", demo_clearance, 0.0, 0.05)
+        self.ridge = check_float("ridge", ridge, 0.0)
+        self.cov_reg = check_float("cov_reg", cov_reg, 0.0, lo_open=True)
+        self.goal_tolerance = check_float("goal_tolerance", goal_tolerance, 0.0, lo_open=True)
+        check_choice("prior", prior, PRIORS)
         if not (isinstance(prior_strength, str) and prior_strength == "auto"):
-            prior_strength = _check_float("prior_strength", prior_strength, 0.0)
-        self.collision_penalty = _check_float("collision_penalty", collision_penalty, 0.0)
-        self.collision_step_cost = _check_float("collision_step_cost", collision_step_cost, 0.0)
-        self.acc_weight = _check_float("acc_weight", acc_weight, 0.0)
-        self.goal_weight = _check_float("goal_weight", goal_weight, 0.0)
-        self.init_scale = _check_float("init_scale", init_scale, 1.0)
+            prior_strength = check_float("prior_strength", prior_strength, 0.0)
+        self.collision_penalty = check_float("collision_penalty", collision_penalty, 0.0)
+        self.collision_step_cost = check_float("collision_step_cost", collision_step_cost, 0.0)
+        self.acc_weight = check_float("acc_weight", acc_weight, 0.0)
+        self.goal_weight = check_float("goal_weight", goal_weight, 0.0)
+        self.init_scale = check_float("init_scale", init_scale, 1.0)
         if init_scale_basis is None:
             init_scale_basis = tuple(range(2, self.n_basis - 2))
         try:
@@ -511,12 +463,10 @@ class HoleReach(Task):
             pinned_ends(pin_ends)
         except ValueError as err:
             raise ValueError(f"task.{err}") from None
-        if activation_kind not in ACTIVATION_KINDS:
-            raise ValueError(f"task.activation_kind={activation_kind!r} is unknown; "
-                             f"allowed: {', '.join(ACTIVATION_KINDS)}")
+        check_choice("activation_kind", activation_kind, ACTIVATION_KINDS)
         std = np.asarray(activation_init_std, dtype=float) if np.ndim(activation_init_std) else None
         if std is None:
-            _check_float("activation_init_std", activation_init_std, 0.0, lo_open=True)
+            check_float("activation_init_std", activation_init_std, 0.0, lo_open=True)
         elif not np.all(np.isfinite(std) & (std > 0)):
             raise ValueError(f"task.activation_init_std={activation_init_std!r} must be > 0")
 
@@ -694,7 +644,7 @@ class HoleReachBrokenJoint(HoleReach):
 
     def __init__(self, broken_joint=4, obstacle=None, goal_weight=50.0, binarize=False, pin_ends="start", **kwargs):
         super().__init__(obstacle=obstacle, goal_weight=goal_weight, binarize=binarize, pin_ends=pin_ends, **kwargs)
-        self.broken_joint = _check_int("broken_joint", broken_joint, 0, N_LINKS - 1)
+        self.broken_joint = check_int("broken_joint", broken_joint, 0, N_LINKS - 1)
         mask = np.zeros((N_LINKS, self.n_basis), dtype=bool)
         mask[self.broken_joint] = True
         self.forced_zero = mask.reshape(-1)

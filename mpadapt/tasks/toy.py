@@ -15,6 +15,7 @@ import numpy as np
 from ..combination import ActivationMap
 from ..gaussian import Gaussian
 from .base import Task
+from .checks import check_float, check_vector
 
 __all__ = ["ToyGamma"]
 
@@ -44,18 +45,16 @@ class ToyGamma(Task):
 
     def __init__(self, optimum=(2.0, 2.0), target_mean=(-1.0, -1.0), target_std=0.3, disc_center=(0.5, 0.5),
                  disc_radius=0.8, disc_penalty=4.0, init_std=2.0):
-        for key, value in (("target_std", target_std), ("disc_radius", disc_radius), ("init_std", init_std)):
-            if not float(value) > 0:
-                raise ValueError(f"task.{key}={value!r} must be > 0")
-        for key, value in (("optimum", optimum), ("target_mean", target_mean), ("disc_center", disc_center)):
-            if np.shape(value) != (2,):
-                raise ValueError(f"task.{key}={value!r} must be a list of 2 numbers")
-        self.optimum = np.asarray(optimum, float)
-        self.disc_center = np.asarray(disc_center, float)
-        self.disc_radius, self.disc_penalty = float(disc_radius), float(disc_penalty)
+        target_std = check_float("target_std", target_std, 0.0, lo_open=True)
+        self.disc_radius = check_float("disc_radius", disc_radius, 0.0, lo_open=True)
+        init_std = check_float("init_std", init_std, 0.0, lo_open=True)
+        self.disc_penalty = check_float("disc_penalty", disc_penalty)
+        self.optimum = check_vector("optimum", optimum, 2)
+        target_mean = check_vector("target_mean", target_mean, 2)
+        self.disc_center = check_vector("disc_center", disc_center, 2)
         self.dim_w = 2
-        self.demo_policy = Gaussian(target_mean, float(target_std) ** 2 * np.eye(2))
-        self._init = Gaussian(target_mean, float(init_std) ** 2 * np.eye(2))
+        self.demo_policy = Gaussian(target_mean, target_std ** 2 * np.eye(2))
+        self._init = Gaussian(target_mean, init_std ** 2 * np.eye(2))
         self.activation = ActivationMap("constant", n_dofs=2, n_basis=1)
 
     def init_policy_w(self):
