@@ -15,7 +15,7 @@ from .gaussian import Gaussian, repair_covariance
 
 __all__ = [
     "RBFBasis", "fit_weights", "learn_demo_policy", "demo_covariance", "shrinkage_intensity", "trajectory_kl",
-    "trajectory_moments", "PRIORS",
+    "trajectory_moments", "PRIORS", "project_onto_basis", "acceleration_gram",
 ]
 
 
@@ -389,3 +389,59 @@ def trajectory_kl(phi, p, q, n_dofs):
     logdet = 2.0 * (np.log(np.diagonal(lq, axis1=1, axis2=2)).sum(1) - np.log(np.diagonal(lp, axis1=1, axis2=2)).sum(1))
     kl = 0.5 * (logdet + np.sum(a * a, axis=(1, 2)) + np.sum(b * b, axis=1) - k)  # eq. A.5 per step
     return float(np.mean(kl))
+
+
+def project_onto_basis(basis, demos, t_heavy, heavy_weight=10.0):
+    """Weighted least-squares projection onto the primitive with exact start and end.
+
+    Per demo and joint solves ``min_w sum_t omega_t (Phi_t w - y_t)^2`` subject
+    to ``Phi_0 w = y_0``, ``Phi'_0 w = 0``, ``Phi_T w = y_T``, ``Phi'_T w = 0``
+    (KKT system), with ``omega_t`` rising smoothly from 1 to ``heavy_weight``
+    around ``t_heavy``.
+
+    Parameters
+    ----------
+    basis : RBFBasis
+    demos : array, shape (n_demos, n_steps, n_dofs)
+    t_heavy : array, shape (n_demos,)
+        Phase after which the fit is weighted ``heavy_weight``.
+    heavy_weight : float
+        Weight of the steps after ``t_heavy`` (the hole-reaching demonstrations
+        use :data:`mpadapt.tasks.hole_reach_demos.INSERTION_WEIGHT`, 10).
+
+    Returns
+    -------
+    w : array, shape (n_demos, n_dofs * n_basis)
+        Joint-major weights; ``basis.trajectories(w, n_dofs)`` is the projected demo.
+    """
+    heavy_weight = float(heavy_weight)
+    y = np.asarray(demos, float)
+    n, _, n_dofs = y.shape
+    phi, s = basis.phi, basis.n_basis
+    omega = 1.0 + (heavy_weight - 1.0) / (1.0 + np.exp(-(basis.t[None, :] - np.asarray(t_heavy)[:, None]) / 0.03))
+    cons = np.stack((basis.phi[0], basis.dphi[0], basis.phi[-1], basis.dphi[-1]))  # (4, S)
+    gram = np.einsum("ts,nt,tr->nsr", phi, omega, phi) + 1e-10 * np.eye(s)
+    kkt = np.zeros((n, s + 4, s + 4))
+    kkt[:, :s, :s] = gram
+    kkt[:, :s, s:] = cons.T
+    kkt[:, s:, :s] = cons
+    rhs = np.zeros((n, s + 4, n_dofs))
+    rhs[:, :s] = np.einsum("ts,nt,ntj->nsj", phi, omega, y)
+    rhs[:, s] = y[:, 0]
+    rhs[:, s + 2] = y[:, -1]
+    sol = np.linalg.solve(kkt, rhs)[:, :s]  # (n, S, n_dofs)
+    return sol.transpose(0, 2, 1).reshape(n, n_dofs * s)
+
+
+def acceleration_gram(basis):
+    """``G = Phi''^T Phi'' / n_steps``, so that ``acc_cost = sum_j w_j^T G w_j``.
+
+    Parameters
+    ----------
+    basis : RBFBasis
+
+    Returns
+    -------
+    G : array, shape (n_basis, n_basis)
+    """
+    return basis.ddphi.T @ basis.ddphi / basis.n_steps

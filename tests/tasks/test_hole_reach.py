@@ -7,7 +7,9 @@ import numpy as np
 import pytest
 
 from mpadapt import fit_weights, tasks
+from mpadapt.primitives import acceleration_gram, project_onto_basis
 from mpadapt.tasks import hole_reach as hr
+from mpadapt.tasks import hole_reach_demos as hrd
 from mpadapt.tasks import planar
 
 CONF = Path(__file__).resolve().parents[2] / "conf" / "task"
@@ -52,7 +54,7 @@ def test_fk_and_joint_trajectories_shapes(task):
     assert q.shape == (3, 200, 5)
     pts = task.forward_kinematics(q)
     assert pts.shape == (3, 200, 6, 2)
-    np.testing.assert_allclose(task.forward_kinematics(hr.UPRIGHT)[-1], [0.0, 5.0], atol=1e-12)
+    np.testing.assert_allclose(task.forward_kinematics(hrd.UPRIGHT)[-1], [0.0, 5.0], atol=1e-12)
 
 
 # ----------------------------------------------------------- demonstrations
@@ -64,7 +66,7 @@ def test_demonstrations_look_like_the_thesis(free_task):
     dist = np.hypot(*(tip_end - free_task.goal).T)
     assert np.all(dist < 0.05)  # at the bottom of the hole within 5 cm
     np.testing.assert_allclose(dist, 0.03, atol=1e-6)  # exactly demo_clearance above it
-    start_dev = np.abs(d[:, 0] - hr.UPRIGHT)
+    start_dev = np.abs(d[:, 0] - hrd.UPRIGHT)
     assert start_dev.max() < 0.15 and start_dev.std() > 0.005  # roughly upright, with variation
     assert np.ptp(d[:, 100, 0]) > 0.2  # demonstrations differ in the middle (posture)
 
@@ -86,14 +88,14 @@ def test_raw_keyframe_demos_are_close_to_the_projected_ones(free_task):
 
 
 def test_insertion_pose_puts_the_tip_where_asked():
-    q = hr.insertion_pose(2.0, np.array([0.2, -0.5, -0.97]), 0.0, 0.5, np.ones(5))
+    q = hrd.insertion_pose(2.0, np.array([0.2, -0.5, -0.97]), 0.0, 0.5, np.ones(5))
     pts = planar.forward_kinematics(q, np.ones(5))
     np.testing.assert_allclose(pts[:, -1], [[2.0, 0.2], [2.0, -0.5], [2.0, -0.97]], atol=1e-12)
     np.testing.assert_allclose(pts[:, -2, 0], 2.0, atol=1e-12)  # last two links vertical
     np.testing.assert_allclose(pts[:, -3, 0], 2.0, atol=1e-12)
     assert not planar.segment_collisions(pts, 2.0, 0.6, 1.0).any()  # straight down in the hole = free
     with pytest.raises(ValueError, match="out of reach"):
-        hr.insertion_pose(4.0, 0.0, 0.0, 0.5, np.ones(5))
+        hrd.insertion_pose(4.0, 0.0, 0.0, 0.5, np.ones(5))
 
 
 # ------------------------------------------------------------------- pi_d
@@ -144,17 +146,17 @@ def test_a_collision_free_way_past_the_obstacle_exists(task):
     """Fold the distal joints before lowering the arm: same start and goal, tip passes left of the box."""
     params = dict(s_pre=0.58, s_swing=0.5, h_pre=0.16, alpha_pre=35.0, alpha_end=4.0, u_pre=0.5, u_end=0.5,
                   rho_proximal=0.0, rho_distal=0.8)
-    q, t_pre = hr.demo_trajectory(hr.UPRIGHT, params, task.n_steps, task.link_lengths, task.hole_x,
+    q, t_pre = hrd.demo_trajectory(hrd.UPRIGHT, params, task.n_steps, task.link_lengths, task.hole_x,
                                   task.hole_depth, task.demo_clearance)
     assert not task.step_collisions(q).any()
     # ... and it is a primitive: weights whose rollout is collision free and reaches the goal
-    w = hr.project_onto_basis(task.basis, q[None], np.array([t_pre - 0.05]))
+    w = project_onto_basis(task.basis, q[None], np.array([t_pre - 0.05]))
     out = task.evaluate_weights(w)
     assert not out["collision"][0]
     assert out["goal_distance"][0] < 0.05 and out["start_deviation"][0] < 0.1
     # the same path with the default (demonstrated) swing hits the box
     params.update(rho_proximal=0.4, rho_distal=0.55)
-    q2, _ = hr.demo_trajectory(hr.UPRIGHT, params, task.n_steps, task.link_lengths, task.hole_x,
+    q2, _ = hrd.demo_trajectory(hrd.UPRIGHT, params, task.n_steps, task.link_lengths, task.hole_x,
                                task.hole_depth, task.demo_clearance)
     assert task.step_collisions(q2).any()
 
@@ -339,3 +341,24 @@ def test_bad_input_raises_clear_errors(kwargs, match):
 def test_bad_broken_joint():
     with pytest.raises(ValueError, match=r"broken_joint=5 .*\[0, 4\]"):
         tasks.make("hole_reach_broken_joint", broken_joint=5)
+
+
+# ------------------------------------------------------------- module layout
+def test_demo_names_are_reexported_from_hole_reach():
+    import mpadapt.primitives as prim
+
+    for name in ("DEMO_VARIATION", "UPRIGHT", "INSERTION_WEIGHT", "insertion_pose", "keyframe_trajectory",
+                 "demo_trajectory", "sample_demo_params", "synthesize_demos"):
+        assert getattr(hr, name) is getattr(hrd, name)
+    assert hr.project_onto_basis is prim.project_onto_basis is project_onto_basis
+    assert hr.acceleration_gram is prim.acceleration_gram is acceleration_gram
+
+
+def test_acceleration_gram_is_the_mean_squared_acceleration():
+    task = tasks.make("hole_reach")
+    w = task.demo_policy.sample(3, np.random.default_rng(0))
+    qdd = task.joint_trajectories(w, derivative=2)  # (3, n_steps, 5)
+    g = acceleration_gram(task.basis)
+    wj = w.reshape(3, 5, task.n_basis)
+    np.testing.assert_allclose(np.sum((wj @ g) * wj, axis=(1, 2)), np.mean(np.sum(qdd ** 2, -1), -1), rtol=1e-10)
+    np.testing.assert_allclose(task.evaluate_weights(w)["acc_cost"], np.mean(np.sum(qdd ** 2, -1), -1), rtol=1e-10)
