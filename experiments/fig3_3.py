@@ -13,9 +13,11 @@ from matplotlib.figure import Figure
 from scipy.stats import chi2
 
 from . import figure
-from .selection import select_runs, task_of
+from .selection import task_of
+from .sweeps import load_sweep, select_sweep
 
-COMMAND = "mpadapt run -m +experiment=fig3_3"
+NAME = "fig3_3"
+COMMAND = load_sweep(NAME).command
 
 
 def ellipse_xy(mean, cov, mass=0.9, n=200):
@@ -30,9 +32,7 @@ def ellipse_xy(mean, cov, mass=0.9, n=200):
 @figure("fig3_3", COMMAND, "Effect of gamma on the toy problem: 90 % ellipses of pi* after 20 iterations (red), "
         "pi_d (black); g) KL(pi||pi_d) per iteration.")
 def fig3_3(store):
-    runs = select_runs(store, COMMAND, "toy_gamma", n_iterations=20, n_samples=200, epsilon_w=0.5, epsilon_a=0.5,
-                       delta=0.0, algorithm__name="adapter", algorithm__reward_estimator="joint",
-                       algorithm__expectation_term=True)
+    runs = select_sweep(store, load_sweep(NAME))
     gammas = sorted(runs["gamma"].astype(float).unique())
     metrics = store.read_table("metrics", list(runs["run_id"]))
     task = task_of(store, runs["run_id"].iloc[0])

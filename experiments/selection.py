@@ -60,7 +60,9 @@ def select_runs(store, command, task, default_task=True, **criteria):
     runs = runs[runs["task.name"] == task]
     wanted = {key.replace("__", "."): value for key, value in criteria.items()}
     if default_task:
-        defaults = OmegaConf.to_container(OmegaConf.load(TASK_CONF / f"{task}.yaml"))
+        from .sweeps import conf_dir
+
+        defaults = OmegaConf.to_container(OmegaConf.load(conf_dir() / "task" / f"{task}.yaml"))
         wanted.update({f"task.{k}": v for k, v in defaults.items() if k != "name"})
     for col, value in wanted.items():
         if runs.empty:

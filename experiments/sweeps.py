@@ -8,13 +8,23 @@ holds settings that only the report reads (e.g. the rule that picks "ours").
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import yaml
 from omegaconf import OmegaConf
 
+#: the repository's conf/ (or $MPADAPT_CONF, as for ``mpadapt run``)
 CONF = Path(__file__).resolve().parent.parent / "conf"
+
+#: run keys whose config.yaml default applies when an experiment file does not set them
+_DEFAULTED = ("n_samples", "n_iterations", "eval_samples", "delta", "epsilon")
+
+
+def conf_dir():
+    """Path: the Hydra config folder, ``$MPADAPT_CONF`` if set, else the repository's ``conf/``."""
+    return Path(os.environ["MPADAPT_CONF"]) if os.environ.get("MPADAPT_CONF") else CONF
 
 #: keys of an experiment file that are not selection criteria
 _NOT_CRITERIA = ("defaults", "hydra", "experiment", "repeats", "report", "n_jobs", "verbose", "results_dir")
@@ -76,11 +86,15 @@ def load_sweep(name):
     FileNotFoundError
         If there is no such experiment file.
     """
-    path = CONF / "experiment" / f"{name}.yaml"
+    conf = conf_dir()
+    path = conf / "experiment" / f"{name}.yaml"
     if not path.exists():
-        known = ", ".join(sorted(p.stem for p in (CONF / "experiment").glob("*.yaml")))
+        known = ", ".join(sorted(p.stem for p in (conf / "experiment").glob("*.yaml")))
         raise FileNotFoundError(f"experiment {name!r} has no file {path}; known: {known}")
     raw = OmegaConf.to_container(OmegaConf.load(path))
+    top = OmegaConf.to_container(OmegaConf.load(conf / "config.yaml"))
+    for key in _DEFAULTED:
+        raw.setdefault(key, top[key])
     overrides = {}
     for item in raw.get("defaults", []):
         if isinstance(item, dict):
@@ -88,7 +102,7 @@ def load_sweep(name):
                 overrides[key.replace("override ", "").strip().lstrip("/")] = value
     task, algorithm = overrides.get("task"), overrides.get("algorithm", "adapter")
     criteria = {}
-    algo_defaults = OmegaConf.to_container(OmegaConf.load(CONF / "algorithm" / f"{algorithm}.yaml"))
+    algo_defaults = OmegaConf.to_container(OmegaConf.load(conf / "algorithm" / f"{algorithm}.yaml"))
     criteria.update({f"algorithm.{k}": v for k, v in algo_defaults.items()})
     for key, value in raw.items():
         if key not in _NOT_CRITERIA:
@@ -107,7 +121,7 @@ def load_sweep(name):
             for k in [k for k in criteria if k.startswith("algorithm.")]:
                 criteria.pop(k)
             for algo in params[key]:
-                opts = OmegaConf.to_container(OmegaConf.load(CONF / "algorithm" / f"{algo}.yaml"))
+                opts = OmegaConf.to_container(OmegaConf.load(conf / "algorithm" / f"{algo}.yaml"))
                 per_algorithm[algo] = {f"algorithm.{k}": v for k, v in opts.items()}
             if "reps" in per_algorithm and "epsilon_a" in criteria:  # REPS has no lambda(a): no epsilon_a
                 for algo in per_algorithm:

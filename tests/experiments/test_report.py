@@ -1,4 +1,4 @@
-"""Figure and table functions read the store and show what it holds (small stores made by the runner)."""
+"""What full-size runs must show (issue 7), read through the figure functions; the rest is in test_report_tiny.py."""
 
 import matplotlib
 import numpy as np
@@ -10,7 +10,7 @@ from omegaconf import OmegaConf  # noqa: E402
 
 from cli.run import run_one  # noqa: E402
 from cli.validate import validate  # noqa: E402
-from experiments import MissingRuns, registry  # noqa: E402
+from experiments import registry  # noqa: E402
 from experiments.selection import TASK_CONF  # noqa: E402
 from experiments.sweeps import load_sweep  # noqa: E402
 from mpadapt.store import Store  # noqa: E402
@@ -31,70 +31,15 @@ def _run(root, task, algorithm="adapter", repeat=0, **kw):
 
 @pytest.fixture(scope="module")
 def hole_store(tmp_path_factory):
-    """Full-size runs, few repeats: fig4_1 (gamma 0 and ours, 2 repeats; they are fig4_1_gamma and
-    fig4_1_estimators runs too) and the broken joint (ours' gamma and REPS)."""
+    """Full-size runs, one repeat each: fig4_1's gamma = 0 and ours, and the broken joint's ours and REPS."""
     root = tmp_path_factory.mktemp("hole")
     ours = [float(g) for g in load_sweep("fig4_1").params["gamma"] if float(g) > 0][0]
     for gamma in (0.0, ours):
-        for rep in range(2):
-            _run(root, {"name": "hole_reach"}, gamma=gamma, n_samples=250, n_iterations=40, repeat=rep)
-    # a run of another gamma (in the gamma sweep) and of another epsilon must not leak into Figure 4.1
-    _run(root, {"name": "hole_reach"}, gamma=0.3, n_samples=250, n_iterations=40)
-    _run(root, {"name": "hole_reach"}, gamma=ours, n_samples=250, n_iterations=40, epsilon_w=0.5, epsilon_a=0.5)
+        _run(root, {"name": "hole_reach"}, gamma=gamma, n_samples=250, n_iterations=40)
     bj = {"name": "hole_reach_broken_joint"}
     _run(root, bj, gamma=0.03, n_samples=2500, n_iterations=30)
     _run(root, bj, algorithm="reps", gamma=0.0, n_samples=2500, n_iterations=30)
     return Store(root)
-
-
-def test_missing_runs_name_the_command(tmp_path):
-    entries = registry()
-    assert {"fig3_3", "fig4_1", "table4_1", "table4_1_gamma", "fig4_1_tradeoff", "table4_1_estimators", "fig4_2",
-            "fig4_3", "fig4_4", "table4_2", "hole_reach_demos"} <= set(entries)
-    for entry in entries.values():
-        with pytest.raises(MissingRuns):
-            entry.func(Store(tmp_path))
-        assert entry.command.startswith("mpadapt run -m +experiment=")
-
-
-@pytest.mark.slow
-def test_table4_1_numbers_are_the_stored_rates(hole_store):
-    """Rates are the stored eval rates; the paired difference is the mean of the per-seed differences."""
-    table = registry()["table4_1"].func(hole_store).set_index("policy")
-    ev = hole_store.read_table("eval")
-    runs = hole_store.runs_frame().set_index("run_id")
-    ev = ev[ev["run_id"].map(runs["task.name"]) == "hole_reach"]
-    ours_gamma = table.loc["ours", "gamma"]
-    base = (runs["gamma"] == 0.0) & (runs["epsilon_w"] == 0.25)
-    chosen = (runs["gamma"] == ours_gamma) & (runs["epsilon_w"] == 0.25)
-    comb = ev[ev["policy"] == "combined"].set_index("run_id")
-    ours = comb[comb.index.map(chosen)]
-    zero = comb[comb.index.map(base)]
-    row = table.loc["ours"]
-    assert row["collision_free_%_mean"] == pytest.approx(100 * ours["collision_free_rate"].mean(), abs=1e-3)
-    assert row["success_%_mean"] == pytest.approx(100 * ours["success_rate"].mean(), abs=1e-3)
-    rep = runs["repeat"]
-    d = [100 * (ours.loc[ours.index[rep[ours.index] == r], "success_rate"].iloc[0]
-                - zero.loc[zero.index[rep[zero.index] == r], "success_rate"].iloc[0]) for r in (0, 1)]
-    assert row["d_success_%"] == pytest.approx(np.mean(d), abs=1e-3)
-    assert row["d_success_%_lo"] <= row["d_success_%"] <= row["d_success_%_hi"]
-    assert row["runs"] == 2 and row["pairs"] == 2 and row["thesis_collision_free_%_read"] == 68.0
-    assert table.loc["pi_d", "collision_free_%_mean"] <= 1.0  # the obstacle blocks the replayed pi_d (issue 7)
-
-
-@pytest.mark.slow
-def test_gamma_table_and_tradeoff_figure(hole_store):
-    """The two stored gammas of the sweep appear with their KLs; the rule marks one of them; two panels."""
-    entries = registry()
-    table = entries["table4_1_gamma"].func(hole_store)
-    ours = [float(g) for g in load_sweep("fig4_1").params["gamma"] if float(g) > 0][0]
-    np.testing.assert_allclose(table["gamma"], [0.0, ours, 0.3])  # the sweep's gammas that the store holds
-    assert list(table["runs"]) == [2, 2, 1]
-    assert table["ours"].sum() <= 1
-    fig = entries["fig4_1_tradeoff"].func(hole_store)
-    assert len(fig.get_axes()) == 2
-    est = entries["table4_1_estimators"].func(hole_store)
-    assert list(est["reward_estimator"]) == ["joint"] and bool(est["expectation_term"].iloc[0])
 
 
 @pytest.mark.slow
