@@ -32,7 +32,7 @@ thesis ("locally test against the policies from the previous iteration");
 
 With the expectation term the step bounds are no longer met exactly: the
 ``-E[R]`` term pulls both temperatures down, so the sample KL of a step
-(``kl_step_w_sample``, ``kl_step_a_sample`` in ``info``) can exceed epsilon
+(``kl_step_sample``, ``kl_step_a_sample`` in ``info``) can exceed epsilon
 (about 0.9 for epsilon = 0.25 in the hole-reaching study).  The term comes from
 A.37, where the bilinear reward is counted once per sub-policy;
 ``expectation_term=False`` gives two independent REPS duals that meet both
@@ -221,11 +221,9 @@ class Adapter:
         Returns
         -------
         info : dict
-            ``eta_w``, ``eta_a``, ``dual``, ``dual_status`` (see :meth:`_solve`), ``kl_step_w_sample``,
-            ``kl_step_a_sample``,
-            ``kl_step_w``, ``kl_step_a`` (Gaussian KL(new || old)), ``kl_target``
-            (KL(pi || pi_d)), ``ess_w``, ``ess_a``, ``update_w``, ``update_a``,
-            ``reward_joint_mean``.
+            :data:`mpadapt.reps.INFO_KEYS` (of pi(w), as :meth:`mpadapt.reps.REPS.tell`) and
+            :data:`mpadapt.reps.ADAPTER_INFO_KEYS` (of lambda(a) and the joint dual, see
+            :meth:`_solve`); the schema is documented in :mod:`mpadapt.reps`.
         """
         w, a = np.asarray(w, float), np.asarray(a, float)
         r = check_rewards(rewards, w.shape[0])
@@ -252,17 +250,17 @@ class Adapter:
         return {
             "eta_w": eta_w,
             "eta_a": eta_a,
+            "kl_step": self.policy_w.kl(old_w),
+            "kl_step_sample": sample_kl(p_w),
+            "kl_target": self.policy_w.kl(self.target_w),
+            "ess": effective_sample_size(p_w),
+            "update": status_w,
+            "kl_step_a": self.policy_a.kl(old_a),
+            "kl_step_a_sample": sample_kl(p_a),
+            "ess_a": effective_sample_size(p_a),
+            "update_a": status_a,
             "dual": g,
             "dual_status": dual_status,
-            "kl_step_w_sample": sample_kl(p_w),
-            "kl_step_a_sample": sample_kl(p_a),
-            "kl_step_w": self.policy_w.kl(old_w),
-            "kl_step_a": self.policy_a.kl(old_a),
-            "kl_target": self.policy_w.kl(self.target_w),
-            "ess_w": effective_sample_size(p_w),
-            "ess_a": effective_sample_size(p_a),
-            "update_w": status_w,
-            "update_a": status_a,
             "reward_joint_mean": float(np.mean(r_joint)),
         }
 

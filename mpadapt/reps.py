@@ -14,6 +14,32 @@ where ``eta`` minimises the sample-based dual (eq. A.24)
 ``gamma = 0`` is plain REPS.  Everything here works on ``f`` in log space
 (log-sum-exp and exp-normalise, the thesis's footnotes), so rewards of any scale
 are fine and the weights do not change when a constant is added to the rewards.
+
+The ``info`` schema
+-------------------
+:meth:`REPS.tell` and :meth:`mpadapt.adapter.Adapter.tell` return a dict with
+the same keys for the quantities they share (:data:`INFO_KEYS`); the Adapter
+adds the quantities of its second sub-policy and of its joint dual
+(:data:`ADAPTER_INFO_KEYS`).  "Of pi(w)" means of the weight policy, the only
+policy of REPS and the first sub-policy of the Adapter.
+
+=================  ===========================================================
+``eta_w``          temperature ``eta`` (REPS) or ``eta_1`` (Adapter) of pi(w)
+``eta_a``          temperature ``eta_2`` of lambda(a); NaN for REPS
+``kl_step``        Gaussian ``KL(pi_new(w) || pi_old(w))``
+``kl_step_sample`` sample estimate of the same KL from the weights
+                   (:func:`sample_kl`; equals epsilon when the bound is active)
+``kl_target``      ``KL(pi_new(w) || pi_d)``; NaN for REPS without a target
+``ess``            effective sample size of the weights of pi(w)
+``update``         how pi(w) was updated: ``ok``, ``symmetrised``, ``jitter``
+                   or ``refused`` (:func:`weighted_update`)
+=================  ===========================================================
+
+REPS adds ``active`` (bool, the KL constraint is active).  The Adapter adds
+``kl_step_a``, ``kl_step_a_sample``, ``ess_a`` and ``update_a`` (the same for
+lambda(a)), ``dual`` and ``dual_status`` (the joint dual at ``(eta_w,
+eta_a)`` and how it was solved, :meth:`mpadapt.adapter.Adapter._solve`) and
+``reward_joint_mean`` (mean of the rewards ``R(w_i, a_i)``).
 """
 
 from __future__ import annotations
@@ -25,9 +51,18 @@ from scipy.special import logsumexp
 from .gaussian import Gaussian, pin_dimensions, repair_covariance, weighted_moments
 
 __all__ = [
-    "REPS", "dual", "solve_dual", "normalised_weights", "sample_kl", "effective_sample_size",
+    "REPS", "INFO_KEYS", "REPS_INFO_KEYS", "ADAPTER_INFO_KEYS",
+    "dual", "solve_dual", "normalised_weights", "sample_kl", "effective_sample_size",
     "weighted_update", "check_hyperparameters", "check_rewards", "forced_support", "log_eta_bounds", "pinned_start",
 ]
+
+#: Keys of ``info`` that :meth:`REPS.tell` and :meth:`mpadapt.adapter.Adapter.tell` share (module docstring).
+INFO_KEYS = ("eta_w", "eta_a", "kl_step", "kl_step_sample", "kl_target", "ess", "update")
+#: Keys only :meth:`REPS.tell` returns.
+REPS_INFO_KEYS = ("active",)
+#: Keys only :meth:`mpadapt.adapter.Adapter.tell` returns.
+ADAPTER_INFO_KEYS = ("kl_step_a", "kl_step_a_sample", "ess_a", "update_a", "dual", "dual_status",
+                     "reward_joint_mean")
 
 # log(eta) is searched within this many e-folds around log(spread of f)
 LOG_ETA_SPAN = (-40.0, 25.0)
@@ -319,9 +354,7 @@ class REPS:
         Returns
         -------
         info : dict
-            ``eta``, ``active`` (KL constraint active), ``kl_step_sample``,
-            ``kl_step`` (Gaussian KL(new || old)), ``kl_target``, ``ess``,
-            ``update`` (``ok``/``symmetrised``/``jitter``/``refused``).
+            :data:`INFO_KEYS` (``eta_a`` is NaN) and ``active``; see the module docstring.
         """
         samples = np.asarray(samples, dtype=float)
         rewards = check_rewards(rewards, samples.shape[0])
@@ -332,13 +365,14 @@ class REPS:
         self.policy, status = weighted_update(old, samples, p, self.delta, self._support)
         self.iteration += 1
         return {
-            "eta": eta,
-            "active": active,
-            "kl_step_sample": sample_kl(p),
+            "eta_w": eta,
+            "eta_a": float("nan"),
             "kl_step": self.policy.kl(old),
+            "kl_step_sample": sample_kl(p),
             "kl_target": self.policy.kl(self.target) if self.target is not None else float("nan"),
             "ess": effective_sample_size(p),
             "update": status,
+            "active": active,
         }
 
 

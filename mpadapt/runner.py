@@ -105,17 +105,19 @@ def _rate(out, key, task_has):
 
 
 def _step(task, optimizer, n_samples, rng):
-    """One ask-evaluate-tell cycle; returns (info, evaluation of the pairs)."""
+    """One ask-evaluate-tell cycle; returns (info, evaluation of the pairs).
+
+    ``info`` has the keys :data:`mpadapt.reps.INFO_KEYS` for either optimiser.
+    """
     if isinstance(optimizer, Adapter):
         w, a = optimizer.ask(n_samples, rng)
         out = task.evaluate(w, a, rng)
         info = optimizer.tell(w, a, out["reward"])
-        info = dict(info, eta=info["eta_w"], kl_step=info["kl_step_w"], ess=info["ess_w"])
         out = {k: np.asarray(v)[:n_samples] for k, v in out.items()}  # the (w_i, a_i) pairs
     else:
         w = optimizer.ask(n_samples, rng)
         out = task.evaluate(w)
-        info = dict(optimizer.tell(w, out["reward"]), eta_a=float("nan"))
+        info = optimizer.tell(w, out["reward"])
     return info, out
 
 
@@ -167,13 +169,13 @@ def execute(task_cfg, algorithm, gamma, epsilon_w, epsilon_a, delta, n_samples, 
             "kl_traj": trajectory_kl_to_target(task, optimizer.policy),
             "kl_traj_combined": trajectory_kl_to_target(task, combined),
             "kl_step": float(info["kl_step"]),
-            "kl_step_sample": float(info.get("kl_step_sample", info.get("kl_step_w_sample"))),
-            "eta_w": float(info["eta"]),
+            "kl_step_sample": float(info["kl_step_sample"]),
+            "eta_w": float(info["eta_w"]),
             "eta_a": float(info["eta_a"]),
             "ess": float(info["ess"]),
             "collision_rate": _rate(out, "collision", task.has_collisions),
             "success_rate": _rate(out, "success", True),
-            "update": str(info.get("update", info.get("update_w"))),
+            "update": str(info["update"]),
             "wall_s": time.perf_counter() - start,
         }
         metrics.append(record)

@@ -36,7 +36,7 @@ def test_without_expectation_term_steps_meet_both_epsilons():
                   expectation_term=False)
     w, a = opt.ask(400, rng)
     info = opt.tell(w, a, -np.sum((w - 1) ** 2, 1) - np.sum((a - 1) ** 2, 1))
-    assert info["kl_step_w_sample"] == pytest.approx(0.3, rel=1e-5)
+    assert info["kl_step_sample"] == pytest.approx(0.3, rel=1e-5)
     assert info["kl_step_a_sample"] == pytest.approx(0.2, rel=1e-5)
 
 
@@ -212,5 +212,5 @@ def test_constant_weight_rewards_keep_eta_w_and_optimise_eta_a():
     w, a = opt.ask(200, rng)
     info = opt.tell(w, a, -(a[:, 0] - 1) ** 2)
     assert info["dual_status"] == "joint"
-    assert info["ess_w"] == pytest.approx(200, rel=1e-9)  # uniform weights on w
+    assert info["ess"] == pytest.approx(200, rel=1e-9)  # uniform weights on w
     assert 1e-6 < info["eta_a"] < 1e3 and np.isfinite(opt.policy_a.mean[0])

@@ -46,7 +46,7 @@ def test_weights_invariant_to_reward_shift():
     a = REPS(init, 0.5, target=init, gamma=0.7)
     b = REPS(init, 0.5, target=init, gamma=0.7)
     ia, ib = a.tell(x, r), b.tell(x, r + 1e5)
-    assert ia["eta"] == pytest.approx(ib["eta"], rel=1e-7)
+    assert ia["eta_w"] == pytest.approx(ib["eta_w"], rel=1e-7)
     np.testing.assert_allclose(a.policy.mean, b.policy.mean, rtol=1e-8, atol=1e-10)
     np.testing.assert_allclose(a.policy.cov, b.policy.cov, rtol=1e-7, atol=1e-10)
 
@@ -61,7 +61,7 @@ def test_scaling_rewards_and_gamma_leaves_the_update_unchanged(c):
         etas = []
         for _ in range(5):
             x = opt.ask(100, rng)
-            etas.append(opt.tell(x, scale * _quadratic(x, 1.0))["eta"])
+            etas.append(opt.tell(x, scale * _quadratic(x, 1.0))["eta_w"])
         return opt, np.array(etas)
 
     ref, ref_eta = run(1.0)
@@ -163,3 +163,26 @@ def test_rewards_must_match_samples():
         opt.tell(x, np.zeros(9))
     with pytest.raises(ValueError, match="finite"):
         opt.tell(x, np.full(10, np.nan))
+
+
+def test_info_schema_is_shared_with_the_adapter():
+    from mpadapt import Adapter
+    from mpadapt.reps import ADAPTER_INFO_KEYS, INFO_KEYS, REPS_INFO_KEYS
+
+    rng = np.random.default_rng(0)
+    pd = Gaussian(np.zeros(2), np.eye(2))
+    reps = REPS(pd, 0.5, target=pd, gamma=0.1)
+    x = reps.ask(50, rng)
+    info_r = reps.tell(x, _quadratic(x))
+    adapter = Adapter(pd, Gaussian([0.5], [[0.1]]), pd, 0.1, 0.5, 0.5)
+    w, a = adapter.ask(50, rng)
+    info_a = adapter.tell(w, a, _quadratic(w) - (a[:, 0] - 1.0) ** 2)
+    assert set(info_r) == set(INFO_KEYS) | set(REPS_INFO_KEYS)
+    assert set(info_a) == set(INFO_KEYS) | set(ADAPTER_INFO_KEYS)
+    assert np.isnan(info_r["eta_a"]) and info_a["eta_a"] > 0
+    assert info_r["kl_step_sample"] == pytest.approx(0.5, rel=1e-6)  # the bound, active
+    for info in (info_r, info_a):
+        assert info["eta_w"] > 0 and info["ess"] > 1 and info["update"] == "ok"
+        assert info["kl_step"] > 0 and info["kl_step_sample"] > 0
+        assert np.isfinite(info["kl_target"])
+    assert np.isnan(REPS(pd, 0.5).tell(x, _quadratic(x))["kl_target"])  # no target
