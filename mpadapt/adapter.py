@@ -139,6 +139,14 @@ class Adapter:
     expectation_term : bool
         Keep ``-E[R]`` in the dual (eq. 2.6 as printed).
 
+    Raises
+    ------
+    ValueError
+        For a value out of range, naming the config key, the value and what is allowed:
+        ``gamma``, ``epsilon_w``, ``epsilon_a``, ``delta`` (top-level keys) and
+        ``algorithm.delta_a``, ``algorithm.reward_estimator``, ``algorithm.expectation_term``
+        (e.g. ``algorithm.reward_estimator='best' is unknown; known: joint, mean``).
+
     Examples
     --------
     >>> import numpy as np
@@ -156,10 +164,13 @@ class Adapter:
     def __init__(self, init_w, init_a, target_w, gamma, epsilon_w, epsilon_a, delta=0.0, delta_a=0.0,
                  forced_zero=None, reward_estimator="joint", expectation_term=True):
         check_hyperparameters(gamma=gamma, epsilon_w=epsilon_w, epsilon_a=epsilon_a, delta=delta,
-                              delta_a=delta_a)
-        if reward_estimator not in REWARD_ESTIMATORS:
-            raise ValueError(f"reward_estimator={reward_estimator!r} is unknown; known: "
+                              **{"algorithm.delta_a": delta_a})
+        if not isinstance(reward_estimator, str) or reward_estimator not in REWARD_ESTIMATORS:
+            raise ValueError(f"algorithm.reward_estimator={reward_estimator!r} is unknown; known: "
                              f"{', '.join(REWARD_ESTIMATORS)}")
+        if not isinstance(expectation_term, (bool, np.bool_)):
+            raise ValueError(f"algorithm.expectation_term={expectation_term!r} is not allowed; "
+                             "allowed: true or false")
         if target_w.dim != init_w.dim:
             raise ValueError(f"target_w has dimension {target_w.dim}, init_w has {init_w.dim}")
         self.gamma, self.epsilon_w, self.epsilon_a = float(gamma), float(epsilon_w), float(epsilon_a)

@@ -289,13 +289,14 @@ class ActivationMap:
     Raises
     ------
     ValueError
-        For an unknown ``kind`` (the message lists the known ones).
+        For an unknown ``kind``: ``task.activation_kind=<kind> is unknown; allowed: ...`` (``kind``
+        is the ``activation_kind`` of the task configs).
     """
 
     def __init__(self, kind, n_dofs, n_basis, centers=None, steepness=30.0, clip=True, binarize=False,
                  pin_ends=False, init_mean=0.5, init_std=0.25):
-        if kind not in ACTIVATION_KINDS:
-            raise ValueError(f"activation kind {kind!r} is unknown; known: {', '.join(ACTIVATION_KINDS)}")
+        if not isinstance(kind, str) or kind not in ACTIVATION_KINDS:
+            raise ValueError(f"task.activation_kind={kind!r} is unknown; allowed: {', '.join(ACTIVATION_KINDS)}")
         self.kind, self.n_dofs, self.n_basis = kind, int(n_dofs), int(n_basis)
         self.centers = np.linspace(0, 1, self.n_basis) if centers is None else np.asarray(centers, float)
         self.steepness, self.clip, self.binarize = float(steepness), clip, binarize

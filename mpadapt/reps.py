@@ -242,22 +242,24 @@ def weighted_update(old, samples, p, delta=0.0, support=None):
 def check_hyperparameters(**values):
     """Validate optimiser hyper-parameters by name; raise ValueError naming key, value and range.
 
-    Known keys: ``epsilon*`` (> 0), ``gamma`` (>= 0), ``delta*`` (in [0, 1)).
+    Known keys: ``epsilon*`` (> 0), ``gamma`` (>= 0), ``delta*`` (in [0, 1)); a key may carry the
+    prefix of its config group (``algorithm.delta_a``), which is kept in the message.
     """
     for key, value in values.items():
         if value is None:
             continue
+        name = key.rsplit(".", 1)[-1]
         try:
             v = float(value)
         except (TypeError, ValueError):
             raise ValueError(f"{key}={value!r} is not a number") from None
         if not np.isfinite(v):
             raise ValueError(f"{key}={value!r} must be finite")
-        if key.startswith("epsilon") and not v > 0:
+        if name.startswith("epsilon") and not v > 0:
             raise ValueError(f"{key}={value!r} must be > 0")
-        if key == "gamma" and not v >= 0:
+        if name == "gamma" and not v >= 0:
             raise ValueError(f"{key}={value!r} must be >= 0")
-        if key.startswith("delta") and not 0 <= v < 1:
+        if name.startswith("delta") and not 0 <= v < 1:
             raise ValueError(f"{key}={value!r} must lie in [0, 1)")
 
 

@@ -8,6 +8,7 @@ depend on its seed and repeat index only (not on how many processes run it).
 
 from __future__ import annotations
 
+import inspect
 import time
 from dataclasses import dataclass
 
@@ -18,9 +19,13 @@ from .adapter import Adapter
 from .primitives import trajectory_kl
 from .reps import REPS
 
-__all__ = ["RunResult", "execute", "make_rng", "build_optimizer", "ALGORITHMS"]
+__all__ = ["RunResult", "execute", "make_rng", "build_optimizer", "algorithm_options", "ALGORITHMS"]
 
 ALGORITHMS = ("adapter", "reps")
+
+#: Arguments of the optimisers that :func:`build_optimizer` sets itself (from the task and the top-level keys).
+_SET_BY_RUNNER = ("init", "init_w", "init_a", "target", "target_w", "epsilon", "gamma", "epsilon_w", "epsilon_a",
+                  "delta", "forced_zero")
 
 
 @dataclass
@@ -52,6 +57,30 @@ def make_rng(seed, repeat):
     return np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(int(repeat),)))
 
 
+def algorithm_options(name):
+    """The ``algorithm.*`` keys of optimiser ``name``, read from its signature, in signature order.
+
+    Parameters
+    ----------
+    name : {"adapter", "reps"}
+
+    Returns
+    -------
+    tuple of str
+        The keyword arguments beyond those :func:`build_optimizer` sets (``()`` for REPS).
+
+    Raises
+    ------
+    ValueError
+        For an unknown ``name``.
+    """
+    if name not in ALGORITHMS:
+        raise ValueError(f"algorithm={name!r} is unknown; known: {', '.join(ALGORITHMS)}")
+    cls = {"adapter": Adapter, "reps": REPS}[name]
+    params = inspect.signature(cls).parameters
+    return tuple(p for p in params if p not in _SET_BY_RUNNER)
+
+
 def build_optimizer(task, algorithm, gamma, epsilon_w, epsilon_a, delta):
     """Construct the optimiser named in ``algorithm`` (a mapping with ``name``) for ``task``.
 
@@ -65,19 +94,31 @@ def build_optimizer(task, algorithm, gamma, epsilon_w, epsilon_a, delta):
     Returns
     -------
     REPS or Adapter
+
+    Raises
+    ------
+    ValueError
+        Naming the key, the value and what is allowed: for an unknown ``algorithm`` name, a key that is
+        not one of :func:`algorithm_options`, ``algorithm=adapter`` on a task without activations, and
+        (from the optimiser) values out of range.
     """
     opts = dict(algorithm)
     name = opts.pop("name")
+    known = algorithm_options(name)
+    for key in opts:
+        if key not in known:
+            raise ValueError(f"algorithm.{key} is not a key of algorithm={name}; "
+                             f"known: {', '.join(known) if known else '(none)'}")
     if name == "reps":
         return REPS(task.init_policy_w(), epsilon_w, target=task.demo_policy, gamma=gamma, delta=delta,
                     forced_zero=task.forced_zero)
     if name == "adapter":
         if task.activation is None:
-            raise ValueError(f"algorithm=adapter needs activations, task {task.name!r} has none "
-                             "(use algorithm=reps or enable the task's activations)")
+            raise ValueError(f"algorithm=adapter needs activations and task={task.name!r} has none; "
+                             "allowed: algorithm=reps, or enable the task's activations")
         return Adapter(task.init_policy_w(), task.init_policy_a(), task.demo_policy, gamma, epsilon_w, epsilon_a,
                        delta=delta, forced_zero=task.forced_zero, **opts)
-    raise ValueError(f"algorithm={name!r} is unknown; known: {', '.join(ALGORITHMS)}")
+    raise AssertionError(name)  # unreachable: algorithm_options checked the name
 
 
 def _combined_policy(task, optimizer):

@@ -44,7 +44,8 @@ def test_activation_map_kinds():
     np.testing.assert_allclose(s([[0.3, 0.7]]), [[0, 0, 1, 0, 0]], atol=1e-4)  # sigmoid(-10) = 4.5e-5
     pw = ActivationMap("per_weight", 2, 2)
     assert pw.dim == 4
-    with pytest.raises(ValueError, match="known: per_weight, per_basis"):
+    with pytest.raises(ValueError, match=r"task\.activation_kind='rbf' is unknown; allowed: per_weight, per_basis, "
+                                         r"sigmoid_diff, constant"):
         ActivationMap("rbf", 1, 1)
 
 
