@@ -47,9 +47,13 @@ and ``gamma`` are scaled by the same ``c > 0`` (the temperatures then scale by
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.optimize import minimize
 
+from .gaussian import Gaussian
 from .reps import (
     check_hyperparameters,
     check_rewards,
@@ -161,8 +165,9 @@ class Adapter:
     True
     """
 
-    def __init__(self, init_w, init_a, target_w, gamma, epsilon_w, epsilon_a, delta=0.0, delta_a=0.0,
-                 forced_zero=None, reward_estimator="joint", expectation_term=True):
+    def __init__(self, init_w: Gaussian, init_a: Gaussian, target_w: Gaussian, gamma: float, epsilon_w: float,
+                 epsilon_a: float, delta: float = 0.0, delta_a: float = 0.0, forced_zero: ArrayLike | None = None,
+                 reward_estimator: str = "joint", expectation_term: bool = True) -> None:
         check_hyperparameters(gamma=gamma, epsilon_w=epsilon_w, epsilon_a=epsilon_a, delta=delta,
                               **{"algorithm.delta_a": delta_a})
         if not isinstance(reward_estimator, str) or reward_estimator not in REWARD_ESTIMATORS:
@@ -184,15 +189,15 @@ class Adapter:
         self._n = None
 
     @property
-    def policy(self):
+    def policy(self) -> Gaussian:
         """Gaussian: the current ``pi(w)`` (alias of ``policy_w``)."""
         return self.policy_w
 
-    def rows_per_pair(self):
+    def rows_per_pair(self) -> int:
         """int: evaluations per sample pair (1 for ``"joint"``, 3 for ``"mean"``)."""
         return 1 if self.reward_estimator == "joint" else 3
 
-    def ask(self, n, rng):
+    def ask(self, n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
         """Sample ``n`` pairs ``w_i ~ pi(w)``, ``a_i ~ lambda(a)`` and the rows to evaluate.
 
         Parameters
@@ -220,7 +225,7 @@ class Adapter:
         ma = np.broadcast_to(self.policy_a.mean, a.shape)
         return np.concatenate([w, w, mw]), np.concatenate([a, ma, a])
 
-    def tell(self, w, a, rewards):
+    def tell(self, w: ArrayLike, a: ArrayLike, rewards: ArrayLike) -> dict[str, Any]:
         """Update both sub-policies from the rewards of the rows returned by :meth:`ask`.
 
         Parameters

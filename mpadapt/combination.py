@@ -19,6 +19,7 @@ Gaussian ``pi+`` (eq. A.2-A.3).
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .gaussian import Gaussian
 
@@ -27,7 +28,7 @@ __all__ = ["combine", "blend", "ActivationMap", "EndStatePin", "ACTIVATION_KINDS
 ACTIVATION_KINDS = ("per_weight", "per_basis", "sigmoid_diff", "constant")
 
 
-def combine(pi_star, pi_d, activation):
+def combine(pi_star: Gaussian, pi_d: Gaussian, activation: ArrayLike) -> Gaussian:
     """Combine the adapted and the demonstrated primitive in weight space, eq. 2.10.
 
     ``w+ = A w* + (1 - A) w_d`` for independent ``w* ~ pi*`` and ``w_d ~ pi_d``
@@ -216,7 +217,7 @@ class EndStatePin:
         return m
 
 
-def blend(means, covs, activations):
+def blend(means: ArrayLike, covs: ArrayLike, activations: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """ProMP blending of per-time-step Gaussians, eq. A.10-A.11.
 
     ``Sigma*_t = (sum_i a_t^i Sigma_t^i^-1)^-1`` and
@@ -293,8 +294,10 @@ class ActivationMap:
         is the ``activation_kind`` of the task configs).
     """
 
-    def __init__(self, kind, n_dofs, n_basis, centers=None, steepness=30.0, clip=True, binarize=False,
-                 pin_ends=False, init_mean=0.5, init_std=0.25):
+    def __init__(self, kind: str, n_dofs: int, n_basis: int, centers: ArrayLike | None = None,
+                 steepness: float = 30.0, clip: bool = True, binarize: bool = False,
+                 pin_ends: bool | str | tuple[str, ...] | None = False, init_mean: ArrayLike = 0.5,
+                 init_std: ArrayLike = 0.25) -> None:
         if not isinstance(kind, str) or kind not in ACTIVATION_KINDS:
             raise ValueError(f"task.activation_kind={kind!r} is unknown; allowed: {', '.join(ACTIVATION_KINDS)}")
         self.kind, self.n_dofs, self.n_basis = kind, int(n_dofs), int(n_basis)
@@ -306,13 +309,13 @@ class ActivationMap:
                     "sigmoid_diff": 2, "constant": 1}[kind]
         self.init_mean, self.init_std = init_mean, init_std
 
-    def init_policy(self):
+    def init_policy(self) -> Gaussian:
         """Gaussian: the initial ``lambda(a)`` (diagonal)."""
         mean = np.broadcast_to(np.asarray(self.init_mean, float), (self.dim,))
         std = np.broadcast_to(np.asarray(self.init_std, float), (self.dim,))
         return Gaussian(mean, np.diag(std ** 2))
 
-    def per_basis(self, a):
+    def per_basis(self, a: ArrayLike) -> np.ndarray:
         """Activations per basis index before sharing across joints.
 
         Parameters
@@ -345,7 +348,7 @@ class ActivationMap:
                 ends[:, :, -1] = 0.0
         return act
 
-    def __call__(self, a):
+    def __call__(self, a: ArrayLike) -> np.ndarray:
         """Per-weight activations, joint-major.
 
         Parameters

@@ -12,6 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.linalg import cho_solve, solve_triangular
 
 __all__ = ["Gaussian", "PSDRepair", "pin_dimensions", "repair_covariance", "scale_variances", "weighted_moments"]
@@ -109,7 +110,7 @@ class Gaussian:
 
     __slots__ = ("_mean", "_cov", "_support", "_chol", "_logdet")
 
-    def __init__(self, mean, cov):
+    def __init__(self, mean: ArrayLike, cov: ArrayLike) -> None:
         mean = np.array(mean, dtype=float).reshape(-1)
         cov = np.array(cov, dtype=float)
         d = mean.shape[0]
@@ -136,36 +137,36 @@ class Gaussian:
 
     # ------------------------------------------------------------------ basics
     @property
-    def mean(self):
+    def mean(self) -> np.ndarray:
         """array, shape (d,): the mean (read-only)."""
         return self._mean
 
     @property
-    def cov(self):
+    def cov(self) -> np.ndarray:
         """array, shape (d, d): the covariance (read-only)."""
         return self._cov
 
     @property
-    def dim(self):
+    def dim(self) -> int:
         """int: number of dimensions d."""
         return self._mean.shape[0]
 
     @property
-    def support(self):
+    def support(self) -> np.ndarray:
         """array of bool, shape (d,): dimensions that are not pinned."""
         return self._support
 
     @property
-    def std(self):
+    def std(self) -> np.ndarray:
         """array, shape (d,): marginal standard deviations."""
         return np.sqrt(np.diag(self._cov))
 
-    def __repr__(self):
+    def __repr__(self) -> str:
         pinned = int(np.sum(~self._support))
         extra = f", pinned={pinned}" if pinned else ""
         return f"Gaussian(dim={self.dim}{extra})"
 
-    def __eq__(self, other):
+    def __eq__(self, other: object) -> bool:
         if not isinstance(other, Gaussian):
             return NotImplemented
         return np.array_equal(self._mean, other._mean) and np.array_equal(self._cov, other._cov)
@@ -173,7 +174,7 @@ class Gaussian:
     __hash__ = None
 
     # -------------------------------------------------------- sampling, density
-    def sample(self, n, rng):
+    def sample(self, n: int, rng: np.random.Generator) -> np.ndarray:
         """Draw samples.
 
         Parameters
@@ -196,7 +197,7 @@ class Gaussian:
         diff = (x - self._mean)[:, self._support]
         return solve_triangular(self._chol, diff.T, lower=True).T
 
-    def logpdf(self, x):
+    def logpdf(self, x: ArrayLike) -> np.ndarray:
         """Log density.
 
         For a pinned Gaussian this is the density on its support (the affine
@@ -220,12 +221,12 @@ class Gaussian:
         return logp
 
     # ------------------------------------------------------------- structure
-    def marginal(self, dims):
+    def marginal(self, dims: ArrayLike) -> Gaussian:
         """The marginal over ``dims`` (index array or boolean mask) as a Gaussian."""
         idx = np.arange(self.dim)[dims]
         return Gaussian(self._mean[idx], self._cov[np.ix_(idx, idx)])
 
-    def condition(self, dims, values):
+    def condition(self, dims: ArrayLike, values: ArrayLike) -> Gaussian:
         """The conditional of the other dimensions given ``x[dims] = values``.
 
         Parameters
@@ -250,7 +251,7 @@ class Gaussian:
         return Gaussian(mean, 0.5 * (cov + cov.T))
 
     # ------------------------------------------------------------- divergences
-    def kl(self, other):
+    def kl(self, other: Gaussian) -> float:
         """KL divergence D(self || other), eq. A.5.
 
         If ``self`` is pinned on some dimensions (the broken joint) and
@@ -293,7 +294,7 @@ class Gaussian:
         n = p.dim
         return 0.5 * float(q._logdet - p._logdet + np.sum(a * a) + dm @ dm - n)
 
-    def sym_kl(self, other):
+    def sym_kl(self, other: Gaussian) -> float:
         """Symmetrised KL, eq. A.6, normalised as the mean of both directions.
 
         The thesis writes ``1/4 (tr(S2^-1 S1) + tr(S1^-1 S2) + dm^T (S1^-1 + S2^-1) dm - 2n)``;
@@ -308,7 +309,8 @@ class Gaussian:
 
     # ------------------------------------------------------------ estimation
     @classmethod
-    def weighted_fit(cls, x, weights=None, support=None):
+    def weighted_fit(cls, x: ArrayLike, weights: ArrayLike | None = None,
+                     support: ArrayLike | None = None) -> Gaussian:
         """Weighted maximum-likelihood Gaussian with the unbiased covariance, eq. 2.9.
 
         Uniform weights give exactly ``np.mean(x, 0)`` and ``np.cov(x.T)``.  A

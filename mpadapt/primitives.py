@@ -10,6 +10,7 @@ vector of length ``n_dofs * n_basis`` reshapes to ``(n_dofs, n_basis)``.
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .gaussian import Gaussian, repair_covariance
 
@@ -47,7 +48,8 @@ class RBFBasis:
         First and second time derivatives of the basis (analytic).
     """
 
-    def __init__(self, n_basis, n_steps, width=None, centers=None, normalized=False, duration=1.0):
+    def __init__(self, n_basis: int, n_steps: int, width: float | None = None, centers: ArrayLike | None = None,
+                 normalized: bool = False, duration: float = 1.0) -> None:
         if int(n_basis) < 1:
             raise ValueError(f"n_basis must be >= 1, got {n_basis}")
         if int(n_steps) < 2:
@@ -85,11 +87,11 @@ class RBFBasis:
         return b, db * scale, ddb * scale * scale
 
     # -------------------------------------------------------------- mappings
-    def n_params(self, n_dofs):
+    def n_params(self, n_dofs: int) -> int:
         """int: length of a joint-major weight vector for ``n_dofs`` joints."""
         return self.n_basis * int(n_dofs)
 
-    def trajectories(self, w, n_dofs, derivative=0):
+    def trajectories(self, w: ArrayLike, n_dofs: int, derivative: int = 0) -> np.ndarray:
         """Map weights to joint trajectories.
 
         Parameters
@@ -112,7 +114,8 @@ class RBFBasis:
         y = np.matmul(basis, wm.transpose(0, 2, 1))  # eq. 2.1 for every joint
         return y[0] if single else y
 
-    def trajectory_distribution(self, policy, n_dofs, derivative=0):
+    def trajectory_distribution(self, policy: Gaussian, n_dofs: int,
+                                derivative: int = 0) -> tuple[np.ndarray, np.ndarray]:
         """Mean and marginal standard deviation of the trajectories of a weight Gaussian.
 
         Parameters
@@ -120,6 +123,8 @@ class RBFBasis:
         policy : Gaussian
             Over joint-major weights, dimension ``n_dofs * n_basis``.
         n_dofs : int
+        derivative : {0, 1, 2}
+            Positions, velocities or accelerations.
 
         Returns
         -------
@@ -151,7 +156,7 @@ def trajectory_moments(phi, policy, n_dofs):
     return mean, np.sqrt(np.maximum(var, 0.0))
 
 
-def fit_weights(basis, y, ridge=1e-6):
+def fit_weights(basis: RBFBasis, y: ArrayLike, ridge: float = 1e-6) -> np.ndarray:
     """Ridge-regression weights of one or many trajectories.
 
     Solves ``min_w ||Phi w_j - y_j||^2 + ridge ||w_j||^2`` per joint, i.e.
@@ -302,7 +307,8 @@ def _check_strength(value, lo, hi, allowed):
     return v
 
 
-def learn_demo_policy(basis, demos, ridge=1e-6, prior="shrinkage", prior_strength="auto", cov_reg=1e-6):
+def learn_demo_policy(basis: RBFBasis, demos: ArrayLike, ridge: float = 1e-6, prior: str = "shrinkage",
+                      prior_strength: float | str = "auto", cov_reg: float = 1e-6) -> Gaussian:
     """Learn the demonstration prior ``pi_d`` as a Gaussian over basis weights.
 
     Each demonstration is fitted by ridge regression (:func:`fit_weights`);
@@ -391,7 +397,8 @@ def trajectory_kl(phi, p, q, n_dofs):
     return float(np.mean(kl))
 
 
-def project_onto_basis(basis, demos, t_heavy, heavy_weight=10.0):
+def project_onto_basis(basis: RBFBasis, demos: ArrayLike, t_heavy: ArrayLike,
+                       heavy_weight: float = 10.0) -> np.ndarray:
     """Weighted least-squares projection onto the primitive with exact start and end.
 
     Per demo and joint solves ``min_w sum_t omega_t (Phi_t w - y_t)^2`` subject
@@ -433,7 +440,7 @@ def project_onto_basis(basis, demos, t_heavy, heavy_weight=10.0):
     return sol.transpose(0, 2, 1).reshape(n, n_dofs * s)
 
 
-def acceleration_gram(basis):
+def acceleration_gram(basis: RBFBasis) -> np.ndarray:
     """``G = Phi''^T Phi'' / n_steps``, so that ``acc_cost = sum_j w_j^T G w_j``.
 
     Parameters

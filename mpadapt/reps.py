@@ -44,7 +44,10 @@ eta_a)`` and how it was solved, :meth:`mpadapt.adapter.Adapter._solve`) and
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.optimize import brentq
 from scipy.special import logsumexp
 
@@ -311,7 +314,8 @@ class REPS:
     True
     """
 
-    def __init__(self, init, epsilon, target=None, gamma=0.0, delta=0.0, forced_zero=None):
+    def __init__(self, init: Gaussian, epsilon: float, target: Gaussian | None = None, gamma: float = 0.0,
+                 delta: float = 0.0, forced_zero: ArrayLike | None = None) -> None:
         check_hyperparameters(epsilon=epsilon, gamma=gamma, delta=delta)
         if gamma > 0 and target is None:
             raise ValueError(f"gamma={gamma!r} > 0 needs a target distribution")
@@ -322,7 +326,7 @@ class REPS:
         self.policy, self._support = pinned_start(init, forced_zero)
         self.iteration = 0
 
-    def ask(self, n, rng):
+    def ask(self, n: int, rng: np.random.Generator) -> np.ndarray:
         """Draw ``n`` samples of the current policy.
 
         Parameters
@@ -338,13 +342,13 @@ class REPS:
             raise ValueError(f"n_samples={n!r} must be >= 2")
         return self.policy.sample(int(n), rng)
 
-    def log_ratio(self, samples):
+    def log_ratio(self, samples: np.ndarray) -> np.ndarray:
         """``log pi_d(w) - log q(w)`` per sample (0 without target or gamma)."""
         if self.gamma == 0.0:
             return np.zeros(samples.shape[0])
         return self.target.logpdf(samples) - self.policy.logpdf(samples)
 
-    def tell(self, samples, rewards):
+    def tell(self, samples: ArrayLike, rewards: ArrayLike) -> dict[str, Any]:
         """Update the policy from evaluated samples of the current policy.
 
         Parameters

@@ -7,6 +7,8 @@ the factory's keyword arguments.
 from __future__ import annotations
 
 import importlib
+from collections.abc import Callable
+from typing import Any
 
 from ..gaussian import pin_dimensions
 from .base import Task
@@ -16,24 +18,26 @@ __all__ = ["Task", "make", "names", "pin_dimensions", "UnknownTaskError"]
 # name -> "module:factory", imported lazily so that ``names()`` is cheap
 _REGISTRY = {
     "toy_gamma": "mpadapt.tasks.toy:ToyGamma",
+    "toy_multimodal": "mpadapt.tasks.toy_multimodal:ToyMultimodal",
     "hole_reach": "mpadapt.tasks.hole_reach:HoleReach",
     "hole_reach_broken_joint": "mpadapt.tasks.hole_reach:HoleReachBrokenJoint",
+    "toy_traj1d": "mpadapt.tasks.toy_traj1d:ToyTraj1D",
 }
 
 
 class UnknownTaskError(KeyError):
     """Raised by :func:`make` for a name that is not registered."""
 
-    def __str__(self):
+    def __str__(self) -> str:
         return str(self.args[0])
 
 
-def names():
+def names() -> list[str]:
     """list of str: the registered task names, sorted."""
     return sorted(_REGISTRY)
 
 
-def factory(name):
+def factory(name: str) -> Callable[..., Task]:
     """The class or function registered under ``name``."""
     if name not in _REGISTRY:
         raise UnknownTaskError(f"task {name!r} is unknown; known tasks: {', '.join(names())}")
@@ -41,7 +45,7 @@ def factory(name):
     return getattr(importlib.import_module(module), attr)
 
 
-def make(name, **kwargs):
+def make(name: str, **kwargs: Any) -> Task:
     """Build the task registered as ``name`` with keyword arguments ``kwargs``.
 
     Raises
