@@ -187,21 +187,21 @@ def table4_1(store):
     return out.round(4)
 
 
-def _gamma_runs(store):
+def _gamma_study(store):
+    """(sweep, per-run frame, per-gamma summary, ours' gamma or None) of the gamma sweep."""
     sweep = load_sweep(GAMMA_SWEEP)
     frame = per_run(store, select_sweep(store, sweep))
     if not np.isclose(frame["gamma"], 0.0).any():
         raise MissingRuns(sweep.command)
-    return sweep, frame
+    summary = gamma_summary(frame)
+    return sweep, frame, summary, pick_ours(summary, sweep.report)
 
 
 @table("table4_1_gamma", load_sweep(GAMMA_SWEEP).command, "The gamma sweep of the obstacle study: rates and final "
        "KLs per gamma (mean, std over repeats), paired differences to gamma = 0 with 95 % t intervals, and the "
        "gamma the rule of conf/experiment/fig4_1_gamma.yaml picks as ours.")
 def table4_1_gamma(store):
-    sweep, frame = _gamma_runs(store)
-    summary = gamma_summary(frame)
-    ours = pick_ours(summary, sweep.report)
+    _, _, summary, ours = _gamma_study(store)
     summary.insert(1, "ours", np.isclose(summary["gamma"], ours) if ours is not None else False)
     return summary.round(4)
 
@@ -210,9 +210,7 @@ def table4_1_gamma(store):
         "collision-free rate of pi+ against the final KL(pi* || pi_d), in weights (a) and in trajectories (b), one "
         "point per gamma (mean +- std over repeats); the ring marks the gamma the sweep's rule picks as ours.")
 def fig4_1_tradeoff(store):
-    sweep, frame = _gamma_runs(store)
-    summary = gamma_summary(frame)
-    ours = pick_ours(summary, sweep.report)
+    sweep, frame, summary, ours = _gamma_study(store)
     fig = Figure(figsize=(13, 5.2), layout="constrained")
     axes = fig.subplots(1, 2, sharey=True)
     for ax, kl, xlabel in ((axes[0], "kl_w", "final KL(pi* || pi_d), weights (nats)"),
