@@ -58,7 +58,7 @@ def make_rng(seed, repeat):
 
 
 def algorithm_options(name):
-    """The ``algorithm.*`` keys of optimiser ``name``, read from its signature, in signature order.
+    """The ``algorithm.*`` keys of optimiser ``name`` and their defaults, read from its signature.
 
     Parameters
     ----------
@@ -66,8 +66,9 @@ def algorithm_options(name):
 
     Returns
     -------
-    tuple of str
-        The keyword arguments beyond those :func:`build_optimizer` sets (``()`` for REPS).
+    dict of str -> default
+        The keyword arguments beyond those :func:`build_optimizer` sets, with their defaults
+        (empty for REPS).
 
     Raises
     ------
@@ -78,7 +79,7 @@ def algorithm_options(name):
         raise ValueError(f"algorithm={name!r} is unknown; known: {', '.join(ALGORITHMS)}")
     cls = {"adapter": Adapter, "reps": REPS}[name]
     params = inspect.signature(cls).parameters
-    return tuple(p for p in params if p not in _SET_BY_RUNNER)
+    return {p: v.default for p, v in params.items() if p not in _SET_BY_RUNNER}
 
 
 def build_optimizer(task, algorithm, gamma, epsilon_w, epsilon_a, delta):

@@ -36,8 +36,9 @@ def test_unknown_activation_kind():
 
 
 def test_algorithm_options_read_from_the_signatures():
-    assert algorithm_options("adapter") == ("delta_a", "reward_estimator", "expectation_term")
-    assert algorithm_options("reps") == ()
+    assert algorithm_options("adapter") == {"delta_a": 0.0, "reward_estimator": "joint", "expectation_term": True}
+    assert list(algorithm_options("adapter")) == ["delta_a", "reward_estimator", "expectation_term"]
+    assert algorithm_options("reps") == {}
     with pytest.raises(ValueError, match=r"^algorithm='cma' is unknown; known: adapter, reps$"):
         algorithm_options("cma")
 
