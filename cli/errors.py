@@ -4,4 +4,21 @@ from hydra.errors import CompactHydraException
 
 
 class CliError(CompactHydraException):
-    """A user-facing error: Hydra prints just its message; ``main`` prints ``mpadapt: error: <message>``."""
+    """A user-facing error: ``main`` prints ``mpadapt: error: <message>`` and exits with ``code``.
+
+    ``code`` is 2 for bad input (a config value, a path, an option) and 1 for a
+    failure while working (an unreachable cluster, a read-only store).
+    """
+
+    def __init__(self, message, code=2):
+        super().__init__(message)
+        self.code = code
+
+    def __reduce__(self):  # keeps ``code`` when a launcher's worker sends it back
+        return (type(self), (str(self), self.code))
+
+    @property
+    def line(self):
+        """str: the line shown to the user."""
+        return f"mpadapt: error: {self}"
+

@@ -3,16 +3,19 @@
 from __future__ import annotations
 
 import argparse
-import os
 
 import pandas as pd
 
-from mpadapt.store import Store, StoreError
+from mpadapt.experiment import suggest
+from mpadapt.store import StoreError
 
+from .common import add_results_dir, open_store, split_results_dir
 from .errors import CliError
 
-COLUMNS = ["run_id", "task", "gamma", "epsilon", "delta", "seed", "repeat", "iterations", "final_reward",
-           "final_kl", "free_rate", "status"]
+COLUMNS = ["run_id", "experiment", "task", "algorithm", "gamma", "epsilon", "delta", "n_samples", "seed", "repeat",
+           "iterations", "final_reward", "final_kl", "free_rate", "status"]
+#: short filter keys: ``task=X`` and ``algorithm=X`` select by the group's name
+SHORT = {"task": "task.name", "algorithm": "algorithm.name"}
 
 
 def runs_table(store, filters=()):
@@ -24,9 +27,10 @@ def runs_table(store, filters=()):
         if "=" not in flt:
             raise CliError(f"filter {flt!r} is not key=value (e.g. task=toy_gamma gamma=0.1)")
         key, value = flt.split("=", 1)
-        key = {"task": "task.name"}.get(key, key)
+        key = SHORT.get(key, key)
         if key not in runs.columns:
-            raise CliError(f"filter key {key!r} is unknown; known: {', '.join(sorted(runs.columns))}")
+            known = sorted(set(runs.columns) | set(SHORT))
+            raise CliError(f"filter key {key!r} is unknown{suggest(key, known)}; known: {', '.join(known)}")
         col = runs[key]
         try:
             mask = col.astype(float) == float(value)
@@ -41,10 +45,13 @@ def runs_table(store, filters=()):
     free = ev[ev["policy"] == "combined"].set_index("run_id")["collision_free_rate"] if not ev.empty else None
     out = pd.DataFrame({
         "run_id": runs["run_id"].values,
+        "experiment": runs["experiment"].values if "experiment" in runs else None,
         "task": runs["task.name"].values,
+        "algorithm": runs["algorithm.name"].values,
         "gamma": runs["gamma"].values,
         "epsilon": runs.get("epsilon", runs.get("epsilon_w")).values,
         "delta": runs["delta"].values,
+        "n_samples": runs["n_samples"].values,
         "seed": runs["seed"].values,
         "repeat": runs["repeat"].values,
         "status": runs["status"].values,
@@ -53,27 +60,29 @@ def runs_table(store, filters=()):
     out["final_reward"] = out["run_id"].map(last["reward_mean"])
     out["final_kl"] = out["run_id"].map(last["kl_target"])
     out["free_rate"] = out["run_id"].map(free) if free is not None else float("nan")
-    return out[COLUMNS].sort_values(["task", "gamma", "seed", "repeat"]).reset_index(drop=True)
+    return out[COLUMNS].sort_values(["task", "algorithm", "gamma", "seed", "repeat"]).reset_index(drop=True)
 
 
 def main(argv):
     parser = argparse.ArgumentParser(prog="mpadapt ls", description="List the runs in the result store.")
-    parser.add_argument("filters", nargs="*", help="key=value filters on the run config, e.g. task=toy_gamma gamma=1")
-    parser.add_argument("--results-dir", default=os.environ.get("MPADAPT_RESULTS", "results"),
-                        help="result store (default: $MPADAPT_RESULTS or ./results)")
+    parser.add_argument("filters", nargs="*",
+                        help="key=value filters on the run config, e.g. task=toy_gamma algorithm=reps gamma=1 "
+                             "(results_dir=PATH selects the store)")
+    add_results_dir(parser)
     parser.add_argument("--csv", action="store_true", help="print CSV instead of a table")
     args = parser.parse_args(argv)
-    store = Store(args.results_dir)
+    root, filters = split_results_dir(args, args.filters)
+    store = open_store(root)
     try:
-        table = runs_table(store, args.filters)
+        table = runs_table(store, filters)
     except StoreError as exc:
         raise CliError(str(exc)) from None
     if table.empty:
-        print(f"no runs in {args.results_dir}" + (" matching " + " ".join(args.filters) if args.filters else ""))
+        print(f"no runs in {root}" + (" matching " + " ".join(filters) if filters else ""))
         return
     if args.csv:
         print(table.to_csv(index=False), end="")
     else:
         with pd.option_context("display.max_rows", None, "display.width", 200):
             print(table.to_string(index=False, float_format=lambda x: f"{x:.4g}"))
-        print(f"{len(table)} runs in {args.results_dir}")
+        print(f"{len(table)} runs in {root}")

@@ -10,7 +10,8 @@ USAGE = """usage: mpadapt {run,ls,report} ...
   ls       list the runs in the result store; `mpadapt ls --help`
   report   draw every thesis figure whose runs exist; `mpadapt report --help`
 
-The result store is $MPADAPT_RESULTS (default ./results).
+The result store is $MPADAPT_RESULTS (default ./results), or results_dir=PATH / --results-dir PATH
+in every command.  Exit codes: 0 done, 1 failed while working, 2 bad input.
 """
 
 
@@ -40,8 +41,11 @@ def main(argv=None):
             print(f"mpadapt: error: command {command!r} is unknown; known: run, ls, report", file=sys.stderr)
             return 2
     except CliError as exc:
-        print(f"mpadapt: error: {exc}", file=sys.stderr)
-        return 2
+        print(exc.line, file=sys.stderr)
+        return exc.code
+    except BrokenPipeError:  # e.g. `mpadapt ls | head`
+        sys.stderr.close()
+        return 0
     except KeyboardInterrupt:
         print("mpadapt: interrupted; finished runs are in the store, a new start resumes", file=sys.stderr)
         return 130

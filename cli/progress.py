@@ -1,9 +1,17 @@
-"""Progress lines on stderr: at most one every few seconds per run, one per finished run."""
+"""Progress lines on stderr: at most one every few seconds per run, one per finished run, one per sweep step."""
 
 from __future__ import annotations
 
+import json
+import os
 import sys
 import time
+
+from mpadapt.experiment import run_id
+from mpadapt.store import Store
+
+#: environment variable that hands a sweep's runs to the launcher's worker processes
+SWEEP_ENV = "MPADAPT_SWEEP"
 
 
 class Progress:
@@ -36,6 +44,13 @@ class Progress:
               file=sys.stderr, flush=True)
 
     @staticmethod
+    def in_flight(label, res, verbose):
+        """One line for a run another process is making."""
+        if verbose:
+            print(f"{label} run {res['run_id']} is in flight in another process; waiting for it at the end",
+                  file=sys.stderr, flush=True)
+
+    @staticmethod
     def run_done(label, res, done, total, start, verbose):
         """One line per finished (or skipped) run."""
         if verbose == 0:
@@ -43,7 +58,8 @@ class Progress:
         elapsed = time.perf_counter() - start
         left = elapsed / done * (total - done)
         if res.get("skipped"):
-            what = "already in the store, skipped"
+            what = ("made by another process, skipped" if res.get("by_other")
+                    else "already in the store, skipped")
             if res.get("versions_changed"):
                 what += f" (made with other versions: {res['versions_changed']}; delete it to recompute)"
         else:
@@ -53,3 +69,60 @@ class Progress:
                     f"KL(pi||pi_d) {res['kl_target']:.4g}{free_txt}")
         print(f"[{done}/{total}] {label} run {res['run_id']} {what}"
               + (f" (~{left:.0f} s left)" if done < total else ""), file=sys.stderr, flush=True)
+
+
+class SweepProgress:
+    """The whole sweep's progress: runs in the store of all the sweep's runs, and an ETA.
+
+    The parent process exports the sweep's run ids (:meth:`export`); each job of
+    the launcher counts them in the store after each run (:meth:`line`), so the
+    count is right whichever process made a run.
+    """
+
+    def __init__(self, runs, start, done0, verbose=1):
+        self.runs, self.start, self.done0, self.verbose = runs, start, done0, verbose
+
+    @staticmethod
+    def export(jobs):
+        """Put the run ids of ``jobs`` (normalised configs) into the environment of the workers."""
+        runs = {}
+        for cfg in jobs:
+            runs.setdefault(cfg["results_dir"], []).extend(run_id(cfg, i) for i in range(cfg["repeats"]))
+        done0 = sum(Store(root).is_complete(rid) for root, ids in runs.items() for rid in ids)
+        os.environ[SWEEP_ENV] = json.dumps({"runs": runs, "start": time.time(), "done0": done0})
+
+    @classmethod
+    def from_env(cls, verbose=1):
+        """The exported sweep, or None (no sweep, or verbose=0)."""
+        text = os.environ.get(SWEEP_ENV)
+        if not text or not verbose:
+            return None
+        try:
+            data = json.loads(text)
+            return cls(data["runs"], float(data["start"]), int(data["done0"]), verbose)
+        except (ValueError, KeyError, TypeError):
+            return None
+
+    @property
+    def total(self):
+        return sum(len(ids) for ids in self.runs.values())
+
+    def done(self):
+        return sum(Store(root).is_complete(rid) for root, ids in self.runs.items() for rid in ids)
+
+    def text(self, done=None, now=None):
+        """``sweep: D/T runs in the store, ~S s left`` (the ETA from the runs this sweep made)."""
+        done = self.done() if done is None else done
+        now = time.time() if now is None else now
+        made = done - self.done0
+        total = self.total
+        if done >= total:
+            eta = "all done"
+        elif made <= 0:
+            eta = "ETA after the first run"
+        else:
+            eta = f"~{(now - self.start) / made * (total - done):.0f} s left"
+        return f"sweep: {done}/{total} runs in the store, {eta}"
+
+    def line(self):
+        print(self.text(), file=sys.stderr, flush=True)

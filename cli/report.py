@@ -3,39 +3,31 @@
 from __future__ import annotations
 
 import argparse
-import os
+import io
 import sys
-from pathlib import Path
 
 import matplotlib
 
 matplotlib.use("Agg")
 
 from experiments.tables import markdown  # noqa: E402
-from mpadapt.store import Store, StoreError  # noqa: E402
+from mpadapt.store import StoreError  # noqa: E402
 
+from .common import add_results_dir, open_store, split_results_dir  # noqa: E402
 from .errors import CliError  # noqa: E402
 
 
-def write_entry(entry, store, out_dir):
-    """Draw one entry; return the written paths. Raises MissingRuns."""
-    result = entry.func(store)
-    out_dir.mkdir(parents=True, exist_ok=True)
+def write_entry(entry, result, store):
+    """Write the drawn ``result`` of one entry through the store; return the paths (StoreError if it cannot)."""
     paths = []
     if entry.kind == "figure":
         for ext in ("png", "pdf"):
-            path = out_dir / f"{entry.name}.{ext}"
-            tmp = path.with_name(f".{path.name}.tmp.{ext}")
-            result.savefig(tmp, dpi=110)
-            os.replace(tmp, path)
-            paths.append(path)
+            buf = io.BytesIO()
+            result.savefig(buf, format=ext, dpi=110)
+            paths.append(store.write_report_file(f"{entry.name}.{ext}", buf.getvalue()))
     else:
         for ext, text in (("csv", result.to_csv(index=False)), ("md", markdown(result, digits=4))):
-            path = out_dir / f"{entry.name}.{ext}"
-            tmp = path.with_name(f".{path.name}.tmp")
-            tmp.write_text(text)
-            os.replace(tmp, path)
-            paths.append(path)
+            paths.append(store.write_report_file(f"{entry.name}.{ext}", text))
     return paths
 
 
@@ -45,27 +37,35 @@ def main(argv):
     entries = registry()
     parser = argparse.ArgumentParser(prog="mpadapt report",
                                      description="Regenerate the thesis figures and tables from the result store.")
-    parser.add_argument("--results-dir", default=os.environ.get("MPADAPT_RESULTS", "results"),
-                        help="result store (default: $MPADAPT_RESULTS or ./results)")
+    parser.add_argument("store", nargs="*", metavar="results_dir=PATH", help="the result store (as in mpadapt run)")
+    add_results_dir(parser)
     parser.add_argument("--only", nargs="*", default=None, metavar="NAME",
                         help=f"draw only these (known: {', '.join(entries)})")
     args = parser.parse_args(argv)
+    root, rest = split_results_dir(args, args.store)
+    if rest:
+        raise CliError(f"argument {rest[0]!r} is not allowed; allowed: results_dir=PATH, --results-dir PATH, "
+                       "--only NAME ...")
     names = list(entries) if args.only is None else args.only
     unknown = [n for n in names if n not in entries]
     if unknown:
         raise CliError(f"figure {unknown[0]!r} is unknown; known: {', '.join(entries)}")
-    store = Store(args.results_dir)
-    out_dir = Path(args.results_dir) / "report"
+    store = open_store(root)
     missing = []
     for name in names:
         entry = entries[name]
         try:
-            paths = write_entry(entry, store, out_dir)
+            result = entry.func(store)
         except MissingRuns:
             missing.append(entry)
             continue
         except StoreError as exc:
             raise CliError(str(exc)) from None
+        try:
+            paths = write_entry(entry, result, store)
+        except StoreError as exc:
+            raise CliError(str(exc), code=1) from None
         print(f"{name}: " + ", ".join(str(p) for p in paths))
     for entry in missing:
         print(f"{entry.name}: no runs yet; make them with: {entry.command}", file=sys.stderr)
+

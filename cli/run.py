@@ -3,81 +3,66 @@
 Single runs fan their repeats out over ``n_jobs`` processes with joblib (or over
 a Dask cluster when ``dask_address`` is set).  In a multirun (``-m``) Hydra's
 joblib launcher runs the jobs in parallel and each job runs its repeats one
-after the other.
+after the other.  What a run is, and how it is made and stored, is
+:mod:`mpadapt.experiment`; this module wires Hydra, joblib and the terminal.
 """
 
 from __future__ import annotations
 
 import json
+import logging
 import os
-import platform
 import sys
 import time
-from importlib import metadata
 from pathlib import Path
 
 import hydra
 from omegaconf import DictConfig, OmegaConf
 
-from mpadapt.runner import execute
-from mpadapt.store import Store, StoreError, run_id_of
+from mpadapt.experiment import run_one
+from mpadapt.store import Store, StoreError
 
 from .errors import CliError
-from .progress import Progress
-from .validate import identity, validate
+from .progress import Progress, SweepProgress
+from .validate import validate
 
 #: the Hydra configs: the repository's conf/ (installs are editable), or $MPADAPT_CONF
 CONF_DIR = os.environ.get("MPADAPT_CONF") or str(Path(__file__).resolve().parent.parent / "conf")
-_VERSIONED = ("mpadapt", "numpy", "scipy", "pandas", "pyarrow", "hydra-core", "omegaconf", "joblib", "matplotlib")
+#: seconds to wait for a Dask scheduler before giving up
+DASK_TIMEOUT_S = 4
 
 
-def package_versions():
-    """dict: versions of the packages that determine results, plus Python's."""
-    out = {"python": platform.python_version()}
-    for name in _VERSIONED:
-        try:
-            out[name] = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            out[name] = None
-    return out
+def run_repeat(cfg, repeat, verbose=1, wait=False):
+    """:func:`mpadapt.experiment.run_one` with progress lines on stderr (what joblib runs in the workers)."""
+    return dict(run_one(cfg, repeat, progress=Progress(verbose).iteration, wait=wait), repeat=repeat)
 
 
-def run_one(cfg, repeat, verbose=1):
-    """Execute repeat ``repeat`` of normalised config ``cfg`` and store it; return a summary dict.
-
-    Skips (and says so) when the store already holds the run.
-    """
-    store = Store(cfg["results_dir"])
-    ident = identity(cfg, repeat)
-    rid = run_id_of(ident)
-    if store.is_complete(rid):
-        old = store.manifest(rid).get("versions", {})
-        now = package_versions()
-        changed = sorted(k for k in now if k in old and old[k] != now[k])
-        note = ", ".join(f"{k} {old[k]} -> {now[k]}" for k in changed)
-        return {"run_id": rid, "skipped": True, "versions_changed": note}
-    progress = Progress(verbose)
-    res = execute(cfg["task"], cfg["algorithm"], cfg["gamma"], cfg["epsilon_w"], cfg["epsilon_a"], cfg["delta"],
-                  cfg["n_samples"], cfg["n_iterations"], cfg["seed"], repeat, eval_samples=cfg["eval_samples"],
-                  progress=progress.iteration, run_id=rid)
-    config = dict(ident, epsilon=cfg["epsilon"], experiment=cfg.get("experiment"), repeats=cfg["repeats"])
-    rng = {"bit_generator": "PCG64", "seed_sequence_entropy": cfg["seed"], "spawn_key": [repeat]}
-    manifest = {"config": config, "rng": rng, "versions": package_versions(), "wall_s": res.wall_s,
-                "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
-    store.write_run(rid, manifest, res.metrics, res.policies, res.evaluation, res.basis)
-    last = res.metrics[-1]
-    ev = {row["policy"]: row for row in res.evaluation}
-    return {"run_id": rid, "skipped": False, "wall_s": res.wall_s, "reward": last["reward_mean"],
-            "kl_target": last["kl_target"], "free": ev["combined"]["collision_free_rate"]}
+def _dask_client(address):
+    """A distributed.Client for ``address``, or a one-line CliError (exit 1) within DASK_TIMEOUT_S."""
+    try:
+        from distributed import Client
+    except ImportError:
+        raise CliError("dask_address is set but dask.distributed is not installed; "
+                       "pip install 'mpadapt[cluster]'", code=1) from None
+    try:
+        return Client(address, timeout=DASK_TIMEOUT_S)
+    except (OSError, TimeoutError, ValueError) as exc:
+        first = (str(exc).splitlines() or [type(exc).__name__])[0]
+        raise CliError(f"dask_address={address!r}: cannot reach the Dask scheduler within {DASK_TIMEOUT_S} s "
+                       f"({first})", code=1) from None
 
 
 def run_config(cfg, in_multirun=False):
-    """Run all repeats of one normalised config; print one line per finished run."""
+    """Run all repeats of one normalised config; print one line per finished run.
+
+    Runs that another process is making are left to it and waited for at the
+    end (and made here if that process died first).
+    """
     store = Store(cfg["results_dir"])
     try:
         store.check_writable()
     except StoreError as exc:
-        raise CliError(str(exc)) from None
+        raise CliError(str(exc), code=1) from None
     repeats, verbose = cfg["repeats"], cfg["verbose"]
     if in_multirun:
         n_jobs = 1  # the launcher already runs the jobs in parallel
@@ -89,18 +74,33 @@ def run_config(cfg, in_multirun=False):
 
     backend, client = {}, None
     if cfg.get("dask_address"):
-        from distributed import Client
-
-        client = Client(cfg["dask_address"])
+        client = _dask_client(cfg["dask_address"])
         backend = {"backend": "dask"}
+    sweep = SweepProgress.from_env(verbose) if in_multirun else None
     results = []
+
+    def _collect(gen):
+        for res in gen:
+            if res.get("in_flight"):
+                Progress.in_flight(label, res, verbose)
+                continue
+            results.append(res)
+            Progress.run_done(label, res, len(results), repeats, start, verbose)
+            if sweep is not None:
+                sweep.line()
+
     try:
         with parallel_config(**backend):  # n_jobs=1 without Dask runs in this process, in order
-            gen = Parallel(n_jobs=n_jobs, return_as="generator_unordered")(
-                delayed(run_one)(cfg, i, verbose) for i in range(repeats))
-            for res in gen:
-                results.append(res)
-                Progress.run_done(label, res, len(results), repeats, start, verbose)
+            pending = []
+            for res in Parallel(n_jobs=n_jobs, return_as="generator_unordered")(
+                    delayed(run_repeat)(cfg, i, verbose) for i in range(repeats)):
+                if res.get("in_flight"):
+                    pending.append(res)
+                _collect([res])
+            if pending:  # wait for the other process (or take over if it died)
+                _collect(Parallel(n_jobs=min(n_jobs, len(pending)) if n_jobs > 0 else n_jobs,
+                                  return_as="generator_unordered")(
+                    delayed(run_repeat)(cfg, res["repeat"], verbose, True) for res in pending))
     finally:
         if client is not None:
             client.close()
@@ -121,6 +121,22 @@ def hydra_main(dcfg: DictConfig):
     return json.loads(json.dumps(results, default=str))
 
 
+def _results_dir_option(argv):
+    """``--results-dir X`` / ``--results-dir=X`` as the override ``results_dir=X``."""
+    out, it = [], iter(argv)
+    for arg in it:
+        if arg == "--results-dir":
+            value = next(it, None)
+            if value is None:
+                raise CliError("--results-dir needs a folder, e.g. --results-dir results")
+            out.append(f"results_dir={value}")
+        elif arg.startswith("--results-dir="):
+            out.append("results_dir=" + arg.split("=", 1)[1])
+        else:
+            out.append(arg)
+    return out
+
+
 def main(argv):
     """Entry for ``mpadapt run ARGS``: validate every job of the sweep first, then hand over to Hydra."""
     from .sweep import prevalidate
@@ -128,8 +144,20 @@ def main(argv):
     if not os.path.isfile(os.path.join(CONF_DIR, "config.yaml")):
         raise CliError(f"the config folder {CONF_DIR} has no config.yaml; install mpadapt from its source "
                        "checkout with `pip install -e .`, or point $MPADAPT_CONF at a copy of conf/")
-    if not any(a in ("--help", "-h", "--hydra-help", "--info", "--cfg", "-c", "--shell-completion")
+    argv = _results_dir_option(argv)
+    if any(a in ("--help", "-h") for a in argv):
+        from .help import run_help
+
+        print(run_help([a for a in argv if a not in ("--help", "-h")], CONF_DIR))
+        return
+    if not any(a in ("--hydra-help", "--info", "--cfg", "-c", "--shell-completion")
                or a.startswith(("--cfg", "--info")) for a in argv):
-        prevalidate(argv, CONF_DIR)
+        all_jobs = prevalidate(argv, CONF_DIR)
+        for address in sorted({cfg["dask_address"] for cfg in all_jobs if cfg.get("dask_address")}):
+            _dask_client(address).close()  # fail once, here, before the launcher starts any job
+        if any(a in ("-m", "--multirun") for a in argv):
+            SweepProgress.export(all_jobs)
     sys.argv = ["mpadapt run", *argv]
+    os.environ["HYDRA_FULL_ERROR"] = "1"  # Hydra re-raises; cli.main shows a CliError as one line
+    logging.getLogger("hydra.core.utils").setLevel(logging.CRITICAL)  # no "Error executing job ..." line
     hydra_main()

@@ -62,10 +62,19 @@ def _unknown_option_message(exc):
 
 
 def _compose(overrides):
-    try:
-        return compose("config", overrides=overrides, return_hydra_config=True)
-    except (HydraException, OmegaConfBaseException) as exc:
-        raise CliError(_unknown_option_message(exc)) from None
+    """Compose one job.  ``key=value`` for a key the config lacks is composed as ``+key=value``, so that the
+    library's check rejects it (with the nearest known key) whether or not the user wrote the ``+``."""
+    overrides = list(overrides)
+    for _ in range(len(overrides) + 1):
+        try:
+            return compose("config", overrides=overrides, return_hydra_config=True)
+        except (HydraException, OmegaConfBaseException) as exc:
+            found = re.match(r"Could not override '([^']+)'", str(exc))
+            bad = [i for i, o in enumerate(overrides) if found and o.split("=", 1)[0] == found.group(1)]
+            if not bad:
+                raise CliError(_unknown_option_message(exc)) from None
+            overrides[bad[0]] = "+" + overrides[bad[0]]
+    raise CliError(f"cannot compose the overrides {' '.join(overrides)!r}")
 
 
 #: Hydra options that would load another primary config; mpadapt's configs live in conf/ only
@@ -112,14 +121,32 @@ def jobs(argv, conf_dir):
     return out
 
 
+def _is_multirun(argv):
+    return any(a in ("-m", "--multirun") for a in argv)
+
+
 def prevalidate(argv, conf_dir):
-    """Validate every job of ``argv``; raise CliError on the first bad one. Returns the number of jobs."""
-    all_jobs = jobs(argv, conf_dir)
-    for raw in all_jobs:
-        validate(raw)
+    """Validate every job of ``argv``; raise CliError on the first bad one.
+
+    Returns
+    -------
+    list of dict
+        The normalised configs of the jobs.
+    """
+    overrides = overrides_of(argv)
+    if not _is_multirun(argv):
+        for ov in overrides:
+            if len(_expand_or_explain([ov])) > 1:
+                raise CliError(f"{ov} is a sweep; add -m to run it: mpadapt run -m {' '.join(argv)}")
+    raw_jobs = jobs(argv, conf_dir)
+    if not _is_multirun(argv) and len(raw_jobs) > 1:
+        names = sorted({str(raw.get("experiment")) for raw in raw_jobs})
+        raise CliError(f"experiment {', '.join(names)} defines a sweep of {len(raw_jobs)} jobs; add -m to run it: "
+                       f"mpadapt run -m {' '.join(argv)}")
+    all_jobs = [validate(raw) for raw in raw_jobs]
     for folder in {raw["results_dir"] for raw in all_jobs}:
         try:
             Store(folder).check_writable()
         except StoreError as exc:
             raise CliError(str(exc)) from None
-    return len(all_jobs)
+    return all_jobs

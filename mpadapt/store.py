@@ -14,15 +14,25 @@ then renamed into place in one atomic step: a folder ``runs/<run_id>`` always
 holds a complete run, and an interrupted write leaves only a hidden
 temporary folder, which readers ignore and the next write of that run clears
 (once its process is gone).  Files are not fsync'ed: a power cut, unlike a
-killed process, may lose the last runs.
+killed process, may lose the last runs.  Folders and files get the user's
+umask (shared file systems, e.g. for SLURM).
+
+A run is made under a per-run lock (:meth:`Store.lock_run`, an ``flock`` on
+``runs/.lock-<run_id>``, released by the system when its process dies), so
+concurrent sweeps into one store do not compute the same run twice.
+
+The report's files go to ``report/<name>`` through :meth:`Store.write_report_file`.
 """
 
 from __future__ import annotations
 
+import errno
+import fcntl
 import hashlib
 import json
 import os
 import shutil
+import socket
 import tempfile
 from pathlib import Path
 
@@ -33,7 +43,7 @@ import pyarrow.parquet as pq
 
 from .gaussian import Gaussian
 
-__all__ = ["Store", "StoreError", "canonical", "run_id_of", "TABLES"]
+__all__ = ["Store", "StoreError", "RunLock", "canonical", "run_id_of", "TABLES"]
 
 TABLES = ("metrics", "policies", "basis", "eval")
 
@@ -79,6 +89,13 @@ def _process_alive(pid):
     return True
 
 
+def _umask():
+    """int: the process's umask (read without changing it for longer than a call)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
 def _write_parquet(table, path):
     tmp = path.with_name(f".{path.name}.tmp")
     pq.write_table(table, tmp)
@@ -103,6 +120,34 @@ def basis_table(t, phi):
         "t": pa.array(np.asarray(t, float)),
         "phi": pa.array([row.tolist() for row in np.asarray(phi, float)], pa.list_(pa.float64())),
     })
+
+
+class RunLock:
+    """An exclusive lock on one run of a store (a context manager; :meth:`release` to let go).
+
+    Made by :meth:`Store.lock_run`.  The lock file is removed on release; a
+    process that dies holding it loses the lock (``flock`` is released by the
+    system), and the next holder removes the file.
+    """
+
+    def __init__(self, path, fd):
+        self.path, self._fd = path, fd
+
+    def release(self):
+        if self._fd is None:
+            return
+        try:
+            os.unlink(self.path)  # while still locked: nobody can lock this inode and keep it
+        except OSError:
+            pass
+        os.close(self._fd)
+        self._fd = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.release()
 
 
 class Store:
@@ -134,6 +179,92 @@ class Store:
             probe.unlink()
         except OSError as exc:
             raise StoreError(f"results_dir={str(self.root)!r} is not writable ({exc.strerror or exc})") from None
+
+    def check_readable(self):
+        """Prove the folder exists and is a folder (an empty or new store is fine).
+
+        Raises
+        ------
+        StoreError
+            Naming the path: it does not exist, or it is a file.
+        """
+        if not self.root.exists():
+            raise StoreError(f"results_dir={str(self.root)!r} does not exist")
+        if not self.root.is_dir():
+            raise StoreError(f"results_dir={str(self.root)!r} is not a folder")
+
+    def lock_run(self, run_id, wait=False):
+        """Take the per-run lock of ``run_id``.
+
+        Parameters
+        ----------
+        run_id : str
+        wait : bool
+            Wait while another process holds it; otherwise return None at once.
+
+        Returns
+        -------
+        RunLock or None
+            None if another process holds the lock and ``wait`` is false.
+        """
+        path = self.runs / f".lock-{run_id}"
+        try:
+            self.runs.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise StoreError(f"cannot write into {self.runs}: {exc}") from None
+        while True:
+            try:
+                fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
+            except OSError as exc:
+                raise StoreError(f"cannot lock run {run_id} in {self.runs}: {exc}") from None
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | (0 if wait else fcntl.LOCK_NB))
+            except OSError as exc:
+                os.close(fd)
+                if exc.errno in (errno.EAGAIN, errno.EACCES, errno.EWOULDBLOCK):
+                    return None
+                raise StoreError(f"cannot lock run {run_id} in {self.runs}: {exc}") from None
+            try:
+                same = os.stat(path).st_ino == os.fstat(fd).st_ino
+            except FileNotFoundError:
+                same = False
+            if same:  # else the holder removed the file on release: lock the new one
+                os.ftruncate(fd, 0)
+                os.write(fd, f"{socket.gethostname()} {os.getpid()}\n".encode())
+                return RunLock(path, fd)
+            os.close(fd)
+
+    def write_report_file(self, name, data):
+        """Write ``report/<name>`` atomically (a temporary name, then a rename); return its Path.
+
+        Parameters
+        ----------
+        name : str
+            A file name (no folders), e.g. ``fig3_3.png``.
+        data : bytes or str
+
+        Raises
+        ------
+        StoreError
+            Naming the path, if it cannot be written (e.g. a read-only store).
+        """
+        if not name or Path(name).name != name or name.startswith("."):
+            raise ValueError(f"report file name {name!r} is not allowed; allowed: a plain file name")
+        folder = self.root / "report"
+        path = folder / name
+        tmp = folder / f".{name}.tmp-{os.getpid()}"
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            with open(tmp, "wb") as fh:
+                fh.write(data.encode() if isinstance(data, str) else data)
+            os.replace(tmp, path)
+        except OSError as exc:
+            try:
+                tmp.unlink()
+            except OSError:
+                pass
+            raise StoreError(f"cannot write {path}: {exc.strerror or exc}") from None
+        return path
 
     def is_complete(self, run_id):
         """bool: a complete run with this id exists."""
@@ -167,6 +298,7 @@ class Store:
             raise StoreError(f"cannot write into {self.runs}: {exc}") from None
         try:
             self._write_tables(tmp, run_id, manifest, metrics, policies, evaluation, basis)
+            os.chmod(tmp, 0o777 & ~_umask())  # mkdtemp makes 0700
             os.rename(tmp, final)
         except OSError as exc:
             shutil.rmtree(tmp, ignore_errors=True)

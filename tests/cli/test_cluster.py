@@ -10,6 +10,7 @@ from .conftest import run_cli
 FAST = ["task=toy_gamma", "n_iterations=2", "n_samples=20", "eval_samples=20", "verbose=0"]
 
 
+@pytest.mark.slow
 def test_submitit_local_launcher_runs_the_sweep(results):
     pytest.importorskip("hydra_plugins.hydra_submitit_launcher")
     proc = run_cli(["run", "-m", *FAST, "gamma=0,1", "hydra/launcher=submitit_local",
@@ -32,6 +33,7 @@ def test_slurm_launcher_config_composes():
     assert "SlurmLauncher" in launcher._target_
 
 
+@pytest.mark.slow
 def test_repeats_on_local_dask_cluster_equal_local_processes(tmp_path):
     distributed = pytest.importorskip("distributed")
     cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None)

@@ -5,7 +5,8 @@ import pytest
 from cli.errors import CliError
 from cli.run import CONF_DIR
 from cli.sweep import jobs
-from cli.validate import identity, validate
+from cli.validate import validate
+from mpadapt.experiment import identity, run_one
 from mpadapt.store import run_id_of
 
 
@@ -54,26 +55,25 @@ def test_validate_names_key_value_and_range():
 def test_skipped_run_made_with_other_versions_says_so(tmp_path):
     import json
 
-    from cli.run import run_one
-
     (raw,) = jobs(["n_iterations=2", f"results_dir={tmp_path}"], CONF_DIR)
     cfg = validate(raw)
-    first = run_one(cfg, 0, verbose=0)
+    first = run_one(cfg, 0)
     assert not first["skipped"]
     path = tmp_path / "runs" / first["run_id"] / "manifest.json"
     man = json.loads(path.read_text())
-    assert run_one(cfg, 0, verbose=0) == {"run_id": first["run_id"], "skipped": True, "versions_changed": ""}
+    assert run_one(cfg, 0) == {"run_id": first["run_id"], "skipped": True, "versions_changed": ""}
     man["versions"]["numpy"] = "0.1"
     path.write_text(json.dumps(man))
-    again = run_one(cfg, 0, verbose=0)
+    again = run_one(cfg, 0)
     assert again["skipped"] and again["versions_changed"].startswith("numpy 0.1 -> ")
 
 
 def test_adapter_options_are_the_adapters_own_arguments():
     import inspect
 
-    from cli.validate import ADAPTER_OPTIONS
     from mpadapt import Adapter
+    from mpadapt.experiment import algorithm_options
 
     top_level = {"init_w", "init_a", "target_w", "gamma", "epsilon_w", "epsilon_a", "delta", "forced_zero"}
-    assert set(ADAPTER_OPTIONS) == set(inspect.signature(Adapter).parameters) - top_level
+    assert set(algorithm_options("adapter")) == set(inspect.signature(Adapter).parameters) - top_level
+    assert algorithm_options("reps") == {}

@@ -1,6 +1,7 @@
 """mpadapt run through real processes: single runs, repeats, multiruns, resume, determinism, bad input."""
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -18,6 +19,7 @@ from .conftest import REPO, run_cli
 FAST = ["task=toy_gamma", "n_iterations=3", "n_samples=20", "eval_samples=50", "verbose=0"]
 
 
+@pytest.mark.slow
 def test_single_run_writes_complete_run_with_schema(results):
     proc = run_cli(["run", *FAST, "gamma=1e-7"], results)
     assert proc.returncode == 0, proc.stderr
@@ -46,6 +48,7 @@ def test_single_run_writes_complete_run_with_schema(results):
     assert again.returncode == 0 and "skipped" in again.stderr and store.run_ids() == [rid]
 
 
+@pytest.mark.slow
 def test_repeats_are_separate_runs_and_identical_across_n_jobs(tmp_path):
     a, b = tmp_path / "a", tmp_path / "b"
     assert run_cli(["run", *FAST, "repeats=3", "n_jobs=1", "seed=4"], a).returncode == 0
@@ -60,6 +63,7 @@ def test_repeats_are_separate_runs_and_identical_across_n_jobs(tmp_path):
     assert ma.groupby("run_id")["reward_mean"].last().nunique() == 3
 
 
+@pytest.mark.slow
 def test_multirun_with_two_joblib_workers(results):
     proc = run_cli(["run", "-m", *FAST, "gamma=0,0.1,1", "seed=0,1"], results)
     assert proc.returncode == 0, proc.stderr
@@ -70,6 +74,7 @@ def test_multirun_with_two_joblib_workers(results):
     assert ls.returncode == 0 and "2 runs" in ls.stdout
 
 
+@pytest.mark.slow
 def test_named_experiment_and_report(results):
     proc = run_cli(["run", "-m", "+experiment=fig3_3", "verbose=0"], results)
     assert proc.returncode == 0, proc.stderr
@@ -86,58 +91,133 @@ def test_named_experiment_and_report(results):
     assert "fig4_1" not in rep.stdout or "no runs yet" in rep.stderr
 
 
-def test_killed_sweep_resumes_where_it_stopped(results):
-    args = ["run", "-m", "task=toy_gamma", "n_iterations=60", "n_samples=3000", "eval_samples=50",
-            "gamma=0,1,10,100", "hydra.launcher.n_jobs=1", "verbose=0"]
-    env = dict(os.environ, MPADAPT_RESULTS=str(results))
-    proc = subprocess.Popen([sys.executable, "-m", "cli.main", *args], cwd=REPO, env=env,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
-    store = Store(results)
-    deadline = time.time() + 120
-    while len(store.run_ids()) < 1 and time.time() < deadline:
-        time.sleep(0.2)
-    os.killpg(proc.pid, signal.SIGKILL)
+def _sweep_ids(results, overrides):
+    """run_ids of the sweep ``overrides`` (one swept key, given as key=a,b,...) in the sweep's order."""
+    from cli.run import CONF_DIR
+    from cli.sweep import jobs
+    from cli.validate import validate
+    from mpadapt.experiment import run_id
+
+    swept = [o for o in overrides if "," in o]
+    (key_values,) = swept
+    key, values = key_values.split("=")
+    fixed = [o for o in overrides if o not in swept]
+    out = []
+    for v in values.split(","):
+        (raw,) = jobs([*fixed, f"{key}={v}", f"results_dir={results}"], CONF_DIR)
+        out.append(run_id(validate(raw), 0))
+    return out
+
+
+def _dead_pid():
+    proc = subprocess.Popen([sys.executable, "-c", "pass"])
     proc.wait()
-    done = store.run_ids()
-    assert 1 <= len(done) < 4
-    for rid in done:  # what is visible is complete
-        assert store.manifest(rid)["status"] == "complete"
-        assert len(store.read_table("metrics", [rid])) == 60
-    mtimes = {rid: (results / "runs" / rid / "manifest.json").stat().st_mtime_ns for rid in done}
-    again = run_cli([*args[:-1], "verbose=1"], results)
+    return proc.pid
+
+
+@pytest.mark.slow
+def test_killed_sweep_resumes_where_it_stopped(results):
+    """Deterministic kill: the test holds the lock of the sweep's third run, so the sweep makes runs 1 and 2,
+    says that run 3 is in flight elsewhere and waits for it; it is killed there.  A temporary folder of a
+    dead writer (run 4) stands for a kill during a write.  The new start skips 1 and 2 and makes 3 and 4."""
+    import queue
+    import threading
+
+    over = ["task=toy_gamma", "n_iterations=5", "n_samples=50", "eval_samples=50", "gamma=0,1,10,100"]
+    ids = _sweep_ids(results, over)
+    store = Store(results)
+    lock = store.lock_run(ids[2])
+    stale = results / "runs" / f".tmp-{ids[3]}-{_dead_pid()}-abc"
+    stale.mkdir()
+    (stale / "metrics.parquet").write_bytes(b"half a file")
+    args = ["run", "-m", *over, "hydra.launcher.n_jobs=1", "verbose=1"]
+    env = dict(os.environ, MPADAPT_RESULTS=str(results), PYTHONUNBUFFERED="1")
+    proc = subprocess.Popen([sys.executable, "-m", "cli.main", *args], cwd=REPO, env=env, text=True,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
+    lines = queue.Queue()
+    threading.Thread(target=lambda: [lines.put(line) for line in proc.stderr], daemon=True).start()
+    seen = []
+    try:
+        while not any(f"run {ids[2]} is in flight in another process" in line for line in seen):
+            seen.append(lines.get(timeout=120))
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+        lock.release()
+    assert store.run_ids() == sorted(ids[:2])  # exactly the runs before the locked one, complete
+    for rid in ids[:2]:
+        assert store.manifest(rid)["status"] == "complete" and len(store.read_table("metrics", [rid])) == 5
+    mtimes = {rid: (results / "runs" / rid / "manifest.json").stat().st_mtime_ns for rid in ids[:2]}
+    again = run_cli(args, results)
     assert again.returncode == 0, again.stderr
-    assert len(store.run_ids()) == 4
-    assert again.stderr.count("already in the store, skipped") == len(done)  # finished runs are not redone
+    assert store.run_ids() == sorted(ids)
+    assert again.stderr.count("already in the store, skipped") == 2  # finished runs are not redone
+    assert again.stderr.count("done in") == 2
     assert all((results / "runs" / rid / "manifest.json").stat().st_mtime_ns == t for rid, t in mtimes.items())
-    assert not [p for p in (results / "runs").iterdir() if p.name.startswith(".")]  # stale temp folders cleared
+    assert not [p for p in (results / "runs").iterdir() if p.name.startswith(".")]  # stale temp folders, locks
 
 
+@pytest.mark.slow
+def test_two_identical_sweeps_into_one_store_make_each_run_once(results):
+    """Started together, the second skips what the first has in flight, waits for it and makes nothing twice."""
+    args = ["run", "-m", "task=toy_gamma", "n_iterations=10", "n_samples=200", "eval_samples=50",
+            "gamma=0,1,10,100", "verbose=1"]
+    env = dict(os.environ, MPADAPT_RESULTS=str(results), PYTHONUNBUFFERED="1")
+    procs = [subprocess.Popen([sys.executable, "-m", "cli.main", *args], cwd=REPO, env=env, text=True,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE) for _ in range(2)]
+    errs = [p.communicate(timeout=300)[1] for p in procs]
+    assert [p.returncode for p in procs] == [0, 0], errs
+    made = sum(e.count(" done in ") for e in errs)
+    others = sum(e.count("made by another process, skipped") + e.count("already in the store, skipped")
+                 for e in errs)
+    assert made == 4 and others == 4, errs  # each of the 4 runs made once, and skipped once by the other
+    assert len(Store(results).run_ids()) == 4
+    assert all("sweep: 4/4 runs in the store, all done" in e for e in errs)
+    assert not [p for p in (results / "runs").iterdir() if p.name.startswith(".")]
+
+
+@pytest.mark.slow
+def test_sweep_prints_overall_progress(results):
+    proc = run_cli(["run", "-m", *FAST[:-1], "gamma=0,1,10", "repeats=2"], results)
+    assert proc.returncode == 0, proc.stderr
+    counts = [int(m) for m in re.findall(r"sweep: (\d)/6 runs in the store", proc.stderr)]
+    assert sorted(counts) == [1, 2, 3, 4, 5, 6] and "sweep: 6/6 runs in the store, all done" in proc.stderr
+    assert re.search(r"sweep: [2-5]/6 runs in the store, ~\d+ s left", proc.stderr)
+
+
+@pytest.mark.slow
+def test_unreachable_dask_scheduler_is_one_line_exit_1_within_10_s(results):
+    pytest.importorskip("distributed")
+    start = time.perf_counter()
+    proc = run_cli(["run", *FAST, "dask_address=tcp://nowhere:1"], results)
+    elapsed = time.perf_counter() - start
+    lines = [line for line in proc.stderr.splitlines() if line.strip()]
+    assert proc.returncode == 1 and len(lines) == 1, proc.stderr
+    assert lines[0].startswith("mpadapt: error: dask_address='tcp://nowhere:1'") and "Traceback" not in proc.stderr
+    assert elapsed < 12  # 4 s of connecting plus the start of Python, Hydra and distributed
+
+
+@pytest.mark.slow
+def test_run_folders_get_the_users_umask(results):
+    proc = run_cli(["run", *FAST], results, preexec_fn=lambda: os.umask(0o002))
+    assert proc.returncode == 0, proc.stderr
+    (rid,) = Store(results).run_ids()
+    assert (results / "runs" / rid).stat().st_mode & 0o777 == 0o775
+    assert (results / "runs" / rid / "metrics.parquet").stat().st_mode & 0o777 == 0o664
+
+
+#: a few bad inputs through a real process: exit code 2, one line, no traceback (the rest: test_inprocess.py)
 BAD = [
+    (["gama=1"], r"gama is not a config key; did you mean gamma\?"),
     (["task=nope"], r"task='nope' is unknown; known: .*toy_gamma"),
-    (["+experiment=nope"], r"experiment='nope' is unknown; known: .*fig3_3"),
-    (["gamma=-1"], r"gamma=-1 is out of range; allowed: a number >= 0"),
-    (["gamma=abc"], r"gamma='abc' is not a number"),
-    (["epsilon=0"], r"epsilon=0 is out of range; allowed: a number > 0"),
-    (["delta=1"], r"delta=1 is out of range; allowed: a number in \[0, 1\)"),
-    (["delta=-0.1"], r"delta=-0.1 is out of range"),
-    (["n_samples=1"], r"n_samples=1 is out of range; allowed: an integer >= 2"),
-    (["n_iterations=0"], r"n_iterations=0 is out of range; allowed: an integer >= 1"),
-    (["-m", "gamma=0,-1"], r"gamma=-1 is out of range"),
-    (["results_dir=/proc/mpadapt-no"], r"results_dir='/proc/mpadapt-no' is not writable"),
-    (["+algorithm.foo=1"], r"algorithm.foo is not a key of algorithm=adapter; known: reward_estimator"),
-    (["+task.typo=3"], r"task.typo is not a key of task 'toy_gamma'; known: optimum"),
-    (["algorithm.expectation_term=maybe"], r"expectation_term='maybe' is not allowed; allowed: true or false"),
-    (["algorithm.reward_estimator=best"], r"reward_estimator='best' is unknown; known: joint, mean"),
-    (["gamma=["], r"cannot parse the overrides"),
-    (["--config-name", "other"], r"option --config-name is not supported"),
+    (["+experiment=fig3_3"], r"defines a sweep of 6 jobs; add -m"),
 ]
 
 
 @pytest.mark.parametrize("args, message", BAD, ids=[b[0][-1] for b in BAD])
+@pytest.mark.slow
 def test_bad_input_is_one_line_nonzero_and_writes_nothing(results, args, message):
-    import re
-
-    proc = run_cli(["run", *args, "n_iterations=1" if "n_iterations=0" not in args else "seed=0"], results)
+    proc = run_cli(["run", *args, "n_iterations=1"], results)
     assert proc.returncode == 2
     lines = [line for line in proc.stderr.splitlines() if line.strip()]
     assert len(lines) == 1 and lines[0].startswith("mpadapt: error: "), proc.stderr
@@ -146,6 +226,7 @@ def test_bad_input_is_one_line_nonzero_and_writes_nothing(results, args, message
     assert not (results / "runs").exists() or not any((results / "runs").iterdir())
 
 
+@pytest.mark.slow
 def test_corrupt_parquet_gives_one_line_error(results):
     assert run_cli(["run", *FAST], results).returncode == 0
     (rid,) = Store(results).run_ids()
@@ -156,15 +237,7 @@ def test_corrupt_parquet_gives_one_line_error(results):
     assert "Traceback" not in proc.stderr
 
 
-def test_help_shows_groups_and_keys(results):
-    proc = run_cli(["run", "--help"], results)
-    assert proc.returncode == 0
-    for word in ("task: ", "algorithm: ", "experiment: ", "gamma:", "epsilon:", "n_samples:", "repeats:"):
-        assert word in proc.stdout
-    top = run_cli(["--help"], results)
-    assert "run" in top.stdout and "report" in top.stdout and "ls" in top.stdout
-
-
+@pytest.mark.slow
 def test_hole_reach_run_stores_basis_and_collision_rates(results):
     proc = run_cli(["run", "task=hole_reach", "gamma=1e-7", "n_iterations=2", "n_samples=50",
                     "eval_samples=100", "verbose=0"], results)
@@ -181,9 +254,3 @@ def test_hole_reach_run_stores_basis_and_collision_rates(results):
     assert ev.loc["combined", "success_rate"] <= ev.loc["combined", "collision_free_rate"] + 1e-12
     pols = store.policies(rid)
     assert pols["optimized"].dim == 50 and pols["activation"].dim == 10
-
-
-def test_task_bad_value_names_the_key(results):
-    proc = run_cli(["run", "task=hole_reach", "task.hole_width=0.9"], results)
-    assert proc.returncode == 2
-    assert "hole_width=0.9" in proc.stderr and "Traceback" not in proc.stderr

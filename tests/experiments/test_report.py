@@ -8,11 +8,11 @@ matplotlib.use("Agg")
 
 from omegaconf import OmegaConf  # noqa: E402
 
-from cli.run import run_one  # noqa: E402
-from cli.validate import validate  # noqa: E402
 from experiments import registry  # noqa: E402
 from experiments.selection import TASK_CONF  # noqa: E402
 from experiments.sweeps import load_sweep  # noqa: E402
+from mpadapt.experiment import normalise as validate  # noqa: E402
+from mpadapt.experiment import run_one  # noqa: E402
 from mpadapt.store import Store  # noqa: E402
 
 BASE = {"epsilon": 0.25, "epsilon_w": 0.25, "epsilon_a": 0.25, "delta": 0.9, "eval_samples": 500, "seed": 0,

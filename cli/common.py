@@ -1,0 +1,35 @@
+"""What ls and report share: the result store from ``--results-dir X`` or ``results_dir=X``."""
+
+from __future__ import annotations
+
+import os
+
+from mpadapt.store import Store, StoreError
+
+from .errors import CliError
+
+
+def add_results_dir(parser):
+    parser.add_argument("--results-dir", default=None,
+                        help="result store (also results_dir=PATH; default: $MPADAPT_RESULTS or ./results)")
+
+
+def split_results_dir(args, words):
+    """(results_dir, the other words): ``results_dir=X`` among ``words`` wins over the default, as in run."""
+    rest, given = [], args.results_dir
+    for word in words:
+        if word.startswith("results_dir="):
+            given = word.split("=", 1)[1]
+        else:
+            rest.append(word)
+    return given or os.environ.get("MPADAPT_RESULTS", "results"), rest
+
+
+def open_store(root):
+    """Store of an existing folder, or a CliError (exit 2) naming the path."""
+    store = Store(root)
+    try:
+        store.check_readable()
+    except StoreError as exc:
+        raise CliError(str(exc)) from None
+    return store

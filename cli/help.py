@@ -1,0 +1,77 @@
+"""``mpadapt run --help``: one line per key with its meaning, what it allows and its current value."""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+from hydra import compose, initialize_config_dir
+from hydra.core.global_hydra import GlobalHydra
+from omegaconf import OmegaConf
+
+from mpadapt.experiment import KEYS
+
+from .sweep import _compose, overrides_of
+
+
+def _comments(path):
+    """dict key -> the comment at the end of its line in a YAML file."""
+    out = {}
+    for line in Path(path).read_text().splitlines():
+        found = re.match(r"^(\w+):[^#]*#\s*(.+)$", line)
+        if found:
+            out[found.group(1)] = found.group(2).strip()
+    return out
+
+
+def _options(conf_dir, group):
+    return sorted(p.stem for p in (Path(conf_dir) / group).glob("*.yaml"))
+
+
+def _value(v):
+    if isinstance(v, (dict, list)):
+        return json.dumps(v)
+    return "null" if v is None else str(v)
+
+
+def run_help(argv, conf_dir):
+    """str: the help of ``mpadapt run`` for the config that ``argv``'s overrides select (first job of a sweep)."""
+    overrides = [o.split(",")[0] if "=" in o else o for o in overrides_of(argv)]
+    GlobalHydra.instance().clear()
+    try:
+        with initialize_config_dir(config_dir=conf_dir, version_base="1.3"):
+            cfg = _compose(overrides)
+            header = str(cfg.hydra.help.header).rstrip().replace("$$", "$")
+            footer = str(cfg.hydra.help.footer).rstrip()
+            job = OmegaConf.to_container(OmegaConf.masked_copy(cfg, [k for k in cfg if k != "hydra"]), resolve=True)
+            plain = compose("config")  # the defaults without overrides
+            defaults = OmegaConf.to_container(plain, resolve=True)
+    finally:
+        GlobalHydra.instance().clear()
+    width = max(len(k) for k in KEYS) + 2
+    lines = [header, "", "== Config groups (GROUP=NAME) =="]
+    for group in ("task", "algorithm"):
+        lines.append(f"  {group}: {', '.join(_options(conf_dir, group))}  (now: {job[group]['name']}; "
+                     f"default: {defaults[group]['name']})")
+    lines.append(f"  experiment: {', '.join(_options(conf_dir, 'experiment'))}  (a named sweep: -m +experiment=NAME)")
+    lines += ["", "== Keys (key=value): meaning [allowed; default; now] =="]
+    for key, spec in KEYS.items():
+        now, default = _value(job.get(key)), _value(defaults.get(key))
+        extra = "" if now == default else f"; now {now}"
+        lines.append(f"  {key + ':':<{width}}{spec.meaning} [{spec.allowed}; default {default}{extra}]")
+    for group in ("task", "algorithm"):
+        name = job[group]["name"]
+        comments = _comments(Path(conf_dir) / group / f"{name}.yaml")
+        keys = [k for k in job[group] if k != "name"]
+        if not keys:
+            lines.append(f"  {group}={name} has no {group}.* keys")
+            continue
+        lines += ["", f"== {group}.* keys of {group}={name} =="]
+        w = max(len(k) for k in keys) + len(group) + 3
+        for key in keys:
+            meaning = comments.get(key, "")
+            label = f"{group}.{key}:"
+            lines.append(f"  {label:<{w}}{meaning + ' ' if meaning else ''}[now {_value(job[group][key])}]")
+    lines += ["", footer]
+    return "\n".join(lines)

@@ -1,0 +1,230 @@
+"""The CLI's rough edges, tested in-process through its entry function ``cli.main.main`` (no subprocesses).
+
+Messages that come from the library are matched on the key and the value, not on their exact wording.
+"""
+
+import os
+import re
+import stat
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from cli.main import main
+from cli.run import CONF_DIR
+from cli.sweep import jobs
+from cli.validate import validate
+from mpadapt.experiment import KEYS, run_one
+from mpadapt.store import Store
+
+TINY = ["task=toy_gamma", "n_iterations=2", "n_samples=20", "eval_samples=20", "verbose=0"]
+
+
+def cli(args, capsys):
+    """(exit code, stdout, stderr lines) of ``mpadapt ARGS`` run in this process."""
+    try:
+        code = main(list(args))
+    except SystemExit as exc:  # argparse
+        code = exc.code
+    out, err = capsys.readouterr()
+    return code, out, [line for line in err.splitlines() if line.strip()]
+
+
+@pytest.fixture
+def env_results(tmp_path, monkeypatch):
+    results = tmp_path / "results"
+    monkeypatch.setenv("MPADAPT_RESULTS", str(results))
+    return results
+
+
+def _make(root, *overrides, repeats=1):
+    """Make the runs of ``overrides`` into ``root`` in this process (library only); return their configs."""
+    out = []
+    for raw in jobs([*TINY, f"results_dir={root}", *overrides], CONF_DIR):
+        cfg = validate(raw)
+        for rep in range(repeats):
+            run_one(cfg, rep)
+        out.append(cfg)
+    return out
+
+
+@pytest.fixture(scope="module")
+def small_store(tmp_path_factory):
+    """Two adapter runs (gamma 0 and 1), one REPS run, and one run of fig3_3's sweep (gamma 0)."""
+    root = tmp_path_factory.mktemp("store") / "results"
+    _make(root, "gamma=0")
+    _make(root, "gamma=1")
+    _make(root, "algorithm=reps", "gamma=0")
+    for raw in jobs(["+experiment=fig3_3", "gamma=0", "verbose=0", "n_iterations=20", f"results_dir={root}"],
+                    CONF_DIR):
+        run_one(validate(raw), 0)
+    return root
+
+
+BAD = [
+    (["gama=1"], r"gama is not a config key; did you mean gamma\?"),
+    (["+gama=1"], r"gama is not a config key; did you mean gamma\?"),
+    (["n_sample=10"], r"n_sample is not a config key; did you mean n_samples\?"),
+    (["task.typo=3"], r"task\.typo is not a key of task 'toy_gamma'"),
+    (["task.optimun=[1,1]"], r"task\.optimun is not a key of task 'toy_gamma'; did you mean optimum\?"),
+    (["+task.typo=3"], r"task\.typo is not a key of task 'toy_gamma'; known: optimum"),
+    (["algorithm.foo=1"], r"algorithm\.foo is not a key of algorithm=adapter; known: .*reward_estimator"),
+    (["+algorithm.foo=1"], r"algorithm\.foo is not a key of algorithm=adapter; known: .*reward_estimator"),
+    (["algorithm=reps", "+algorithm.delta_a=0.1"], r"algorithm\.delta_a is not a key of algorithm=reps"),
+    (["+experiment=fig3_3"], r"fig3_3 defines a sweep of 6 jobs; add -m"),
+    (["gamma=0,1"], r"gamma=0,1 is a sweep; add -m"),
+    (["task=nope"], r"task='nope' is unknown; known: .*toy_gamma"),
+    (["+experiment=nope"], r"experiment='nope' is unknown; known: .*fig3_3"),
+    (["gamma=-1"], r"gamma=-1 is out of range; allowed: a number >= 0"),
+    (["gamma=abc"], r"gamma='abc' is not a number"),
+    (["epsilon=0"], r"epsilon=0 is out of range; allowed: a number > 0"),
+    (["delta=1"], r"delta=1 is out of range; allowed: a number in \[0, 1\)"),
+    (["n_samples=1"], r"n_samples=1 is out of range; allowed: an integer >= 2"),
+    (["n_iterations=0"], r"n_iterations=0 is out of range; allowed: an integer >= 1"),
+    (["n_jobs=0"], r"n_jobs=0 is not allowed; allowed: an integer >= 1, or -1"),
+    (["-m", "gamma=0,-1"], r"gamma=-1 is out of range"),
+    (["results_dir=/proc/mpadapt-no"], r"results_dir='/proc/mpadapt-no' is not writable"),
+    (["--results-dir", "/proc/mpadapt-no"], r"results_dir='/proc/mpadapt-no' is not writable"),
+    (["--results-dir=/proc/mpadapt-no"], r"results_dir='/proc/mpadapt-no' is not writable"),
+    (["algorithm.expectation_term=maybe"], r"expectation_term='maybe' is not allowed; allowed: true or false"),
+    (["algorithm.delta_a=1.5"], r"algorithm\.delta_a=1\.5 is out of range; allowed: a number in \[0, 1\)"),
+    (["algorithm.reward_estimator=best"], r"reward_estimator='best'.*joint"),  # the Adapter's own check
+    (["task=hole_reach", "task.use_activation=false"], r"adapter.*activations.*hole_reach"),  # build_optimizer's
+    (["task=hole_reach", "task.hole_width=0.9"], r"hole_width=0\.9"),
+    (["gamma=["], r"cannot parse the overrides"),
+    (["--config-name", "other"], r"option --config-name is not supported"),
+]
+
+
+@pytest.mark.parametrize("args, message", BAD, ids=[" ".join(b[0]) for b in BAD])
+def test_bad_run_input_is_one_line_exit_2_and_writes_nothing(env_results, capsys, args, message):
+    code, out, err = cli(["run", *args, "n_iterations=1" if "n_iterations=0" not in args else "seed=0"], capsys)
+    assert code == 2
+    assert len(err) == 1 and err[0].startswith("mpadapt: error: "), err
+    assert re.search(message, err[0]), err[0]
+    assert not env_results.exists()
+
+
+def test_plus_unknown_key_would_have_made_a_new_run_without_the_check():
+    """``+gama=1`` composes (Hydra appends the key); the library's check is what refuses it."""
+    (raw,) = jobs(["+gama=1"], CONF_DIR)
+    assert raw["gama"] == 1
+    with pytest.raises(ValueError, match=r"gama .*did you mean gamma"):
+        from mpadapt.experiment import normalise
+
+        normalise(raw)
+
+
+def test_experiment_with_a_command_line_value_for_its_swept_key_needs_no_m(env_results, capsys):
+    """``+experiment=fig3_3 gamma=1`` is a single job: the check passes it on (help shows that job)."""
+    from cli.sweep import prevalidate
+
+    (cfg,) = prevalidate(["+experiment=fig3_3", "gamma=1"], CONF_DIR)
+    assert cfg["gamma"] == 1.0 and cfg["experiment"] == "fig3_3"
+
+
+def test_help_has_one_line_per_key_with_meaning_allowed_and_default(env_results, capsys):
+    code, out, _ = cli(["run", "--help"], capsys)
+    assert code == 0
+    lines = out.splitlines()
+    for key, spec in KEYS.items():
+        (line,) = [ln for ln in lines if ln.strip().startswith(f"{key}:") and "default " in ln]
+        assert spec.meaning in line and spec.allowed in line, line
+    assert any("gamma:" in ln and "[a number >= 0; default 0.0]" in ln for ln in lines)
+    assert any(ln.strip().startswith("task: ") and "toy_gamma" in ln for ln in lines)
+    assert any(ln.strip().startswith("experiment: ") and "fig3_3" in ln for ln in lines)
+    assert any("algorithm.reward_estimator:" in ln and "joint | mean" in ln for ln in lines)
+    code, out, _ = cli(["run", "task=hole_reach", "gamma=0.5", "--help"], capsys)
+    assert "task.hole_width:" in out and "default 0.0; now 0.5" in out
+    code, out, _ = cli(["--help"], capsys)
+    assert code == 0 and all(w in out for w in ("run", "ls", "report"))
+
+
+# --------------------------------------------------------------------------------------------- ls
+
+
+def test_ls_shows_algorithm_n_samples_experiment_and_filters_by_short_form(small_store, capsys):
+    code, out, _ = cli(["ls", f"--results-dir={small_store}", "--csv"], capsys)
+    assert code == 0
+    from io import StringIO
+
+    table = pd.read_csv(StringIO(out))
+    assert {"algorithm", "n_samples", "experiment"} <= set(table.columns)
+    assert sorted(table["algorithm"]) == ["adapter", "adapter", "adapter", "reps"]
+    assert sorted(table["n_samples"]) == [20, 20, 20, 200]
+    assert list(table["experiment"].dropna()) == ["fig3_3"]
+    code, out, _ = cli(["ls", f"results_dir={small_store}", "algorithm=reps"], capsys)
+    assert code == 0 and "1 runs in" in out and " reps " in out and "adapter" not in out
+    code, out, _ = cli(["ls", "--results-dir", str(small_store), "algorithm=adapter", "gamma=0", "--csv"], capsys)
+    assert len(pd.read_csv(StringIO(out))) == 2
+
+
+def test_ls_unknown_filter_key_suggests_the_nearest(small_store, capsys):
+    code, _, err = cli(["ls", f"results_dir={small_store}", "algoritm=reps"], capsys)
+    assert code == 2 and len(err) == 1 and "did you mean algorithm?" in err[0]
+
+
+@pytest.mark.parametrize("command", ["ls", "report"])
+def test_ls_and_report_on_a_missing_folder_or_a_file_name_the_path(tmp_path, capsys, command):
+    missing = tmp_path / "nope"
+    for spelling in ([f"results_dir={missing}"], ["--results-dir", str(missing)]):
+        code, out, err = cli([command, *spelling], capsys)
+        assert code == 2 and len(err) == 1 and f"results_dir={str(missing)!r} does not exist" in err[0], err
+    afile = tmp_path / "file"
+    afile.write_text("x")
+    code, out, err = cli([command, f"results_dir={afile}"], capsys)
+    assert code == 2 and len(err) == 1 and f"{str(afile)!r} is not a folder" in err[0]
+    assert not missing.exists()
+
+
+def test_ls_on_an_empty_folder_says_no_runs(tmp_path, capsys):
+    code, out, _ = cli(["ls", f"results_dir={tmp_path}"], capsys)
+    assert code == 0 and out.startswith(f"no runs in {tmp_path}")
+
+
+# ----------------------------------------------------------------------------------------- report
+
+
+def test_report_writes_through_the_store_with_either_spelling(small_store, capsys):
+    code, out, err = cli(["report", f"results_dir={small_store}", "--only", "fig3_3"], capsys)
+    assert code == 0, err
+    png = small_store / "report" / "fig3_3.png"
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and (small_store / "report" / "fig3_3.pdf").is_file()
+    assert not [p for p in (small_store / "report").iterdir() if p.name.startswith(".")]  # no temporary files
+    before = png.stat().st_mtime_ns
+    code, out, err = cli(["report", "--results-dir", str(small_store), "--only", "fig3_3"], capsys)
+    assert code == 0 and png.stat().st_mtime_ns >= before and str(png) in out
+
+
+def test_report_on_a_read_only_store_is_one_line_exit_1(small_store, tmp_path, capsys):
+    import shutil
+
+    ro = tmp_path / "ro"
+    shutil.copytree(small_store, ro)
+    shutil.rmtree(ro / "report", ignore_errors=True)
+    (ro / "report").write_text("")  # a file where the report folder goes: unwritable, also for root
+    code, out, err = cli(["report", f"results_dir={ro}", "--only", "fig3_3"], capsys)
+    assert code == 1 and len(err) == 1, err
+    assert err[0].startswith("mpadapt: error: cannot write ") and str(ro / "report" / "fig3_3.png") in err[0]
+    if os.geteuid() != 0:  # permissions bind only other users
+        (ro / "report").unlink()
+        os.chmod(ro, stat.S_IRUSR | stat.S_IXUSR)
+        try:
+            code, out, err = cli(["report", f"results_dir={ro}", "--only", "fig3_3"], capsys)
+            assert code == 1 and len(err) == 1 and "cannot write" in err[0]
+        finally:
+            os.chmod(ro, stat.S_IRWXU)
+
+
+def test_report_tables_print_blanks_for_nan(tmp_path):
+    """What the report writes for a table: NaN is an empty cell in .md (e.g. pi_d's gamma in table4_1)."""
+    from cli.report import write_entry
+    from experiments import Entry
+
+    entry = Entry("t", "table", None, "mpadapt run ...")
+    frame = pd.DataFrame({"policy": ["pi_d", "ours"], "gamma": [np.nan, 0.01234567]})
+    (csv, md) = write_entry(entry, frame, Store(tmp_path))
+    assert md == tmp_path / "report" / "t.md"
+    assert md.read_text().splitlines()[2:] == ["| pi_d |  |", "| ours | 0.01235 |"]
+    assert "nan" not in md.read_text()
