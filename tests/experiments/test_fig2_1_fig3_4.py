@@ -1,0 +1,145 @@
+"""Figures 2.1 and 3.4 and their tables on a tiny copy of conf/ (the real experiment files, small sizes).
+
+The copy keeps each file's gamma values and shrinks iterations, samples and repeats, so the selection, the
+statistics and the drawing run on a store made in seconds.  The numbers checked are those the tables must
+hold whatever the sizes: pi+ starts and ends exactly at pi_d's mean (pinned ends), the rates and KLs are the
+stored ones, and every gamma and repeat is there.
+"""
+
+import os
+import shutil
+
+import matplotlib
+import numpy as np
+import pytest
+import yaml
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+matplotlib.use("Agg")
+
+import experiments.fig2_1  # noqa: E402, F401  (registers fig2_1, table2_1 even where _MODULES lacks them)
+import experiments.fig3_4  # noqa: E402, F401
+from cli.sweep import jobs  # noqa: E402
+from cli.validate import validate  # noqa: E402
+from experiments import MissingRuns, registry  # noqa: E402
+from experiments.sweeps import CONF, load_sweep  # noqa: E402
+from mpadapt.store import Store  # noqa: E402
+
+try:
+    from mpadapt.experiment import run_one  # noqa: E402
+except ImportError:  # before the orchestration layer moved out of cli/
+    from cli.run import run_one  # noqa: E402
+
+TINY = {"fig2_1": {"n_iterations": 4, "n_samples": 40, "repeats": 2, "eval_samples": 100},
+        "fig3_4": {"n_iterations": 4, "n_samples": 40, "repeats": 2, "eval_samples": 100}}
+
+
+def _shrink(conf, name, sizes):
+    path = conf / "experiment" / f"{name}.yaml"
+    head, body = path.read_text().split("\n", 1)  # keep "# @package _global_"
+    data = yaml.safe_load(body)
+    data.update(sizes)
+    path.write_text(head + "\n" + yaml.safe_dump(data, sort_keys=False))
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    """Store with the two tiny sweeps, $MPADAPT_CONF pointing at the tiny conf copy."""
+    conf = tmp_path_factory.mktemp("conf") / "conf"
+    shutil.copytree(CONF, conf)
+    for name, sizes in TINY.items():
+        _shrink(conf, name, sizes)
+    root = tmp_path_factory.mktemp("store")
+    old = os.environ.get("MPADAPT_CONF")
+    os.environ["MPADAPT_CONF"] = str(conf)
+    try:
+        for name in TINY:
+            sweep = load_sweep(name)
+            for raw in jobs([f"+experiment={name}", f"results_dir={root}", "verbose=0"], str(conf)):
+                cfg = validate(raw)
+                for rep in range(sweep.repeats):
+                    run_one(cfg, rep)
+        yield Store(root)
+    finally:
+        if old is None:
+            os.environ.pop("MPADAPT_CONF", None)
+        else:
+            os.environ["MPADAPT_CONF"] = old
+
+
+def _image(fig):
+    """RGB array of a drawn figure (Agg canvas, as the report saves it)."""
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    return np.asarray(canvas.buffer_rgba())[..., :3]
+
+
+def test_sweep_files_state_their_settings():
+    """fig2_1: the Adapter at one stated gamma; fig3_4: REPS over several gammas (lambda neglected)."""
+    s21, s34 = load_sweep("fig2_1"), load_sweep("fig3_4")
+    assert (s21.task, s21.algorithm, s21.criteria["gamma"], s21.repeats) == ("toy_traj1d", "adapter", 0.1, 5)
+    assert (s34.task, s34.algorithm) == ("toy_traj1d", "reps")
+    assert s34.params["gamma"][0] == 0.0 and len(s34.params["gamma"]) >= 4
+    assert sorted(s34.params["gamma"]) == s34.params["gamma"]
+
+
+def test_figures_draw_every_panel(tiny):
+    """Two panels for fig2_1, one per gamma plus the KL panel for fig3_4; neither image is blank."""
+    reg = registry()
+    f21 = reg["fig2_1"].func(tiny)
+    f34 = reg["fig3_4"].func(tiny)
+    assert len(f21.get_axes()) == 2
+    n_gamma = len(load_sweep("fig3_4").params["gamma"])
+    visible = [ax for ax in f34.get_axes() if ax.get_visible()]
+    assert len(visible) == n_gamma + 2  # one per gamma, the KL panel and its twin axis for the rates
+    for fig in (f21, f34):
+        img = _image(fig)
+        assert img.std() > 10  # not blank
+        for ax in fig.get_axes():
+            if ax.get_visible() and ax.has_data():
+                assert ax.get_xlabel() or ax.get_ylabel()
+    assert "2 repeats" in f21.get_axes()[0].get_title()  # the repeats drawn, counted
+
+
+def test_table2_1_pins_the_ends_and_holds_the_stored_rates(tiny):
+    """pi+'s mean equals pi_d's at the first and last step (to rounding); pi* does not; rates are the stored ones."""
+    table = registry()["table2_1"].func(tiny).set_index("policy")
+    assert list(table.index) == ["pi_d", "pi*", "pi+"]
+    assert (table["runs"] == 2).all()
+    assert table.loc["pi+", "start_deviation_max_m"] < 1e-9 and table.loc["pi+", "end_deviation_max_m"] < 1e-9
+    assert table.loc["pi_d", "start_deviation_max_m"] == 0.0
+    assert table.loc["pi*", "start_deviation_max_m"] > 1e-6  # pi* is free to move its ends
+    runs = tiny.runs_frame()
+    ids = runs[(runs["task.name"] == "toy_traj1d") & (runs["algorithm.name"] == "adapter")]["run_id"]
+    ev = tiny.read_table("eval", list(ids))
+    for pol, label in (("demo_replay", "pi_d"), ("optimized", "pi*"), ("combined", "pi+")):
+        rates = 100 * ev[ev["policy"] == pol]["collision_free_rate"]
+        assert table.loc[label, "collision_free_%_mean"] == pytest.approx(rates.mean())
+    m = tiny.read_table("metrics", list(ids)).sort_values("iteration").groupby("run_id").tail(1)
+    assert table.loc["pi*", "kl_w_mean"] == pytest.approx(m["kl_target"].mean())
+    assert table.loc["pi+", "kl_traj_mean"] == pytest.approx(m["kl_traj_combined"].mean())
+
+
+def test_table3_4_has_every_gamma_and_the_stored_kls(tiny):
+    """One row per gamma with both repeats; KLs are the last iteration's; kl_w_falls compares neighbours."""
+    table = registry()["table3_4"].func(tiny)
+    np.testing.assert_allclose(table["gamma"], load_sweep("fig3_4").params["gamma"])
+    assert (table["runs"] == 2).all()
+    runs = tiny.runs_frame()
+    runs = runs[(runs["task.name"] == "toy_traj1d") & (runs["algorithm.name"] == "reps")]
+    m = tiny.read_table("metrics", list(runs["run_id"])).sort_values("iteration").groupby("run_id").tail(1)
+    m = m.merge(runs[["run_id", "gamma"]], on="run_id")
+    for _, row in table.iterrows():
+        sel = m[np.isclose(m["gamma"].astype(float), row["gamma"])]
+        assert row["kl_w_mean"] == pytest.approx(sel["kl_target"].mean())
+        assert row["kl_traj_mean"] == pytest.approx(sel["kl_traj"].mean())
+    falls = table["kl_w_mean"].to_numpy()
+    np.testing.assert_array_equal(table["kl_w_falls"].to_numpy()[1:], falls[1:] <= falls[:-1])
+
+
+def test_missing_runs_name_the_command(tmp_path):
+    """On an empty store each entry names the mpadapt run command that makes its runs."""
+    empty = Store(tmp_path)
+    for name, exp in (("fig2_1", "fig2_1"), ("table2_1", "fig2_1"), ("fig3_4", "fig3_4"), ("table3_4", "fig3_4")):
+        with pytest.raises(MissingRuns, match=rf"mpadapt run -m \+experiment={exp}"):
+            registry()[name].func(empty)
