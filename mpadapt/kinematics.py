@@ -26,11 +26,16 @@ these functions.
 Two forward-kinematics paths share one closed-form kernel:
 
 - :func:`iiwa14_flange` in float64 (the reference, used by tests and IK);
-- :func:`iiwa14_flange_fast` in float32, for the optimiser's hot loop: the same
-  kernel, about ten times faster here because numpy's float32 ``sin``/``cos``
-  are vectorised and half the bytes move (see
-  ``experiments/benchmarks/bench_kinematics.py``).  It agrees with float64 to
-  about 1e-6 m and 1e-6 in the rotation entries.
+- :func:`iiwa14_flange_fast` in float32, for the optimiser's hot loop.  It agrees
+  with float64 to about 2e-7 m and 4e-7 in the rotation entries (tests allow 5e-6).
+
+:func:`iiwa14_tool_positions` gives only the position of a point fixed on the
+flange (e.g. a sponge), by a backward recursion on one vector: about half the
+cost of the full pose.  Measured with ``experiments/benchmarks/bench_kinematics.py``
+on 500 x 200 configurations (one thread, shared machine): the float32 kernel is
+about 4-5x faster than float64 (numpy's float32 ``sin``/``cos`` are SIMD, half
+the bytes move), about 10x faster than batched 4x4 products in float32 and
+about 500x faster than a per-configuration loop.
 
 The kernel composes the rotations column by column, using that every ``alpha``
 is 0 or +-pi/2 (so ``Rz(q) Rx(alpha)`` has three zero entries), and works on
@@ -54,7 +59,8 @@ from numpy.typing import ArrayLike, DTypeLike
 
 __all__ = [
     "N_JOINTS", "DH_A", "DH_D", "DH_ALPHA", "JOINT_LIMITS_DEG", "JOINT_LIMITS", "REST_POSTURE", "MJCF_PATH",
-    "dh_transform", "iiwa14_frames", "iiwa14_flange", "iiwa14_flange_fast", "iiwa14_jacobian",
+    "dh_transform", "iiwa14_frames", "iiwa14_flange", "iiwa14_flange_fast", "iiwa14_tool_positions",
+    "iiwa14_jacobian",
     "joint_limit_violation", "within_limits", "clip_to_limits", "random_configurations",
     "rotation_log", "rotation_angle", "IKResult", "iiwa14_ik", "iiwa14_ik_path",
 ]
@@ -77,7 +83,7 @@ MJCF_PATH = Path(__file__).resolve().parent / "models" / "iiwa14.xml"
 
 # sin(alpha_i) of joints 1..6 (each +-1); joint 7 has alpha = 0.
 _SIGMA = np.rint(np.sin(DH_ALPHA[:6])).astype(int)
-_CHUNK = 8192  # configurations per kernel call: the working set (~40 rows of _CHUNK floats) stays in L2
+_CHUNK = 16384  # configurations per kernel call: the working set (~30 rows of _CHUNK floats) stays in L2
 
 
 def _check_q(q: ArrayLike, dtype: DTypeLike) -> np.ndarray:
@@ -150,56 +156,55 @@ def _flange_kernel(cs: np.ndarray, out: np.ndarray) -> None:
     (``s_a = +-1``), ``R_i = R_{i-1} Rz(q_i) Rx(alpha_i)`` gives
     ``x_i = c x + s y``, ``y_i = s_a z``, ``z_i = s_a (s x - c y)``; for the last
     joint (``alpha = 0``) ``x_7 = c x + s y``, ``y_7 = c y - s x``, ``z_7 = z``.
-    ``y`` is kept up to a sign ``s_y`` (``y = s_y y_stored``) so that no step
-    negates an array; the signs are folded into two coefficient arrays ``P, Q``
-    (one multiply each for all joints), and each joint is one ``P x + Q y`` on
-    (2, 3, n) arrays.  Positions: ``p_i = p_{i-1} + d_i z_{i-1}`` (the DH
+    ``y`` and ``z`` are stored up to known signs (``y = sy * y_stored``,
+    ``z = sz * z_stored``), so no step negates an array: a sign only decides
+    between adding and subtracting.  Four products and two sums of (3, n)
+    arrays per joint.  Positions: ``p_i = p_{i-1} + d_i z_{i-1}`` (the DH
     translation with ``a = 0``).  ``out`` rows: ``p`` (0-2), then ``R`` row-major (3-11).
     """
     c, s = cs[0], cs[1]
     n = c.shape[1]
-    P = cs * _KP  # (2, 7, n): rows (c, s_a s) for joints 2-6, (c, -s) for joint 7
-    Q = cs[::-1] * _KQ  # rows (s_y s, -s_a s_y c) for joints 2-6, (s_y s, s_y c) for joint 7
-    # joint 1 from the identity, alpha_1 = -pi/2: x1 = (c, s, 0), y1 = -(0, 0, 1) stored as +e3, z1 = (-s, c, 0)
     x = np.zeros((3, n), dtype=cs.dtype)
     y = np.zeros((3, n), dtype=cs.dtype)
     z = np.zeros((3, n), dtype=cs.dtype)
+    # joint 1 from the identity, alpha_1 = -pi/2: x1 = (c, s, 0), y1 = -e3 (stored +e3), z1 = (-s, c, 0)
     x[0], x[1] = c[0], s[0]
-    y[2] = 1.0
+    y[2], sy = 1.0, _SIGMA[0]
     np.negative(s[0], out=z[0])
-    z[1] = c[0]
+    z[1], sz = c[0], 1
     p = out[0:3]
     p[...] = 0.0
     for i in range(1, N_JOINTS):
+        ci, si = c[i], s[i]
         if DH_D[i] != 0.0:  # 0-based: d[i] is along the z axis of frame i
-            p += DH_D[i] * z
-        new = P[:, i, None, :] * x
-        new += Q[:, i, None, :] * y
-        if i < N_JOINTS - 1:
-            x, y, z = new[0], z, new[1]  # y_new = s_a z_old: stored as z_old, its sign is in _KQ
+            p += (DH_D[i] * sz) * z
+        xn = x * ci  # x_new = c x + sy s y_st
+        t = y * si
+        if sy > 0:
+            xn += t
         else:
-            x, y = new[0], new[1]
+            xn -= t
+        if i < N_JOINTS - 1:
+            zn = x * si  # z_new = sa (s x - sy c y_st), stored without the sa
+            t = y * ci
+            if sy > 0:
+                zn -= t
+            else:
+                zn += t
+            x, y, z, sy, sz = xn, z, zn, _SIGMA[i] * sz, _SIGMA[i]  # y_new = sa z_old
+        else:
+            yn = y * ci  # y_7 = c y - s x = sy (c y_st - sy s x)
+            t = x * si
+            if sy > 0:
+                yn -= t
+            else:
+                yn += t
+            x, y = xn, yn
     p[2] += DH_D[0]
     R = out[3:12].reshape(3, 3, n)
-    R[:, 0], R[:, 1], R[:, 2] = x, y, z
-
-
-def _sign_tables() -> tuple[np.ndarray, np.ndarray]:
-    """Coefficient signs ``_KP``, ``_KQ`` of shape (2, 7, 1) for :func:`_flange_kernel`."""
-    kp = np.ones((2, N_JOINTS, 1))
-    kq = np.ones((2, N_JOINTS, 1))
-    sy = _SIGMA[0]  # y after joint 1 is s_a1 * e3, stored as +e3
-    for i in range(1, N_JOINTS):
-        if i < N_JOINTS - 1:
-            sa = _SIGMA[i]
-            kp[1, i], kq[0, i], kq[1, i] = sa, sy, -sa * sy
-            sy = sa
-        else:
-            kp[1, i], kq[0, i], kq[1, i] = -1.0, sy, sy
-    return kp, kq
-
-
-_KP, _KQ = _sign_tables()
+    R[:, 0] = x
+    np.multiply(y, sy, out=R[:, 1])
+    np.multiply(z, sz, out=R[:, 2])
 
 
 def iiwa14_flange(q: ArrayLike, dtype: DTypeLike = np.float64) -> tuple[np.ndarray, np.ndarray]:
@@ -247,7 +252,7 @@ def iiwa14_flange_fast(q: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """Float32 flange pose, the fast path for the optimiser.
 
     Same as ``iiwa14_flange(q, dtype=np.float32)``; agrees with the float64
-    path to about 1e-6 (m and rotation entries; the tests allow 1e-5).
+    path to about 2e-7 m and 4e-7 in the rotation entries (the tests allow 5e-6).
 
     Parameters
     ----------
@@ -260,6 +265,76 @@ def iiwa14_flange_fast(q: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     rotations : array, shape (..., 3, 3), float32
     """
     return iiwa14_flange(q, dtype=np.float32)
+
+
+def _axpby(a, u, b, v):
+    """``a u + b v`` where ``u`` or ``v`` may be the float 0.0 (a known zero: the term is skipped)."""
+    if isinstance(u, float) and u == 0.0:
+        return 0.0 if isinstance(v, float) and v == 0.0 else b * v
+    if isinstance(v, float) and v == 0.0:
+        return a * u
+    return a * u + b * v
+
+
+def _point_kernel(c: np.ndarray, s: np.ndarray, offset: tuple[float, float, float], out: np.ndarray) -> None:
+    """Base-frame position of a point fixed in the flange frame, one chunk; writes ``out`` (3, n).
+
+    Backward (Horner) recursion ``v <- Rz(q_i) Rx(alpha_i) v + d_i e3`` from the
+    flange (``v = offset``) to the base.  ``Rx(+-pi/2)`` only permutes and negates
+    components, so each joint costs 4 products; zeros known in advance (the
+    on-axis point has no x, y before joint 6) are skipped.
+    """
+    tx, ty, tz = offset
+    if tx != 0.0 or ty != 0.0:  # joint 7 (alpha = 0) only matters off the flange axis
+        x, y = _axpby(c[6], tx, -s[6], ty), _axpby(s[6], tx, c[6], ty)
+    else:
+        x, y = 0.0, 0.0
+    z = tz + DH_D[6]
+    for i in range(N_JOINTS - 2, -1, -1):
+        u0, u1, u2 = (x, -z, y) if _SIGMA[i] > 0 else (x, z, -y)  # Rx(+pi/2) or Rx(-pi/2)
+        x, y = _axpby(c[i], u0, -s[i], u1), _axpby(s[i], u0, c[i], u1)  # Rz(q_i)
+        z = u2 + DH_D[i] if DH_D[i] != 0.0 else u2
+    out[0], out[1], out[2] = x, y, z
+
+
+def iiwa14_tool_positions(q: ArrayLike, offset: ArrayLike = (0.0, 0.0, 0.0),
+                          dtype: DTypeLike = np.float64) -> np.ndarray:
+    """Positions of a point fixed in the flange frame (a tool point), without the rotations.
+
+    About three times cheaper than :func:`iiwa14_flange` (a backward recursion
+    on one vector instead of composing 3x3 rotations): the hot path for
+    optimisers that only need where a tool point (e.g. a sponge on the flange)
+    is.  With ``dtype=np.float32`` it is the fastest FK here.
+
+    Parameters
+    ----------
+    q : array, shape (..., 7)
+        Joint angles [rad].
+    offset : array, shape (3,)
+        The point in flange coordinates [m]; default the flange origin.  A point
+        on the tool axis is ``(0, 0, length)``.
+    dtype : numpy dtype
+        float64 (default) or float32.
+
+    Returns
+    -------
+    positions : array, shape (..., 3)
+        ``p(q) + R(q) offset`` in the base frame [m].
+    """
+    q = _check_q(q, dtype)
+    off = tuple(float(v) for v in np.asarray(offset, dtype=float).reshape(3))
+    batch = q.shape[:-1]
+    qf = q.reshape(-1, N_JOINTS)
+    n = qf.shape[0]
+    out = np.empty((3, n), dtype=q.dtype)
+    cs = np.empty((2, N_JOINTS, min(n, _CHUNK)), dtype=q.dtype)
+    for a in range(0, n, _CHUNK):
+        b = min(a + _CHUNK, n)
+        buf = cs[:, :, : b - a]
+        np.cos(qf[a:b].T, out=buf[0])
+        np.sin(qf[a:b].T, out=buf[1])
+        _point_kernel(buf[0], buf[1], off, out[:, a:b])
+    return np.ascontiguousarray(out.T).reshape(batch + (3,))
 
 
 def iiwa14_jacobian(q: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

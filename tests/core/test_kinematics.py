@@ -16,6 +16,7 @@ from mpadapt.kinematics import (
     iiwa14_ik,
     iiwa14_ik_path,
     iiwa14_jacobian,
+    iiwa14_tool_positions,
     joint_limit_violation,
     random_configurations,
     rotation_angle,
@@ -128,6 +129,23 @@ def test_fast_path_within_stated_tolerance_of_float64():
     assert np.abs(pf - p).max() < FAST_ATOL
     assert np.abs(Rf - R).max() < FAST_ATOL
     np.testing.assert_allclose(R @ np.swapaxes(R, -1, -2), np.broadcast_to(np.eye(3), R.shape), atol=1e-12)
+
+
+@pytest.mark.parametrize("offset", [(0.0, 0.0, 0.0), (0.0, 0.0, 0.05), (0.03, -0.02, 0.05)])
+def test_tool_positions_equal_flange_pose_times_offset(offset):
+    """iiwa14_tool_positions(q, o) = p(q) + R(q) o (1e-12 in float64, FAST_ATOL in float32), any batch shape."""
+    rng = np.random.default_rng(11)
+    q = random_configurations(40 * 30, rng).reshape(40, 30, 7)
+    p, R = iiwa14_flange(q)
+    ref = p + R @ np.asarray(offset)
+    out = iiwa14_tool_positions(q, offset)
+    assert out.shape == (40, 30, 3) and out.dtype == np.float64
+    np.testing.assert_allclose(out, ref, atol=1e-12)
+    out32 = iiwa14_tool_positions(q, offset, dtype=np.float32)
+    assert out32.dtype == np.float32
+    assert np.abs(out32 - ref).max() < FAST_ATOL
+    np.testing.assert_allclose(iiwa14_tool_positions(np.zeros(7), offset), np.array([0, 0, 1.306]) + offset,
+                               atol=1e-12)
 
 
 def test_frames_end_at_flange_and_joint_origins():
