@@ -43,10 +43,13 @@ hydra:
         mpadapt run task=hole_reach gamma=0.01
         mpadapt run -m task=toy_gamma gamma=0,0.1,1 seed=0,1
         mpadapt run -m +experiment=fig3_3
-      Results go to $$MPADAPT_RESULTS (default ./results) or results_dir=PATH; list them with `mpadapt ls`,
-      draw the thesis figures with `mpadapt report`.
+      Results go to $$MPADAPT_RESULTS (default ./results), or results_dir=PATH (also --results-dir PATH); list
+      them with `mpadapt ls`, draw the thesis figures with `mpadapt report`.
+      `mpadapt run [overrides] --help` shows the keys of the config those overrides select.
     footer: |
-      Override any key as key=value; sweep with -m key=a,b,c.  Cluster: hydra/launcher=slurm (see README).
+      Override any key as key=value (an unknown key is refused, with the nearest known one); sweep with
+      -m key=a,b,c or -m +experiment=NAME.  Cluster: hydra/launcher=slurm (see README).  Exit codes: 0 done,
+      1 failed while working (e.g. an unreachable Dask scheduler, a read-only store), 2 bad input.
     template: |
       ${hydra.help.header}
       == Config groups ==

@@ -58,8 +58,8 @@ def test_normalise_raises_a_value_error_naming_key_and_value(tmp_path, change, k
     assert key in str(info.value) and value in str(info.value)
 
 
-def test_adapter_without_activations_is_the_optimizers_own_error(tmp_path):
-    """normalise builds the optimiser once: its check, not a copy, rejects an adapter on a task without activations."""
+def test_normalise_builds_the_optimizer_once(tmp_path):
+    """The optimiser's own checks (activations needed, estimator names) run in normalise, not copies of them."""
     import mpadapt.runner as runner
 
     seen = []

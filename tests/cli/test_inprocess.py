@@ -228,3 +228,9 @@ def test_report_tables_print_blanks_for_nan(tmp_path):
     assert md == tmp_path / "report" / "t.md"
     assert md.read_text().splitlines()[2:] == ["| pi_d |  |", "| ours | 0.01235 |"]
     assert "nan" not in md.read_text()
+
+
+def test_the_documented_keys_are_the_configs_keys():
+    """mpadapt.experiment.KEYS (checks and --help) and conf/config.yaml name the same top-level keys."""
+    (raw,) = jobs([], CONF_DIR)
+    assert set(raw) - {"task", "algorithm"} == set(KEYS)
