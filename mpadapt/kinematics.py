@@ -378,7 +378,8 @@ def joint_limit_violation(q: ArrayLike, limits: ArrayLike = JOINT_LIMITS, per_jo
         ``sum_i max(|q_i| - limits_i, 0)`` (0 inside the limits), or the terms.
     """
     q = np.asarray(q)
-    excess = np.maximum(np.abs(q) - np.asarray(limits, dtype=q.dtype if q.dtype.kind == "f" else float), 0.0)
+    lim = np.asarray(limits, dtype=q.dtype if q.dtype.kind == "f" else np.float64)
+    excess = np.maximum(np.abs(q) - lim, 0.0)
     return excess if per_joint else excess.sum(axis=-1)
 
 
@@ -419,8 +420,9 @@ def rotation_log(R: ArrayLike) -> np.ndarray:
     """Rotation vector (axis times angle, angle in [0, pi]) of rotation matrices.
 
     Stable for all angles: the angle is ``atan2(|v|, (tr R - 1) / 2)`` with ``v``
-    the axial vector of ``(R - R^T) / 2``; close to pi the axis comes from the
-    symmetric part ``(R + R^T) / 2 + (1 - cos) ...`` instead.
+    the axial vector of ``(R - R^T) / 2``; above about 172 degrees, where ``v``
+    is small, the axis ``k`` comes from the symmetric part instead,
+    ``k k^T = ((R + R^T) / 2 - cos I) / (1 - cos)``, with the sign of ``v``.
 
     Parameters
     ----------
@@ -499,8 +501,9 @@ def _solve_dls(qf, pt, Rt, rest, *, damping, nullspace_gain, max_step, max_iter,
     W = np.array([1.0, 1.0, 1.0, rotation_weight, rotation_weight, rotation_weight])
     eye6, eye7 = np.eye(6), np.eye(7)
     active = np.ones(n, dtype=bool)
-    it = 0
-    for it in range(1, max_iter + 1):  # noqa: B007 - the count is returned
+    n_iter = 0
+    for _ in range(max_iter):
+        n_iter += 1
         idx = np.flatnonzero(active)
         J, p, R = iiwa14_jacobian(q[idx])
         e = _pose_error(pt[idx], Rt[idx], p, R)
@@ -514,7 +517,7 @@ def _solve_dls(qf, pt, Rt, rest, *, damping, nullspace_gain, max_step, max_iter,
         ew = e * W
         lam2 = damping**2 + np.sum(ew * ew, axis=-1)  # Levenberg-Marquardt: large far away, small near the target
         free = np.ones(q_act.shape, dtype=bool)
-        for _ in range(3):  # clamping loop: joints at a limit that the step pushes outwards are frozen
+        for _pass in range(3):  # clamping loop: joints at a limit that the step pushes outwards are frozen
             Jw = J * W[:, None] * free[:, None, :]
             JJt = Jw @ np.swapaxes(Jw, -1, -2)
             dq = np.einsum("nji,nj->ni", Jw, np.linalg.solve(JJt + lam2[:, None, None] * eye6, ew[..., None])[..., 0])
@@ -528,7 +531,7 @@ def _solve_dls(qf, pt, Rt, rest, *, damping, nullspace_gain, max_step, max_iter,
         step = np.max(np.abs(dq), axis=-1)
         dq *= np.minimum(1.0, max_step / np.maximum(step, 1e-300))[:, None]
         q[idx] = np.clip(q_act + dq, -lim, lim)
-    return q, it
+    return q, n_iter
 
 
 def iiwa14_ik(positions: ArrayLike, rotations: ArrayLike, q0: ArrayLike | None = None, *,
