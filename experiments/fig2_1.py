@@ -112,16 +112,17 @@ def fig2_1(store):
         curve = task.activation_curve(lam.mean, t / task.basis.duration)
         curves.append(curve)
         ax_a.plot(t, curve, color="C1", lw=1, alpha=0.6)
-        used = task.activation.per_basis(lam.mean[None, :])[0]
-        inside = (task.basis.centers >= 0) & (task.basis.centers <= 1)
-        ax_a.plot(task.basis.centers[inside] * task.basis.duration, used[inside], "o", color="k", ms=3, alpha=0.6)
+        used = task.activation.per_basis(lam.mean[None, :])[0]  # first and last centre lie just outside [0, 1]
+        ax_a.plot(task.basis.centers * task.basis.duration, used, "o", color="k", ms=3, alpha=0.6)
     curves = np.array(curves)
     ax_a.plot(t, curves.mean(0), color="C1", lw=2.5, label=f"sigmoid(s(t - t_on)) - sigmoid(s(t - t_off)) of "
               f"lambda's mean (thin: each of {n} repeats, thick: their average)")
-    ax_a.plot([], [], "o", color="k", ms=3, label="values at the basis centres used by pi+ (ends pinned to 0)")
+    ax_a.plot([], [], "o", color="k", ms=3,
+              label="values at the basis centres used by pi+ (first and last pinned to 0)")
     t0, _, t1, _ = task.obstacle
     ax_a.axvspan(t0, t1, color="0.6", alpha=0.4, lw=0, label="time span of the restricted area")
     ax_a.set_ylim(-0.05, 1.1)
+    ax_a.set_xlim(task.basis.centers[0] - 0.02, task.basis.centers[-1] + 0.02)
     ax_a.set_xlabel("time t (s)")
     ax_a.set_ylabel("activation (1 = pi*, 0 = pi_d)")
     ax_a.set_title("b) learned activation lambda(a), a = (t_on, t_off)")

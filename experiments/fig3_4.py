@@ -116,8 +116,7 @@ def fig3_4(store):
     h1, l1 = ax.get_legend_handles_labels()
     h2, l2 = ax2.get_legend_handles_labels()
     ax.legend(h1 + h2, l1 + l2, loc="lower left", fontsize=8)
-    ax.set_title(f"{letters[len(gammas)]}) the higher gamma, the lower the KL (mean +- std, {n}+ repeats)",
-                 fontsize=10)
+    ax.set_title(f"{letters[len(gammas)]}) final KL and collision-free rate ({n}+ repeats, mean +- std)", fontsize=10)
     for extra in axes[n_panels:]:
         extra.set_visible(False)
     fig.suptitle("Figure 3.4: the effect of gamma on pi* (lambda(a) neglected; REPS with the KL penalty)")

@@ -16,4 +16,4 @@ eval_samples: 500
 hydra:
   sweeper:
     params:
-      gamma: 0,0.01,0.1,0.3,1
+      gamma: 0,0.01,0.1,0.2,1
