@@ -24,21 +24,33 @@ class Progress:
     every_s : float
     """
 
-    def __init__(self, verbose=1, every_s=5.0):
-        self.verbose, self.every_s = verbose, every_s
-        self.start = self.last = time.perf_counter()
+    def __init__(self, verbose=1, every_s=5.0, eval_ratio=0.0, clock=time.perf_counter):
+        self.verbose, self.every_s, self.eval_ratio, self.clock = verbose, every_s, eval_ratio, clock
+        self.start = self.last = clock()
+        self.first = None
         self.best = -float("inf")
+
+    def left_s(self, it, total, now):
+        """Seconds left: the remaining iterations at the rate since the first one (the set-up before it is done),
+        plus the post-hoc evaluation, ``eval_ratio`` iterations' worth of samples."""
+        if self.first is None or it < 2:
+            per = (now - self.start) / it
+        else:
+            per = (now - self.first) / (it - 1)
+        return per * (total - it + self.eval_ratio)
 
     def iteration(self, run_id, it, total, record):
         """Called by the runner after each iteration."""
         self.best = max(self.best, record["reward_max"])
-        now = time.perf_counter()
+        now = self.clock()
+        if it == 1:
+            self.first = now
         if self.verbose == 0 or (self.verbose == 1 and now - self.last < self.every_s and it < total):
             return
         if self.verbose == 1 and it == total:
             return  # the finished-run line follows
         self.last = now
-        left = (now - self.start) / it * (total - it)
+        left = self.left_s(it, total, now)
         print(f"  run {run_id}: iteration {it}/{total}, reward {record['reward_mean']:.4g} "
               f"(best {self.best:.4g}), KL(pi||pi_d) {record['kl_target']:.4g}, ~{left:.0f} s left",
               file=sys.stderr, flush=True)

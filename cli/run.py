@@ -34,7 +34,10 @@ DASK_TIMEOUT_S = 4
 
 def run_repeat(cfg, repeat, verbose=1, wait=False):
     """:func:`mpadapt.experiment.run_one` with progress lines on stderr (what joblib runs in the workers)."""
-    return dict(run_one(cfg, repeat, progress=Progress(verbose).iteration, wait=wait), repeat=repeat)
+    rows = 3 if cfg["algorithm"].get("reward_estimator") == "mean" else 1  # evaluations per sample pair
+    eval_ratio = 4 * cfg["eval_samples"] / (rows * cfg["n_samples"])  # 4 policies are evaluated at the end
+    progress = Progress(verbose, eval_ratio=eval_ratio)
+    return dict(run_one(cfg, repeat, progress=progress.iteration, wait=wait), repeat=repeat)
 
 
 def _dask_client(address):

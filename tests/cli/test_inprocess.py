@@ -15,7 +15,7 @@ from cli.main import main
 from cli.run import CONF_DIR
 from cli.sweep import jobs
 from cli.validate import validate
-from mpadapt.experiment import KEYS, run_one
+from mpadapt.experiment import KEYS, run_id, run_one
 from mpadapt.store import Store
 
 TINY = ["task=toy_gamma", "n_iterations=2", "n_samples=20", "eval_samples=20", "verbose=0"]
@@ -234,3 +234,25 @@ def test_the_documented_keys_are_the_configs_keys():
     """mpadapt.experiment.KEYS (checks and --help) and conf/config.yaml name the same top-level keys."""
     (raw,) = jobs([], CONF_DIR)
     assert set(raw) - {"task", "algorithm"} == set(KEYS)
+
+
+def test_run_eta_leaves_out_the_set_up_and_counts_the_evaluation():
+    """Set-up 10 s, then 1 s per iteration, evaluation worth 2 iterations: after 4 of 20, 16 + 2 = 18 s are left."""
+    from cli.progress import Progress
+
+    now = [0.0]
+    progress = Progress(verbose=0, eval_ratio=2.0, clock=lambda: now[0])
+    for it in range(1, 5):
+        now[0] = 10.0 + it
+        progress.iteration("r", it, 20, {"reward_max": 0.0})
+    assert progress.left_s(4, 20, now[0]) == pytest.approx(18.0)
+
+
+def test_sweep_line_counts_the_store_and_gives_an_eta(tmp_path):
+    from cli.progress import SweepProgress
+
+    cfgs = _make(tmp_path, "gamma=0", repeats=1)
+    rid = run_id(cfgs[0], 0)
+    sweep = SweepProgress({str(tmp_path): [rid, "aaaaaaaaaaaa", "bbbbbbbbbbbb"]}, start=100.0, done0=0)
+    assert sweep.text(now=110.0) == "sweep: 1/3 runs in the store, ~20 s left"
+    assert SweepProgress({str(tmp_path): [rid]}, 0.0, 1).text() == "sweep: 1/1 runs in the store, all done"
