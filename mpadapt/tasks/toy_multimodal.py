@@ -53,7 +53,7 @@ class ToyMultimodal(Task):
     has_collisions = False
 
     def __init__(self, grid_size=7, spacing=1.0, grid_origin=(-3.0, -3.0), width=0.2, height=1.0,
-                 target_mean=(-2.0, 2.0), target_std=1.0, init_mean=(0.0, 0.0), init_std=3.0):
+                 target_mean=(-2.0, 2.0), target_std=0.6, init_mean=(0.0, 0.0), init_std=3.0):
         n = check_int("grid_size", grid_size, 2)
         self.spacing = check_float("spacing", spacing, 0.0, lo_open=True)
         self.width = check_float("width", width, 0.0, lo_open=True)
