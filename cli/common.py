@@ -25,6 +25,13 @@ def split_results_dir(args, words):
     return given or os.environ.get("MPADAPT_RESULTS", "results"), rest
 
 
+def pop_results_dir(argv):
+    """(argv without its ``results_dir=X`` words, X or None): the run spelling, wherever it stands."""
+    rest = [a for a in argv if not a.startswith("results_dir=")]
+    given = [a.split("=", 1)[1] for a in argv if a.startswith("results_dir=")]
+    return rest, (given[-1] if given else None)
+
+
 def open_store(root):
     """Store of an existing folder, or a CliError (exit 2) naming the path."""
     store = Store(root)

@@ -13,7 +13,7 @@ matplotlib.use("Agg")
 from experiments.tables import markdown  # noqa: E402
 from mpadapt.store import StoreError  # noqa: E402
 
-from .common import add_results_dir, open_store, split_results_dir  # noqa: E402
+from .common import add_results_dir, open_store, pop_results_dir, split_results_dir  # noqa: E402
 from .errors import CliError  # noqa: E402
 
 
@@ -37,15 +37,13 @@ def main(argv):
     entries = registry()
     parser = argparse.ArgumentParser(prog="mpadapt report",
                                      description="Regenerate the thesis figures and tables from the result store.")
-    parser.add_argument("store", nargs="*", metavar="results_dir=PATH", help="the result store (as in mpadapt run)")
     add_results_dir(parser)
     parser.add_argument("--only", nargs="*", default=None, metavar="NAME",
                         help=f"draw only these (known: {', '.join(entries)})")
+    parser.epilog = "results_dir=PATH is the same as --results-dir PATH (as in mpadapt run)."
+    argv, given = pop_results_dir(argv)
     args = parser.parse_args(argv)
-    root, rest = split_results_dir(args, args.store)
-    if rest:
-        raise CliError(f"argument {rest[0]!r} is not allowed; allowed: results_dir=PATH, --results-dir PATH, "
-                       "--only NAME ...")
+    root, _ = split_results_dir(args, [f"results_dir={given}"] if given else [])
     names = list(entries) if args.only is None else args.only
     unknown = [n for n in names if n not in entries]
     if unknown:

@@ -256,3 +256,8 @@ def test_sweep_line_counts_the_store_and_gives_an_eta(tmp_path):
     sweep = SweepProgress({str(tmp_path): [rid, "aaaaaaaaaaaa", "bbbbbbbbbbbb"]}, start=100.0, done0=0)
     assert sweep.text(now=110.0) == "sweep: 1/3 runs in the store, ~20 s left"
     assert SweepProgress({str(tmp_path): [rid]}, 0.0, 1).text() == "sweep: 1/1 runs in the store, all done"
+
+
+def test_report_takes_results_dir_after_only(small_store, capsys):
+    code, out, err = cli(["report", "--only", "fig3_3", f"results_dir={small_store}"], capsys)
+    assert code == 0 and str(small_store / "report" / "fig3_3.png") in out, err
