@@ -1,0 +1,125 @@
+"""Figures 3.1 and 3.2 and their tables on a small copy of their sweeps (the real files, fewer repeats).
+
+The copy of conf/ keeps each experiment file and shrinks only repeats (and evaluation samples); the
+tables are checked against numbers recomputed from the stored policies, the figures by what they draw.
+"""
+
+import os
+import shutil
+
+import matplotlib
+import numpy as np
+import pytest
+import yaml
+
+matplotlib.use("Agg")
+
+from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: E402
+from matplotlib.colors import to_rgb  # noqa: E402
+
+from cli.sweep import jobs  # noqa: E402
+from experiments import MissingRuns, registry  # noqa: E402
+from experiments.sweeps import CONF, load_sweep  # noqa: E402
+from mpadapt.experiment import normalise, run_one  # noqa: E402
+from mpadapt.store import Store  # noqa: E402
+
+SMALL = {"fig3_2": {"repeats": 4, "eval_samples": 20, "n_iterations": 20}}
+
+
+def _shrink(conf, name, sizes):
+    path = conf / "experiment" / f"{name}.yaml"
+    head, body = path.read_text().split("\n", 1)  # keep "# @package _global_"
+    data = yaml.safe_load(body)
+    data.update(sizes)
+    path.write_text(head + "\n" + yaml.safe_dump(data, sort_keys=False))
+
+
+@pytest.fixture(scope="module")
+def small(tmp_path_factory):
+    """Store with the small sweeps of SMALL, $MPADAPT_CONF pointing at the shrunk conf copy."""
+    conf = tmp_path_factory.mktemp("conf") / "conf"
+    shutil.copytree(CONF, conf)
+    for name, sizes in SMALL.items():
+        _shrink(conf, name, sizes)
+    root = tmp_path_factory.mktemp("store")
+    old = os.environ.get("MPADAPT_CONF")
+    os.environ["MPADAPT_CONF"] = str(conf)
+    try:
+        for name in SMALL:
+            sweep = load_sweep(name)
+            for raw in jobs([f"+experiment={name}", f"results_dir={root}", "verbose=0"], str(conf)):
+                cfg = normalise(raw)
+                for rep in range(sweep.repeats):
+                    run_one(cfg, rep)
+        yield Store(root)
+    finally:
+        if old is None:
+            os.environ.pop("MPADAPT_CONF", None)
+        else:
+            os.environ["MPADAPT_CONF"] = old
+
+
+def _pixels(fig):
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    return np.asarray(canvas.buffer_rgba())[..., :3].astype(float)
+
+
+def _final_means(store, gamma, n_samples):
+    runs = store.runs_frame()
+    runs = runs[(runs["task.name"] == "toy_multimodal") & np.isclose(runs["gamma"], gamma)
+                & (runs["n_samples"] == n_samples)].sort_values("repeat")
+    return np.stack([store.policies(r)["optimized"].mean for r in runs["run_id"]]), list(runs["repeat"])
+
+
+def test_fig3_2_sweep_has_what_the_thesis_compares():
+    sweep = load_sweep("fig3_2")
+    assert sweep.repeats == 50 and sweep.task == "toy_multimodal" and sweep.algorithm == "reps"
+    assert sweep.params["gamma"][0] == 0 and all(g > 0 for g in sweep.params["gamma"][1:])
+    assert 10 in sweep.params["n_samples"] and max(sweep.params["n_samples"]) >= 100
+
+
+def test_table3_2_numbers_are_those_of_the_stored_policies(small):
+    """Shares and distances recomputed from the stored pi* means: target (-2, 2), std 0.6."""
+    table = registry()["table3_2"].func(small)
+    assert list(zip(table["method"], table["n_samples"], strict=True)) == [
+        ("REPS", 10), ("REPS", 100), ("ours", 10), ("ours", 100)]
+    assert (table["runs"] == 4).all()
+    for row in table.itertuples():
+        means, _ = _final_means(small, row.gamma, row.n_samples)
+        maha = np.linalg.norm(means - [-2.0, 2.0], axis=1) / 0.6
+        assert row.within_1sigma == pytest.approx(np.mean(maha <= 1))
+        assert row.within_2sigma == pytest.approx(np.mean(maha <= 2))
+        assert row.distance_mean == pytest.approx(np.mean(maha * 0.6), rel=1e-9)
+        assert row.mahalanobis_mean == pytest.approx(np.mean(maha), rel=1e-9)
+    ours = table[table["method"] == "ours"]
+    for row in ours.itertuples():
+        mine, reps_ = _final_means(small, row.gamma, row.n_samples)[0], _final_means(small, 0.0, row.n_samples)[0]
+        nearer = np.linalg.norm(mine - [-2, 2], axis=1) < np.linalg.norm(reps_ - [-2, 2], axis=1)
+        assert row.nearer_than_reps == pytest.approx(nearer.mean())
+
+
+def test_ours_ends_nearer_the_target_than_reps(small):
+    """The thesis's claim at 20 iterations and 4 repeats: ours' mean distance to pi_d's mean is less than
+    half of REPS's for both sample counts (seeded; at full size it is 1.4 vs 3.5 and 1.0 vs 3.2)."""
+    table = registry()["table3_2"].func(small).set_index(["method", "n_samples"])
+    for n in (10, 100):
+        assert table.loc[("ours", n), "distance_mean"] < 0.5 * table.loc[("REPS", n), "distance_mean"]
+
+
+def test_fig3_2_draws_one_ellipse_per_run_in_each_panel(small):
+    fig = registry()["fig3_2"].func(small)
+    panels = [ax for ax in fig.get_axes() if ax.get_xlabel() == "w1"]
+    assert len(panels) == 4 and len(fig.get_axes()) == 5  # 2 methods x 2 sample counts + colour bar
+    for ax in panels:
+        red = [ln for ln in ax.get_lines() if to_rgb(ln.get_color()) == (1, 0, 0) and ln.get_linestyle() == "-"]
+        black = [ln for ln in ax.get_lines() if to_rgb(ln.get_color()) == (0, 0, 0)]
+        assert len(red) == 4 and len(black) == 2
+        assert ax.get_ylabel() == "w2"
+    assert _pixels(fig).std() > 10  # not blank
+
+
+def test_missing_fig3_runs_name_their_command(tmp_path):
+    for name in ("fig3_2", "table3_2"):
+        with pytest.raises(MissingRuns, match=r"mpadapt run -m \+experiment=fig3_2"):
+            registry()[name].func(Store(tmp_path))
