@@ -58,12 +58,14 @@ def select_runs(store, command, task, default_task=True, **criteria):
     if runs.empty or "task.name" not in runs.columns:
         raise MissingRuns(command)
     runs = runs[runs["task.name"] == task]
-    wanted = {key.replace("__", "."): value for key, value in criteria.items()}
+    given = {key.replace("__", "."): value for key, value in criteria.items()}
+    wanted = {}
     if default_task:
         from .sweeps import conf_dir
 
         defaults = OmegaConf.to_container(OmegaConf.load(conf_dir() / "task" / f"{task}.yaml"))
         wanted.update({f"task.{k}": v for k, v in defaults.items() if k != "name"})
+    wanted.update(given)  # an experiment file's own task keys win over the task's defaults
     for col, value in wanted.items():
         if runs.empty:
             break

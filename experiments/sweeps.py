@@ -105,7 +105,9 @@ def load_sweep(name):
     algo_defaults = OmegaConf.to_container(OmegaConf.load(conf / "algorithm" / f"{algorithm}.yaml"))
     criteria.update({f"algorithm.{k}": v for k, v in algo_defaults.items()})
     for key, value in raw.items():
-        if key not in _NOT_CRITERIA:
+        if key == "task" and isinstance(value, dict):  # task keys set by the experiment file
+            criteria.update({f"task.{k}": _float_like(v) for k, v in value.items() if k != "name"})
+        elif key not in _NOT_CRITERIA:
             criteria[key] = _float_like(value)
     if "epsilon" in criteria:
         criteria.setdefault("epsilon_w", criteria["epsilon"])

@@ -25,6 +25,8 @@ from experiments.sweeps import CONF, load_sweep  # noqa: E402
 from mpadapt.store import Store  # noqa: E402
 
 TINY = {"fig3_3": {"n_iterations": 3, "n_samples": 30},
+        "fig2_1": {"n_iterations": 4, "n_samples": 40, "repeats": 2, "eval_samples": 100},
+        "fig3_4": {"n_iterations": 4, "n_samples": 40, "repeats": 2, "eval_samples": 100},
         "fig4_1": {"n_iterations": 3, "n_samples": 30, "repeats": 3, "eval_samples": 60},
         "fig4_1_gamma": {"n_iterations": 3, "n_samples": 30, "repeats": 2, "eval_samples": 60},
         "fig4_1_estimators": {"n_iterations": 3, "n_samples": 30, "repeats": 2, "eval_samples": 60},
