@@ -19,6 +19,7 @@ __all__ = ["Task", "make", "names", "pin_dimensions", "UnknownTaskError"]
 _REGISTRY = {
     "toy_gamma": "mpadapt.tasks.toy:ToyGamma",
     "toy_multimodal": "mpadapt.tasks.toy_multimodal:ToyMultimodal",
+    "combination": "mpadapt.tasks.combination_task:PrimitiveCombination",
     "hole_reach": "mpadapt.tasks.hole_reach:HoleReach",
     "hole_reach_broken_joint": "mpadapt.tasks.hole_reach:HoleReachBrokenJoint",
     "toy_traj1d": "mpadapt.tasks.toy_traj1d:ToyTraj1D",

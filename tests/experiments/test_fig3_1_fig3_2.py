@@ -22,8 +22,9 @@ from experiments import MissingRuns, registry  # noqa: E402
 from experiments.sweeps import CONF, load_sweep  # noqa: E402
 from mpadapt.experiment import normalise, run_one  # noqa: E402
 from mpadapt.store import Store  # noqa: E402
+from mpadapt.tasks.combination_task import PrimitiveCombination, min_jerk  # noqa: E402
 
-SMALL = {"fig3_2": {"repeats": 4, "eval_samples": 20, "n_iterations": 20}}
+SMALL = {"fig3_1": {}, "fig3_2": {"repeats": 4, "eval_samples": 20, "n_iterations": 20}}
 
 
 def _shrink(conf, name, sizes):
@@ -123,3 +124,63 @@ def test_missing_fig3_runs_name_their_command(tmp_path):
     for name in ("fig3_2", "table3_2"):
         with pytest.raises(MissingRuns, match=r"mpadapt run -m \+experiment=fig3_2"):
             registry()[name].func(Store(tmp_path))
+
+
+# ------------------------------------------------------------------ Figure 3.1
+
+
+def test_combination_task_primitives_move_up_and_right():
+    """Means follow reach * min-jerk in their own dimension (fit error < 0.02) and stay at 0 in the other;
+    the variance is larger along the movement; any run stores both (init = right, demo = up)."""
+    task = PrimitiveCombination()
+    t = task.basis.t
+    for policy, dof in ((task.right, 0), (task.up, 1)):
+        y = task.basis.trajectories(policy.mean, 2)
+        np.testing.assert_allclose(y[:, dof], min_jerk(t), atol=0.02)
+        np.testing.assert_allclose(y[:, 1 - dof], 0.0, atol=1e-12)
+    assert task.init_policy_w() is task.right and task.demo_policy is task.up
+    out = task.evaluate(np.stack([task.right.mean, task.up.mean]))
+    np.testing.assert_allclose(out["corner_distance"], 1.0, atol=1e-3)  # neither reaches (1, 1)
+    np.testing.assert_allclose(out["reward"], -out["corner_distance"])
+
+
+def test_table3_1_combination_reaches_the_corner_and_blending_misses_it(small):
+    table = registry()["table3_1"].func(small).set_index("name")
+    assert table.loc["combine a=1", "corner_distance_end"] < 0.02
+    # a = 0.5 is the average: (0.5 * 0.991, 0.5 * 0.991), sqrt(2) * (1 - 0.4956) from the corner
+    np.testing.assert_allclose(table.loc["combine a=0.5", ["end_x", "end_y"]].astype(float), 0.4956, atol=1e-3)
+    assert table.loc["combine a=0.5", "corner_distance_end"] == pytest.approx(0.7133, abs=1e-3)
+    d = table[table["method"] == "combine"].loc[[f"combine a={a:g}" for a in (0.25, 0.5, 0.75, 1.0)],
+                                                 "corner_distance_end"]
+    assert np.all(np.diff(d.to_numpy()) < 0)  # reaches further with a larger magnitude
+    blends = table[table["method"] == "blend"]
+    assert len(blends) == 3 and (blends["corner_distance_min"] > 1.2).all()  # never gets near the corner
+    assert table.loc["e)", "end_x"] < 0.1 and table.loc["e)", "end_y"] > 0.95  # the detour ends on "up"
+
+
+def test_blend_equals_the_precision_weighted_mean_per_dimension(small):
+    """A.10-A.11 at the last step, recomputed by hand: the blocks of x and y are independent, so each
+    coordinate is the precision-weighted mean of the two primitives' coordinates."""
+    table = registry()["table3_1"].func(small).set_index("name")
+    task = PrimitiveCombination()
+    phi = task.basis.phi[-1]
+    n = task.basis.n_basis
+
+    def moments(policy, dof):
+        sl = slice(dof * n, (dof + 1) * n)
+        return phi @ policy.mean[sl], phi @ policy.cov[sl, sl] @ phi
+
+    for a in (0.25, 0.5):
+        end = []
+        for dof in (0, 1):
+            (m1, v1), (m2, v2) = moments(task.right, dof), moments(task.up, dof)
+            end.append((a * m1 / v1 + (1 - a) * m2 / v2) / (a / v1 + (1 - a) / v2))
+        np.testing.assert_allclose(table.loc[f"blend a={a:g}", ["end_x", "end_y"]].astype(float), end, rtol=1e-9)
+
+
+def test_fig3_1_draws_its_panels(small):
+    fig = registry()["fig3_1"].func(small)
+    axes = fig.get_axes()
+    assert len(axes) == 9  # a, b, f, c-e and the three activation plots
+    assert sum(ax.get_xlabel() == "x (reach units)" for ax in axes) == 6
+    assert _pixels(fig).std() > 10
