@@ -45,7 +45,7 @@ def runs_table(store, filters=()):
     free = ev[ev["policy"] == "combined"].set_index("run_id")["collision_free_rate"] if not ev.empty else None
     out = pd.DataFrame({
         "run_id": runs["run_id"].values,
-        "experiment": runs["experiment"].values if "experiment" in runs else None,
+        "experiment": runs["experiment"].fillna("").values if "experiment" in runs else "",
         "task": runs["task.name"].values,
         "algorithm": runs["algorithm.name"].values,
         "gamma": runs["gamma"].values,
