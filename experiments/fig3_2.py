@@ -9,6 +9,11 @@
   share of repeats in which ours ends nearer to the target than REPS with the same seed.
 
 Both read only the store (the final policies of the runs of ``conf/experiment/fig3_2.yaml``).
+
+With the task of ``conf/task/toy_multimodal.yaml`` the bumps next to the removed one lie
+``spacing / target_std = 1.67`` sigma from ``pi_d``'s mean: no optimum lies within 1 sigma, so a run
+ends within 1 sigma only if it stays on ``pi_d`` itself (and gains no reward); "within 2 sigma" and
+"adjacent_option" measure the thesis's "stays near the target".
 """
 
 from __future__ import annotations
@@ -73,24 +78,34 @@ def reward_grid(task, n=201):
     return xx, yy, reward
 
 
+def drawn_cells(runs):
+    """list of (n_iterations, n_samples) panels per row, as in the thesis: every N_i at the fewest
+    iterations, then the largest N_i at the other iteration counts (the smaller N_i have collapsed
+    onto one option by the fewest iterations; table3_2 has every cell)."""
+    sizes = sorted(runs["n_samples"].astype(int).unique())
+    iters = sorted(runs["n_iterations"].astype(int).unique())
+    return [(iters[0], n) for n in sizes] + [(i, sizes[-1]) for i in iters[1:]]
+
+
 @figure("fig3_2", COMMAND, "Thesis Figure 3.2: REPS (gamma = 0, top) against ours (gamma > 0, bottom) on a "
         "multimodal reward whose bump under pi_d is removed; each panel has one red 1-sigma ellipse of the "
         "final pi* per repeat (+ its mean), pi_d in black (1 and 2 sigma); N_i samples per iteration, "
-        "I iterations.")
+        "I iterations (N_i = 10 at the larger I is in table3_2: it equals N_i = 10 at the smaller I).")
 def fig3_2(store):
     runs, task = final_policies(store)
     xx, yy, reward = reward_grid(task)
     methods = [m for m in ("REPS", "ours") if m in set(runs["method"])]
-    sizes = sorted(runs["n_samples"].astype(int).unique())
-    fig = Figure(figsize=(4.2 * len(sizes) + 1.2, 4.2 * len(methods)), layout="constrained")
-    axes = fig.subplots(len(methods), len(sizes), squeeze=False)
+    cells = drawn_cells(runs)
+    fig = Figure(figsize=(3.9 * len(cells) + 1.2, 4.3 * len(methods)), layout="constrained")
+    axes = fig.subplots(len(methods), len(cells), squeeze=False)
     demo = task.demo_policy
-    letters = iter("abcdefghijkl")
+    letters = iter("abcdefghijklmnop")
     mesh = None
     for i, method in enumerate(methods):
-        for j, n in enumerate(sizes):
+        for j, (iters, n) in enumerate(cells):
             ax = axes[i, j]
-            sel = runs[(runs["method"] == method) & (runs["n_samples"].astype(int) == n)]
+            sel = runs[(runs["method"] == method) & (runs["n_samples"].astype(int) == n)
+                       & (runs["n_iterations"].astype(int) == iters)]
             mesh = ax.contourf(xx, yy, reward, levels=30, cmap="viridis")
             for mean, cov in zip(sel["mean"], sel["cov"], strict=True):
                 e = ellipse_xy(mean, cov, mass=ONE_SIGMA)
@@ -100,11 +115,10 @@ def fig3_2(store):
                 e = ellipse_xy(demo.mean, demo.cov, mass=float(chi2.cdf(k * k, df=2)))
                 ax.plot(e[:, 0], e[:, 1], "k", ls=style, lw=2)
             gamma = float(sel["gamma"].iloc[0]) if len(sel) else float("nan")
-            iters = int(sel["n_iterations"].iloc[0]) if len(sel) else 0
-            within = float(np.mean(sel["maha"] <= 1.0)) if len(sel) else float("nan")
+            w1, w2 = ((float(np.mean(sel["maha"] <= k)) if len(sel) else float("nan")) for k in (1.0, 2.0))
             ax.set_title(f"{next(letters)}) {method} (gamma = {gamma:g}), N_i = {n}, I = {iters}\n"
-                         f"{len(sel)} runs; mean dist. to target {sel['distance'].mean():.2f}, "
-                         f"within 1 sigma {100 * within:.0f} %", fontsize=9)
+                         f"{len(sel)} runs; dist. to target {sel['distance'].mean():.2f}; "
+                         f"within 1 / 2 sigma {100 * w1:.0f} / {100 * w2:.0f} %", fontsize=8.5)
             ax.set_xlim(*LIMITS)
             ax.set_ylim(*LIMITS)
             ax.set_aspect("equal")
@@ -124,10 +138,11 @@ def table3_2(store):
     runs, task = final_policies(store)
     rows = []
     base = runs[runs["method"] == "REPS"]
-    for (method, n), sel in runs.groupby(["method", runs["n_samples"].astype(int)], sort=False):
+    keys = ["method", runs["n_samples"].astype(int), runs["n_iterations"].astype(int)]
+    for (method, n, iters), sel in runs.groupby(keys, sort=False):
         d_mean, d_std = mean_std(sel["distance"])
         row = {"method": method, "gamma": float(sel["gamma"].iloc[0]), "n_samples": int(n),
-               "n_iterations": int(sel["n_iterations"].iloc[0]), "runs": len(sel),
+               "n_iterations": int(iters), "runs": len(sel),
                "within_1sigma": float(np.mean(sel["maha"] <= 1.0)),
                "within_2sigma": float(np.mean(sel["maha"] <= 2.0)),
                "adjacent_option": float(np.mean(sel["adjacent"])),
@@ -135,7 +150,8 @@ def table3_2(store):
                "mahalanobis_mean": float(sel["maha"].mean()),
                "single_option": float(np.mean(sel["max_std"] < task.width)),
                "nearer_than_reps": float("nan")}
-        ref = base[base["n_samples"].astype(int) == n].set_index("repeat")["distance"]
+        same = (base["n_samples"].astype(int) == n) & (base["n_iterations"].astype(int) == iters)
+        ref = base[same].set_index("repeat")["distance"]
         if method != "REPS" and len(ref):
             mine = sel.set_index("repeat")["distance"]
             common = mine.index.intersection(ref.index)
@@ -144,5 +160,6 @@ def table3_2(store):
         rows.append(row)
     order = {"REPS": 0, "ours": 1}
     out = pd.DataFrame(rows)
-    out = out.sort_values(["method", "n_samples"], key=lambda c: c.map(order) if c.name == "method" else c)
+    out = out.sort_values(["method", "n_iterations", "n_samples"],
+                          key=lambda c: c.map(order) if c.name == "method" else c)
     return out.reset_index(drop=True)

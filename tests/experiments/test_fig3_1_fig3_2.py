@@ -24,13 +24,16 @@ from mpadapt.experiment import normalise, run_one  # noqa: E402
 from mpadapt.store import Store  # noqa: E402
 from mpadapt.tasks.combination_task import PrimitiveCombination, min_jerk  # noqa: E402
 
-SMALL = {"fig3_1": {}, "fig3_2": {"repeats": 4, "eval_samples": 20, "n_iterations": 20}}
+SMALL = {"fig3_1": {}, "fig3_2": {"repeats": 4, "eval_samples": 20, "params": {"n_iterations": "10,20"}}}
 
 
 def _shrink(conf, name, sizes):
     path = conf / "experiment" / f"{name}.yaml"
     head, body = path.read_text().split("\n", 1)  # keep "# @package _global_"
     data = yaml.safe_load(body)
+    sizes = dict(sizes)
+    if "params" in sizes:
+        data["hydra"]["sweeper"]["params"].update(sizes.pop("params"))
     data.update(sizes)
     path.write_text(head + "\n" + yaml.safe_dump(data, sort_keys=False))
 
@@ -66,10 +69,10 @@ def _pixels(fig):
     return np.asarray(canvas.buffer_rgba())[..., :3].astype(float)
 
 
-def _final_means(store, gamma, n_samples):
+def _final_means(store, gamma, n_samples, n_iterations):
     runs = store.runs_frame()
     runs = runs[(runs["task.name"] == "toy_multimodal") & np.isclose(runs["gamma"], gamma)
-                & (runs["n_samples"] == n_samples)].sort_values("repeat")
+                & (runs["n_samples"] == n_samples) & (runs["n_iterations"] == n_iterations)].sort_values("repeat")
     return np.stack([store.policies(r)["optimized"].mean for r in runs["run_id"]]), list(runs["repeat"])
 
 
@@ -78,16 +81,18 @@ def test_fig3_2_sweep_has_what_the_thesis_compares():
     assert sweep.repeats == 50 and sweep.task == "toy_multimodal" and sweep.algorithm == "reps"
     assert sweep.params["gamma"][0] == 0 and all(g > 0 for g in sweep.params["gamma"][1:])
     assert 10 in sweep.params["n_samples"] and max(sweep.params["n_samples"]) >= 100
+    assert len(sweep.params["n_iterations"]) == 2
 
 
 def test_table3_2_numbers_are_those_of_the_stored_policies(small):
     """Shares and distances recomputed from the stored pi* means: target (-2, 2), std 0.6."""
     table = registry()["table3_2"].func(small)
-    assert list(zip(table["method"], table["n_samples"], strict=True)) == [
-        ("REPS", 10), ("REPS", 100), ("ours", 10), ("ours", 100)]
+    assert list(zip(table["method"], table["n_iterations"], table["n_samples"], strict=True)) == [
+        ("REPS", 10, 10), ("REPS", 10, 100), ("REPS", 20, 10), ("REPS", 20, 100),
+        ("ours", 10, 10), ("ours", 10, 100), ("ours", 20, 10), ("ours", 20, 100)]
     assert (table["runs"] == 4).all()
     for row in table.itertuples():
-        means, _ = _final_means(small, row.gamma, row.n_samples)
+        means, _ = _final_means(small, row.gamma, row.n_samples, row.n_iterations)
         maha = np.linalg.norm(means - [-2.0, 2.0], axis=1) / 0.6
         assert row.within_1sigma == pytest.approx(np.mean(maha <= 1))
         assert row.within_2sigma == pytest.approx(np.mean(maha <= 2))
@@ -95,23 +100,27 @@ def test_table3_2_numbers_are_those_of_the_stored_policies(small):
         assert row.mahalanobis_mean == pytest.approx(np.mean(maha), rel=1e-9)
     ours = table[table["method"] == "ours"]
     for row in ours.itertuples():
-        mine, reps_ = _final_means(small, row.gamma, row.n_samples)[0], _final_means(small, 0.0, row.n_samples)[0]
+        mine = _final_means(small, row.gamma, row.n_samples, row.n_iterations)[0]
+        reps_ = _final_means(small, 0.0, row.n_samples, row.n_iterations)[0]
         nearer = np.linalg.norm(mine - [-2, 2], axis=1) < np.linalg.norm(reps_ - [-2, 2], axis=1)
         assert row.nearer_than_reps == pytest.approx(nearer.mean())
 
 
 def test_ours_ends_nearer_the_target_than_reps(small):
-    """The thesis's claim at 20 iterations and 4 repeats: ours' mean distance to pi_d's mean is less than
+    """The thesis's claim at I = 20 iterations and 4 repeats: ours' mean distance to pi_d's mean is less than
     half of REPS's for both sample counts (seeded; at full size it is 1.4 vs 3.5 and 1.0 vs 3.2)."""
-    table = registry()["table3_2"].func(small).set_index(["method", "n_samples"])
+    table = registry()["table3_2"].func(small).set_index(["method", "n_samples", "n_iterations"])
     for n in (10, 100):
-        assert table.loc[("ours", n), "distance_mean"] < 0.5 * table.loc[("REPS", n), "distance_mean"]
+        assert table.loc[("ours", n, 20), "distance_mean"] < 0.5 * table.loc[("REPS", n, 20), "distance_mean"]
 
 
 def test_fig3_2_draws_one_ellipse_per_run_in_each_panel(small):
     fig = registry()["fig3_2"].func(small)
     panels = [ax for ax in fig.get_axes() if ax.get_xlabel() == "w1"]
-    assert len(panels) == 4 and len(fig.get_axes()) == 5  # 2 methods x 2 sample counts + colour bar
+    # 2 methods x (N_i = 10, 100 at I = 10 and N_i = 100 at I = 20) + colour bar
+    assert len(panels) == 6 and len(fig.get_axes()) == 7
+    cells = [ax.get_title().split("), ")[1].split("\n")[0] for ax in panels]
+    assert cells[:3] == ["N_i = 10, I = 10", "N_i = 100, I = 10", "N_i = 100, I = 20"] == cells[3:]
     for ax in panels:
         red = [ln for ln in ax.get_lines() if to_rgb(ln.get_color()) == (1, 0, 0) and ln.get_linestyle() == "-"]
         black = [ln for ln in ax.get_lines() if to_rgb(ln.get_color()) == (0, 0, 0)]
