@@ -167,3 +167,56 @@ def select_sweep(store, sweep, **extra):
     if runs.empty:
         raise MissingRuns(sweep.command)
     return runs
+
+
+def _set_dotted(cfg, key, value, conf):
+    """Set ``a.b=value`` in a nested dict; ``algorithm=NAME`` / ``task=NAME`` load that group file."""
+    if key in ("algorithm", "task") and isinstance(value, str):
+        cfg[key] = OmegaConf.to_container(OmegaConf.load(conf / key / f"{value}.yaml"))
+        return
+    head, _, rest = key.partition(".")
+    if rest:
+        cfg.setdefault(head, {})
+        _set_dotted(cfg[head], rest, value, conf)
+    else:
+        cfg[head] = value
+
+
+def sweep_configs(name, **overrides):
+    """The resolved configs of every job of ``mpadapt run -m +experiment=NAME`` (plain dicts), without Hydra.
+
+    config.yaml, the task and algorithm files the experiment selects, the experiment's own keys, then
+    one job per combination of its swept values; ``overrides`` (dotted keys) are applied last.  Hydra's
+    expansion (``mpadapt.cli.sweep.jobs``) gives the same configs; a test in tests/cli checks that.
+
+    Returns
+    -------
+    list of dict
+    """
+    import itertools
+
+    conf = conf_dir()
+    sweep = load_sweep(name)
+    top = OmegaConf.to_container(OmegaConf.load(conf / "config.yaml"))
+    top.pop("defaults", None)
+    top.pop("hydra", None)
+    raw = OmegaConf.to_container(OmegaConf.load(conf / "experiment" / f"{name}.yaml"))
+    base = dict(top)
+    base["task"] = OmegaConf.to_container(OmegaConf.load(conf / "task" / f"{sweep.task}.yaml"))
+    base["algorithm"] = OmegaConf.to_container(OmegaConf.load(conf / "algorithm" / f"{sweep.algorithm}.yaml"))
+    for key, value in raw.items():
+        if key in ("defaults", "hydra"):
+            continue
+        if key == "task" and isinstance(value, dict):
+            base["task"].update(value)
+        else:
+            base[key] = value
+    out = []
+    for combo in itertools.product(*sweep.params.values()):
+        cfg = {k: (dict(v) if isinstance(v, dict) else v) for k, v in base.items()}
+        for key, value in zip(sweep.params, combo, strict=True):
+            _set_dotted(cfg, key, value, conf)
+        for key, value in overrides.items():
+            _set_dotted(cfg, key.replace("__", "."), value, conf)
+        out.append(OmegaConf.to_container(OmegaConf.create(cfg), resolve=True))
+    return out

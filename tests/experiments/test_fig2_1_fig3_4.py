@@ -6,65 +6,19 @@ hold whatever the sizes: pi+ starts and ends exactly at pi_d's mean (pinned ends
 stored ones, and every gamma and repeat is there.
 """
 
-import os
-import shutil
 
 import matplotlib
 import numpy as np
 import pytest
-import yaml
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 
 matplotlib.use("Agg")
 
 import experiments.fig2_1  # noqa: E402, F401  (registers fig2_1, table2_1 even where _MODULES lacks them)
 import experiments.fig3_4  # noqa: E402, F401
-from cli.sweep import jobs  # noqa: E402
-from cli.validate import validate  # noqa: E402
 from experiments import MissingRuns, registry  # noqa: E402
-from experiments.sweeps import CONF, load_sweep  # noqa: E402
+from experiments.sweeps import load_sweep  # noqa: E402
 from mpadapt.store import Store  # noqa: E402
-
-try:
-    from mpadapt.experiment import run_one  # noqa: E402
-except ImportError:  # before the orchestration layer moved out of cli/
-    from cli.run import run_one  # noqa: E402
-
-TINY = {"fig2_1": {"n_iterations": 4, "n_samples": 40, "repeats": 2, "eval_samples": 100},
-        "fig3_4": {"n_iterations": 4, "n_samples": 40, "repeats": 2, "eval_samples": 100}}
-
-
-def _shrink(conf, name, sizes):
-    path = conf / "experiment" / f"{name}.yaml"
-    head, body = path.read_text().split("\n", 1)  # keep "# @package _global_"
-    data = yaml.safe_load(body)
-    data.update(sizes)
-    path.write_text(head + "\n" + yaml.safe_dump(data, sort_keys=False))
-
-
-@pytest.fixture(scope="module")
-def tiny(tmp_path_factory):
-    """Store with the two tiny sweeps, $MPADAPT_CONF pointing at the tiny conf copy."""
-    conf = tmp_path_factory.mktemp("conf") / "conf"
-    shutil.copytree(CONF, conf)
-    for name, sizes in TINY.items():
-        _shrink(conf, name, sizes)
-    root = tmp_path_factory.mktemp("store")
-    old = os.environ.get("MPADAPT_CONF")
-    os.environ["MPADAPT_CONF"] = str(conf)
-    try:
-        for name in TINY:
-            sweep = load_sweep(name)
-            for raw in jobs([f"+experiment={name}", f"results_dir={root}", "verbose=0"], str(conf)):
-                cfg = validate(raw)
-                for rep in range(sweep.repeats):
-                    run_one(cfg, rep)
-        yield Store(root)
-    finally:
-        if old is None:
-            os.environ.pop("MPADAPT_CONF", None)
-        else:
-            os.environ["MPADAPT_CONF"] = old
 
 
 def _image(fig):
@@ -83,11 +37,11 @@ def test_sweep_files_state_their_settings():
     assert sorted(s34.params["gamma"]) == s34.params["gamma"]
 
 
-def test_figures_draw_every_panel(tiny):
+def test_figures_draw_every_panel(small):
     """Two panels for fig2_1, one per gamma plus the KL panel for fig3_4; neither image is blank."""
     reg = registry()
-    f21 = reg["fig2_1"].func(tiny)
-    f34 = reg["fig3_4"].func(tiny)
+    f21 = reg["fig2_1"].func(small)
+    f34 = reg["fig3_4"].func(small)
     assert len(f21.get_axes()) == 2
     n_gamma = len(load_sweep("fig3_4").params["gamma"])
     visible = [ax for ax in f34.get_axes() if ax.get_visible()]
@@ -101,33 +55,33 @@ def test_figures_draw_every_panel(tiny):
     assert "2 repeats" in f21.get_axes()[0].get_title()  # the repeats drawn, counted
 
 
-def test_table2_1_pins_the_ends_and_holds_the_stored_rates(tiny):
+def test_table2_1_pins_the_ends_and_holds_the_stored_rates(small):
     """pi+'s mean equals pi_d's at the first and last step (to rounding); pi* does not; rates are the stored ones."""
-    table = registry()["table2_1"].func(tiny).set_index("policy")
+    table = registry()["table2_1"].func(small).set_index("policy")
     assert list(table.index) == ["pi_d", "pi*", "pi+"]
     assert (table["runs"] == 2).all()
     assert table.loc["pi+", "start_deviation_max_m"] < 1e-9 and table.loc["pi+", "end_deviation_max_m"] < 1e-9
     assert table.loc["pi_d", "start_deviation_max_m"] == 0.0
     assert table.loc["pi*", "start_deviation_max_m"] > 1e-6  # pi* is free to move its ends
-    runs = tiny.runs_frame()
+    runs = small.runs_frame()
     ids = runs[(runs["task.name"] == "toy_traj1d") & (runs["algorithm.name"] == "adapter")]["run_id"]
-    ev = tiny.read_table("eval", list(ids))
+    ev = small.read_table("eval", list(ids))
     for pol, label in (("demo_replay", "pi_d"), ("optimized", "pi*"), ("combined", "pi+")):
         rates = 100 * ev[ev["policy"] == pol]["collision_free_rate"]
         assert table.loc[label, "collision_free_%_mean"] == pytest.approx(rates.mean())
-    m = tiny.read_table("metrics", list(ids)).sort_values("iteration").groupby("run_id").tail(1)
+    m = small.read_table("metrics", list(ids)).sort_values("iteration").groupby("run_id").tail(1)
     assert table.loc["pi*", "kl_w_mean"] == pytest.approx(m["kl_target"].mean())
     assert table.loc["pi+", "kl_traj_mean"] == pytest.approx(m["kl_traj_combined"].mean())
 
 
-def test_table3_4_has_every_gamma_and_the_stored_kls(tiny):
+def test_table3_4_has_every_gamma_and_the_stored_kls(small):
     """One row per gamma with both repeats; KLs are the last iteration's; kl_w_falls compares neighbours."""
-    table = registry()["table3_4"].func(tiny)
+    table = registry()["table3_4"].func(small)
     np.testing.assert_allclose(table["gamma"], load_sweep("fig3_4").params["gamma"])
     assert (table["runs"] == 2).all()
-    runs = tiny.runs_frame()
+    runs = small.runs_frame()
     runs = runs[(runs["task.name"] == "toy_traj1d") & (runs["algorithm.name"] == "reps")]
-    m = tiny.read_table("metrics", list(runs["run_id"])).sort_values("iteration").groupby("run_id").tail(1)
+    m = small.read_table("metrics", list(runs["run_id"])).sort_values("iteration").groupby("run_id").tail(1)
     m = m.merge(runs[["run_id", "gamma"]], on="run_id")
     for _, row in table.iterrows():
         sel = m[np.isclose(m["gamma"].astype(float), row["gamma"])]

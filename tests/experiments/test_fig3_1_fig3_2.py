@@ -4,63 +4,20 @@ The copy of conf/ keeps each experiment file and shrinks only repeats (and evalu
 tables are checked against numbers recomputed from the stored policies, the figures by what they draw.
 """
 
-import os
-import shutil
 
 import matplotlib
 import numpy as np
 import pytest
-import yaml
 
 matplotlib.use("Agg")
 
 from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: E402
 from matplotlib.colors import to_rgb  # noqa: E402
 
-from cli.sweep import jobs  # noqa: E402
 from experiments import MissingRuns, registry  # noqa: E402
-from experiments.sweeps import CONF, load_sweep  # noqa: E402
-from mpadapt.experiment import normalise, run_one  # noqa: E402
+from experiments.sweeps import load_sweep  # noqa: E402
 from mpadapt.store import Store  # noqa: E402
 from mpadapt.tasks.combination_task import PrimitiveCombination, min_jerk  # noqa: E402
-
-SMALL = {"fig3_1": {}, "fig3_2": {"repeats": 4, "eval_samples": 20, "params": {"n_iterations": "10,20"}}}
-
-
-def _shrink(conf, name, sizes):
-    path = conf / "experiment" / f"{name}.yaml"
-    head, body = path.read_text().split("\n", 1)  # keep "# @package _global_"
-    data = yaml.safe_load(body)
-    sizes = dict(sizes)
-    if "params" in sizes:
-        data["hydra"]["sweeper"]["params"].update(sizes.pop("params"))
-    data.update(sizes)
-    path.write_text(head + "\n" + yaml.safe_dump(data, sort_keys=False))
-
-
-@pytest.fixture(scope="module")
-def small(tmp_path_factory):
-    """Store with the small sweeps of SMALL, $MPADAPT_CONF pointing at the shrunk conf copy."""
-    conf = tmp_path_factory.mktemp("conf") / "conf"
-    shutil.copytree(CONF, conf)
-    for name, sizes in SMALL.items():
-        _shrink(conf, name, sizes)
-    root = tmp_path_factory.mktemp("store")
-    old = os.environ.get("MPADAPT_CONF")
-    os.environ["MPADAPT_CONF"] = str(conf)
-    try:
-        for name in SMALL:
-            sweep = load_sweep(name)
-            for raw in jobs([f"+experiment={name}", f"results_dir={root}", "verbose=0"], str(conf)):
-                cfg = normalise(raw)
-                for rep in range(sweep.repeats):
-                    run_one(cfg, rep)
-        yield Store(root)
-    finally:
-        if old is None:
-            os.environ.pop("MPADAPT_CONF", None)
-        else:
-            os.environ["MPADAPT_CONF"] = old
 
 
 def _pixels(fig):

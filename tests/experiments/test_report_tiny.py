@@ -6,69 +6,18 @@ drawing run on a store made in seconds.  What the full-size runs must show is in
 """
 
 import os
-import shutil
 from pathlib import Path
 
 import matplotlib
 import numpy as np
 import pytest
-import yaml
 
 matplotlib.use("Agg")
 
-from cli.run import run_one  # noqa: E402
-from cli.sweep import jobs  # noqa: E402
-from cli.validate import validate  # noqa: E402
 from experiments import MissingRuns, registry  # noqa: E402
 from experiments.stats import paired_difference  # noqa: E402
 from experiments.sweeps import CONF, load_sweep  # noqa: E402
 from mpadapt.store import Store  # noqa: E402
-
-TINY = {"fig3_3": {"n_iterations": 3, "n_samples": 30},
-        "fig2_1": {"n_iterations": 4, "n_samples": 40, "repeats": 2, "eval_samples": 100},
-        "fig3_4": {"n_iterations": 4, "n_samples": 40, "repeats": 2, "eval_samples": 100},
-        "fig4_1": {"n_iterations": 3, "n_samples": 30, "repeats": 3, "eval_samples": 60},
-        "fig4_1_gamma": {"n_iterations": 3, "n_samples": 30, "repeats": 2, "eval_samples": 60},
-        "fig4_1_estimators": {"n_iterations": 3, "n_samples": 30, "repeats": 2, "eval_samples": 60},
-        "fig4_2": {"n_iterations": 3, "n_samples": 60, "repeats": 1, "eval_samples": 60,
-                   "report": {"ours_rule": "lowest_kl_reaching_goal", "goal_distance": 10.0,
-                              "start_deviation": 10.0}}}
-
-
-def _shrink(conf, name, sizes):
-    path = conf / "experiment" / f"{name}.yaml"
-    text = path.read_text()
-    head, body = text.split("\n", 1)  # keep "# @package _global_"
-    data = yaml.safe_load(body)
-    data.update(sizes)
-    if name == "fig4_1_gamma":  # three of its gammas are enough to draw the trade-off
-        data["hydra"]["sweeper"]["params"]["gamma"] = "0,0.01,0.3"
-    path.write_text(head + "\n" + yaml.safe_dump(data, sort_keys=False))
-
-
-@pytest.fixture(scope="module")
-def tiny(tmp_path_factory):
-    """(Store, conf dir): every sweep of the tiny conf run into one store, $MPADAPT_CONF pointing at it."""
-    conf = tmp_path_factory.mktemp("conf") / "conf"
-    shutil.copytree(CONF, conf)
-    for name, sizes in TINY.items():
-        _shrink(conf, name, sizes)
-    root = tmp_path_factory.mktemp("store")
-    old = os.environ.get("MPADAPT_CONF")
-    os.environ["MPADAPT_CONF"] = str(conf)
-    try:
-        for name in TINY:
-            sweep = load_sweep(name)
-            for raw in jobs([f"+experiment={name}", f"results_dir={root}", "verbose=0"], str(conf)):
-                cfg = validate(raw)
-                for rep in range(sweep.repeats):
-                    run_one(cfg, rep, verbose=0)
-        yield Store(root), conf
-    finally:
-        if old is None:
-            os.environ.pop("MPADAPT_CONF", None)
-        else:
-            os.environ["MPADAPT_CONF"] = old
 
 
 def test_every_entry_draws_from_the_tiny_store(tiny):

@@ -47,3 +47,16 @@ def test_fig4_2_pairs_algorithms_and_gammas():
     pairs = sorted((c["algorithm"]["name"], float(c["gamma"])) for c in cfgs)
     assert pairs == sorted((a, float(g)) for a in sweep.params["algorithm"] for g in sweep.params["gamma"])
     assert all(c["task"]["name"] == "hole_reach_broken_joint" and c["n_samples"] == 2500 for c in cfgs)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_hydra_free_expansion_equals_hydras(name):
+    """experiments.sweeps.sweep_configs (used by the figure tests) gives exactly the configs Hydra composes."""
+    import json
+
+    from experiments.sweeps import sweep_configs
+
+    def key(c):
+        return json.dumps(c, sort_keys=True, default=str)
+
+    assert sorted(map(key, sweep_configs(name))) == sorted(map(key, jobs([f"+experiment={name}"], CONF_DIR)))

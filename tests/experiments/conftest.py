@@ -1,0 +1,82 @@
+"""One tiny store for every figure test: the real experiment files with small sizes, run once per session.
+
+The copy of conf/ keeps each experiment file's swept values and replaces only the sizes (iterations,
+samples, repeats, evaluation samples) and, for the broken joint, the rule's tolerances, so that the
+figures' selection, statistics and drawing run on a store made in seconds.  Tests that use it get
+$MPADAPT_CONF pointing at the copy for their duration.
+"""
+
+import os
+import shutil
+
+import pytest
+import yaml
+
+from experiments.sweeps import CONF, load_sweep, sweep_configs
+from mpadapt.experiment import normalise, run_one
+from mpadapt.store import Store
+
+#: per experiment file: keys to replace (``params`` replaces swept values)
+TINY = {
+    "fig2_1": {"n_iterations": 4, "n_samples": 40, "repeats": 2, "eval_samples": 100},
+    "fig3_1": {},
+    "fig3_2": {"repeats": 4, "eval_samples": 20, "params": {"n_iterations": "10,20"}},
+    "fig3_3": {"n_iterations": 3, "n_samples": 30},
+    "fig3_4": {"n_iterations": 4, "n_samples": 40, "repeats": 2, "eval_samples": 100},
+    "fig4_1": {"n_iterations": 3, "n_samples": 30, "repeats": 3, "eval_samples": 60},
+    "fig4_1_gamma": {"n_iterations": 3, "n_samples": 30, "repeats": 2, "eval_samples": 60,
+                     "params": {"gamma": "0,0.01,0.3"}},
+    "fig4_1_estimators": {"n_iterations": 3, "n_samples": 30, "repeats": 2, "eval_samples": 60},
+    "fig4_2": {"n_iterations": 3, "n_samples": 60, "repeats": 1, "eval_samples": 60,
+               "report": {"ours_rule": "lowest_kl_reaching_goal", "goal_distance": 10.0, "start_deviation": 10.0}},
+}
+
+
+def shrink(conf, name, sizes):
+    """Rewrite ``conf/experiment/<name>.yaml`` with ``sizes`` (``params`` updates the swept values)."""
+    path = conf / "experiment" / f"{name}.yaml"
+    head, body = path.read_text().split("\n", 1)  # keep "# @package _global_"
+    data = yaml.safe_load(body)
+    sizes = dict(sizes)
+    if "params" in sizes:
+        data["hydra"]["sweeper"]["params"].update(sizes.pop("params"))
+    data.update(sizes)
+    path.write_text(head + "\n" + yaml.safe_dump(data, sort_keys=False))
+
+
+@pytest.fixture(scope="session")
+def tiny_env(tmp_path_factory):
+    """(Store, conf folder): every sweep of TINY run into one store."""
+    conf = tmp_path_factory.mktemp("conf") / "conf"
+    shutil.copytree(CONF, conf)
+    for name, sizes in TINY.items():
+        shrink(conf, name, sizes)
+    root = tmp_path_factory.mktemp("store")
+    old = os.environ.get("MPADAPT_CONF")
+    os.environ["MPADAPT_CONF"] = str(conf)
+    try:
+        for name in TINY:
+            sweep = load_sweep(name)
+            for raw in sweep_configs(name, results_dir=str(root), verbose=0):
+                cfg = normalise(raw)
+                for rep in range(sweep.repeats):
+                    run_one(cfg, rep)
+    finally:
+        if old is None:
+            os.environ.pop("MPADAPT_CONF", None)
+        else:
+            os.environ["MPADAPT_CONF"] = old
+    return Store(root), conf
+
+
+@pytest.fixture
+def tiny(tiny_env, monkeypatch):
+    """(Store, conf folder) of the tiny store, with $MPADAPT_CONF set to its conf for this test."""
+    monkeypatch.setenv("MPADAPT_CONF", str(tiny_env[1]))
+    return tiny_env
+
+
+@pytest.fixture
+def small(tiny):
+    """The tiny Store alone."""
+    return tiny[0]
