@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 
-USAGE = """usage: mpadapt {run,ls,report} ...
+USAGE = """usage: mpadapt [--version] {run,ls,report} ...
 
   run      run experiments (Hydra: key=value overrides, -m for sweeps); `mpadapt run --help`
   ls       list the runs in the result store; `mpadapt ls --help`
@@ -21,6 +21,11 @@ def main(argv=None):
     if not argv or argv[0] in ("-h", "--help", "help"):
         print(USAGE)
         return 0 if argv else 2
+    if argv[0] in ("-V", "--version"):
+        from mpadapt import __version__
+
+        print(f"mpadapt {__version__}")
+        return 0
     command, rest = argv[0], argv[1:]
     from .errors import CliError
 

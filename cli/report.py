@@ -10,7 +10,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 
-from experiments.tables import markdown  # noqa: E402
+from mpadapt.experiments.tables import markdown  # noqa: E402
 from mpadapt.store import StoreError  # noqa: E402
 
 from .common import add_results_dir, open_store, pop_results_dir, split_results_dir  # noqa: E402
@@ -32,7 +32,7 @@ def write_entry(entry, result, store):
 
 
 def main(argv):
-    from experiments import MissingRuns, registry
+    from mpadapt.experiments import MissingRuns, registry
 
     entries = registry()
     parser = argparse.ArgumentParser(prog="mpadapt report",

@@ -13,8 +13,15 @@ from dataclasses import dataclass
 
 __all__ = ["Entry", "MissingRuns", "figure", "table", "registry"]
 
-_MODULES = ("experiments.fig2_1", "experiments.fig3_1", "experiments.fig3_2", "experiments.fig3_3",
-            "experiments.fig3_4", "experiments.fig4_1", "experiments.fig4_2")
+_MODULES = (
+    "mpadapt.experiments.fig2_1",
+    "mpadapt.experiments.fig3_1",
+    "mpadapt.experiments.fig3_2",
+    "mpadapt.experiments.fig3_3",
+    "mpadapt.experiments.fig3_4",
+    "mpadapt.experiments.fig4_1",
+    "mpadapt.experiments.fig4_2",
+)
 
 
 class MissingRuns(LookupError):

@@ -14,7 +14,7 @@ hole-reaching task:
   as much as the reward does.  gamma << gamma_1 is REPS; gamma >> gamma_1 ignores
   the reward.
 
-Run: ``python -m experiments.ablations.prior [--samples 4000] [--seed 0]``.
+Run: ``python -m mpadapt.experiments.ablations.prior [--samples 4000] [--seed 0]``.
 """
 
 from __future__ import annotations

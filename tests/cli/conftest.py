@@ -13,7 +13,7 @@ REPO = Path(__file__).resolve().parents[2]
 def run_cli(args, results, timeout=300, **kwargs):
     """Run ``mpadapt ARGS`` in a fresh process; return CompletedProcess (text)."""
     env = dict(os.environ, MPADAPT_RESULTS=str(results), PYTHONUNBUFFERED="1")
-    return subprocess.run([sys.executable, "-m", "cli.main", *args], cwd=REPO, env=env, capture_output=True,
+    return subprocess.run([sys.executable, "-m", "mpadapt.cli.main", *args], cwd=REPO, env=env, capture_output=True,
                           text=True, timeout=timeout, **kwargs)
 
 

@@ -23,7 +23,7 @@ def test_submitit_local_launcher_runs_the_sweep(results):
 def test_slurm_launcher_config_composes():
     from hydra import compose, initialize_config_dir
 
-    from cli.run import CONF_DIR
+    from mpadapt.cli.run import CONF_DIR
 
     with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
         cfg = compose("config", overrides=["hydra/launcher=slurm", "hydra.launcher.partition=short"],

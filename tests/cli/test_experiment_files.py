@@ -4,9 +4,9 @@ import itertools
 
 import pytest
 
-from cli.run import CONF_DIR
-from cli.sweep import jobs
-from experiments.sweeps import CONF, load_sweep
+from mpadapt.cli.run import CONF_DIR
+from mpadapt.cli.sweep import jobs
+from mpadapt.experiments.sweeps import CONF, load_sweep
 
 NAMES = sorted(p.stem for p in (CONF / "experiment").glob("*.yaml"))
 
@@ -54,7 +54,7 @@ def test_hydra_free_expansion_equals_hydras(name):
     """experiments.sweeps.sweep_configs (used by the figure tests) gives exactly the configs Hydra composes."""
     import json
 
-    from experiments.sweeps import sweep_configs
+    from mpadapt.experiments.sweeps import sweep_configs
 
     def key(c):
         return json.dumps(c, sort_keys=True, default=str)

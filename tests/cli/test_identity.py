@@ -2,10 +2,10 @@
 
 import pytest
 
-from cli.errors import CliError
-from cli.run import CONF_DIR
-from cli.sweep import jobs
-from cli.validate import validate
+from mpadapt.cli.errors import CliError
+from mpadapt.cli.run import CONF_DIR
+from mpadapt.cli.sweep import jobs
+from mpadapt.cli.validate import validate
 from mpadapt.experiment import identity, run_one
 from mpadapt.store import run_id_of
 

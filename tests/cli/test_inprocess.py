@@ -11,10 +11,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from cli.main import main
-from cli.run import CONF_DIR
-from cli.sweep import jobs
-from cli.validate import validate
+from mpadapt.cli.main import main
+from mpadapt.cli.run import CONF_DIR
+from mpadapt.cli.sweep import jobs
+from mpadapt.cli.validate import validate
 from mpadapt.experiment import KEYS, run_id, run_one
 from mpadapt.store import Store
 
@@ -118,7 +118,7 @@ def test_plus_unknown_key_would_have_made_a_new_run_without_the_check():
 
 def test_experiment_with_a_command_line_value_for_its_swept_key_needs_no_m(env_results, capsys):
     """``+experiment=fig3_3 gamma=1`` is a single job: the check passes it on (help shows that job)."""
-    from cli.sweep import prevalidate
+    from mpadapt.cli.sweep import prevalidate
 
     (cfg,) = prevalidate(["+experiment=fig3_3", "gamma=1"], CONF_DIR)
     assert cfg["gamma"] == 1.0 and cfg["experiment"] == "fig3_3"
@@ -219,8 +219,8 @@ def test_report_on_a_read_only_store_is_one_line_exit_1(small_store, tmp_path, c
 
 def test_report_tables_print_blanks_for_nan(tmp_path):
     """What the report writes for a table: NaN is an empty cell in .md (e.g. pi_d's gamma in table4_1)."""
-    from cli.report import write_entry
-    from experiments import Entry
+    from mpadapt.cli.report import write_entry
+    from mpadapt.experiments import Entry
 
     entry = Entry("t", "table", None, "mpadapt run ...")
     frame = pd.DataFrame({"policy": ["pi_d", "ours"], "gamma": [np.nan, 0.01234567]})
@@ -238,7 +238,7 @@ def test_the_documented_keys_are_the_configs_keys():
 
 def test_run_eta_leaves_out_the_set_up_and_counts_the_evaluation():
     """Set-up 10 s, then 1 s per iteration, evaluation worth 2 iterations: after 4 of 20, 16 + 2 = 18 s are left."""
-    from cli.progress import Progress
+    from mpadapt.cli.progress import Progress
 
     now = [0.0]
     progress = Progress(verbose=0, eval_ratio=2.0, clock=lambda: now[0])
@@ -249,7 +249,7 @@ def test_run_eta_leaves_out_the_set_up_and_counts_the_evaluation():
 
 
 def test_sweep_line_counts_the_store_and_gives_an_eta(tmp_path):
-    from cli.progress import SweepProgress
+    from mpadapt.cli.progress import SweepProgress
 
     cfgs = _make(tmp_path, "gamma=0", repeats=1)
     rid = run_id(cfgs[0], 0)
@@ -261,3 +261,12 @@ def test_sweep_line_counts_the_store_and_gives_an_eta(tmp_path):
 def test_report_takes_results_dir_after_only(small_store, capsys):
     code, out, err = cli(["report", "--only", "fig3_3", f"results_dir={small_store}"], capsys)
     assert code == 0 and str(small_store / "report" / "fig3_3.png") in out, err
+
+
+def test_version_is_printed(capsys):
+    """`mpadapt --version` prints the package version and exits 0."""
+    from mpadapt import __version__
+    from mpadapt.cli.main import main
+
+    assert main(["--version"]) == 0
+    assert capsys.readouterr().out.strip() == f"mpadapt {__version__}"

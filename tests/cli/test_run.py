@@ -93,9 +93,9 @@ def test_named_experiment_and_report(results):
 
 def _sweep_ids(results, overrides):
     """run_ids of the sweep ``overrides`` (one swept key, given as key=a,b,...) in the sweep's order."""
-    from cli.run import CONF_DIR
-    from cli.sweep import jobs
-    from cli.validate import validate
+    from mpadapt.cli.run import CONF_DIR
+    from mpadapt.cli.sweep import jobs
+    from mpadapt.cli.validate import validate
     from mpadapt.experiment import run_id
 
     swept = [o for o in overrides if "," in o]
@@ -132,7 +132,7 @@ def test_killed_sweep_resumes_where_it_stopped(results):
     (stale / "metrics.parquet").write_bytes(b"half a file")
     args = ["run", "-m", *over, "hydra.launcher.n_jobs=1", "verbose=1"]
     env = dict(os.environ, MPADAPT_RESULTS=str(results), PYTHONUNBUFFERED="1")
-    proc = subprocess.Popen([sys.executable, "-m", "cli.main", *args], cwd=REPO, env=env, text=True,
+    proc = subprocess.Popen([sys.executable, "-m", "mpadapt.cli.main", *args], cwd=REPO, env=env, text=True,
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
     lines = queue.Queue()
     threading.Thread(target=lambda: [lines.put(line) for line in proc.stderr], daemon=True).start()
@@ -163,7 +163,7 @@ def test_two_identical_sweeps_into_one_store_make_each_run_once(results):
     args = ["run", "-m", "task=toy_gamma", "n_iterations=10", "n_samples=200", "eval_samples=50",
             "gamma=0,1,10,100", "verbose=1"]
     env = dict(os.environ, MPADAPT_RESULTS=str(results), PYTHONUNBUFFERED="1")
-    procs = [subprocess.Popen([sys.executable, "-m", "cli.main", *args], cwd=REPO, env=env, text=True,
+    procs = [subprocess.Popen([sys.executable, "-m", "mpadapt.cli.main", *args], cwd=REPO, env=env, text=True,
                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE) for _ in range(2)]
     errs = [p.communicate(timeout=300)[1] for p in procs]
     assert [p.returncode for p in procs] == [0, 0], errs

@@ -12,8 +12,8 @@ import shutil
 import pytest
 import yaml
 
-from experiments.sweeps import CONF, load_sweep, sweep_configs
 from mpadapt.experiment import normalise, run_one
+from mpadapt.experiments.sweeps import CONF, load_sweep, sweep_configs
 from mpadapt.store import Store
 
 #: per experiment file: keys to replace (``params`` replaces swept values)

@@ -14,10 +14,10 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 
 matplotlib.use("Agg")
 
-import experiments.fig2_1  # noqa: E402, F401  (registers fig2_1, table2_1 even where _MODULES lacks them)
-import experiments.fig3_4  # noqa: E402, F401
-from experiments import MissingRuns, registry  # noqa: E402
-from experiments.sweeps import load_sweep  # noqa: E402
+import mpadapt.experiments.fig2_1  # noqa: E402, F401  (registers fig2_1, table2_1 even where _MODULES lacks them)
+import mpadapt.experiments.fig3_4  # noqa: E402, F401
+from mpadapt.experiments import MissingRuns, registry  # noqa: E402
+from mpadapt.experiments.sweeps import load_sweep  # noqa: E402
 from mpadapt.store import Store  # noqa: E402
 
 

@@ -14,8 +14,8 @@ matplotlib.use("Agg")
 from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: E402
 from matplotlib.colors import to_rgb  # noqa: E402
 
-from experiments import MissingRuns, registry  # noqa: E402
-from experiments.sweeps import load_sweep  # noqa: E402
+from mpadapt.experiments import MissingRuns, registry  # noqa: E402
+from mpadapt.experiments.sweeps import load_sweep  # noqa: E402
 from mpadapt.store import Store  # noqa: E402
 from mpadapt.tasks.combination_task import PrimitiveCombination, min_jerk  # noqa: E402
 

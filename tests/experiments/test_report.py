@@ -8,11 +8,11 @@ matplotlib.use("Agg")
 
 from omegaconf import OmegaConf  # noqa: E402
 
-from experiments import registry  # noqa: E402
-from experiments.selection import TASK_CONF  # noqa: E402
-from experiments.sweeps import load_sweep  # noqa: E402
 from mpadapt.experiment import normalise as validate  # noqa: E402
 from mpadapt.experiment import run_one  # noqa: E402
+from mpadapt.experiments import registry  # noqa: E402
+from mpadapt.experiments.selection import TASK_CONF  # noqa: E402
+from mpadapt.experiments.sweeps import load_sweep  # noqa: E402
 from mpadapt.store import Store  # noqa: E402
 
 BASE = {"epsilon": 0.25, "epsilon_w": 0.25, "epsilon_a": 0.25, "delta": 0.9, "eval_samples": 500, "seed": 0,
@@ -80,7 +80,7 @@ def test_broken_joint_ours_keeps_start_and_reaches_hole(hole_store):
 @pytest.mark.slow
 def test_rescoring_from_the_store_alone(hole_store):
     """Sample the stored pi+ and map it through the stored basis: the collision-free rate agrees with eval."""
-    from experiments.hole_reach_store import stored_basis, task_of
+    from mpadapt.experiments.hole_reach_store import stored_basis, task_of
 
     runs = hole_store.runs_frame()
     rid = runs[(runs["task.name"] == "hole_reach") & (runs["gamma"] > 0) & (runs["gamma"] < 0.3)

@@ -14,9 +14,9 @@ import pytest
 
 matplotlib.use("Agg")
 
-from experiments import MissingRuns, registry  # noqa: E402
-from experiments.stats import paired_difference  # noqa: E402
-from experiments.sweeps import CONF, load_sweep  # noqa: E402
+from mpadapt.experiments import MissingRuns, registry  # noqa: E402
+from mpadapt.experiments.stats import paired_difference  # noqa: E402
+from mpadapt.experiments.sweeps import CONF, load_sweep  # noqa: E402
 from mpadapt.store import Store  # noqa: E402
 
 
@@ -102,7 +102,7 @@ def test_broken_joint_table_has_every_algorithm_and_gamma(tiny):
 
 def test_report_tables_print_blanks_for_nan(tiny):
     """table4_1.md has no 'nan' (pi_d has no gamma)."""
-    from experiments.tables import markdown
+    from mpadapt.experiments.tables import markdown
 
     store, _ = tiny
     text = markdown(registry()["table4_1"].func(store), digits=4)

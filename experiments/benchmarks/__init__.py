@@ -1,0 +1,1 @@
+"""Benchmarks (scripts): ``python experiments/benchmarks/<name>.py``."""
