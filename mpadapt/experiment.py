@@ -11,8 +11,9 @@ callback.
 - :func:`identity` is the part of a config hashed into its run_id (everything
   but :data:`OPERATIONAL_KEYS`).
 - :func:`run_one` makes one repeat of a config and writes it into the store,
-  holding the store's per-run lock, and skips runs that are complete (or, with
-  ``wait=False``, in flight in another process).
+  holding the store's per-run lock, and skips runs that are complete and sound
+  (or, with ``wait=False``, in flight in another process); a damaged run is
+  moved to ``runs/.corrupt/`` and made again.
 """
 
 from __future__ import annotations
@@ -292,19 +293,33 @@ def run_one(cfg, repeat, progress=None, wait=False, verbose=None):
         packages whose versions differ from the stored run's, or ``""``) and
         ``by_other`` when another process completed it while this one waited;
         a run in flight elsewhere (``wait=False``) has ``in_flight=True``; a
-        made run has ``wall_s``, ``reward``, ``kl_target``, ``free``.
+        made run has ``wall_s``, ``reward``, ``kl_target``, ``free``, and, if it
+        replaced a damaged run (which is moved to ``runs/.corrupt/``, see
+        :meth:`mpadapt.store.Store.check_run`), ``damaged`` (the reason) and
+        ``quarantined`` (where the damaged run now is).
+
+    Raises
+    ------
+    mpadapt.store.StoreError
+        If the run cannot be written (e.g. no space left on device); nothing
+        of it is then visible in the store.
     """
     store = Store(cfg["results_dir"])
     ident = identity(cfg, repeat)
     rid = run_id_of(ident)
-    if store.is_complete(rid):
+    if (store.runs / rid).is_dir() and store.check_run(rid) is None:
         return _skipped(store, rid)
     lock = store.lock_run(rid, wait=wait)
     if lock is None:
         return {"run_id": rid, "skipped": False, "in_flight": True}
+    repaired = {}
     with lock:
-        if store.is_complete(rid):  # completed by the process we waited for
-            return dict(_skipped(store, rid), by_other=True)
+        if (store.runs / rid).is_dir():
+            reason = store.check_run(rid)
+            if reason is None:  # completed by the process we waited for
+                return dict(_skipped(store, rid), by_other=True)
+            # a damaged run counts as missing: moved aside (nothing deleted) and made again
+            repaired = {"damaged": reason, "quarantined": str(store.quarantine(rid))}
         res = execute(cfg["task"], cfg["algorithm"], cfg["gamma"], cfg["epsilon_w"], cfg["epsilon_a"], cfg["delta"],
                       cfg["n_samples"], cfg["n_iterations"], cfg["seed"], repeat, eval_samples=cfg["eval_samples"],
                       progress=progress, run_id=rid)
@@ -316,4 +331,4 @@ def run_one(cfg, repeat, progress=None, wait=False, verbose=None):
     last = res.metrics[-1]
     ev = {row["policy"]: row for row in res.evaluation}
     return {"run_id": rid, "skipped": False, "wall_s": res.wall_s, "reward": last["reward_mean"],
-            "kl_target": last["kl_target"], "free": ev["combined"]["collision_free_rate"]}
+            "kl_target": last["kl_target"], "free": ev["combined"]["collision_free_rate"], **repaired}

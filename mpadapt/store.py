@@ -8,14 +8,22 @@ Layout under the results folder::
     runs/<run_id>/basis.parquet      primitive tasks: t, phi (list<double>) per time step
     runs/<run_id>/eval.parquet       post-hoc evaluation by sampling, one row per policy
 
-A run is written into a hidden temporary folder ``runs/.tmp-<run_id>-<pid>-<random>``
-(each file itself via a temporary name), the manifest last, and the folder is
-then renamed into place in one atomic step: a folder ``runs/<run_id>`` always
-holds a complete run, and an interrupted write leaves only a hidden
+A run is written into a hidden temporary folder ``runs/.tmp-<run_id>-<pid>-<random>``,
+the manifest last; every file is flushed and ``fsync``'ed, then the folder
+itself, and the folder is renamed into place in one atomic step, after which
+``runs/`` is ``fsync``'ed.  So a folder ``runs/<run_id>`` holds a complete run
+even after a power cut, and an interrupted write leaves only a hidden
 temporary folder, which readers ignore and the next write of that run clears
-(once its process is gone).  Files are not fsync'ed: a power cut, unlike a
-killed process, may lose the last runs.  Folders and files get the user's
-umask (shared file systems, e.g. for SLURM).
+(once its process is gone).  Folders and files get the user's umask (shared
+file systems, e.g. for SLURM).
+
+Integrity: the manifest's ``tables`` records each table's SHA-256, size and
+row count; Parquet files carry page checksums, verified on every read.
+:meth:`Store.check_run` checks one run (manifest, files, hashes, row counts,
+one metrics row per iteration); readers (:meth:`Store.runs_frame`,
+:meth:`Store.read_table`) skip a damaged run and record it in
+:attr:`Store.damaged`; :meth:`Store.quarantine` moves a damaged run to
+``runs/.corrupt/<run_id>-<time>/`` (nothing is deleted).
 
 A run is made under a per-run lock (:meth:`Store.lock_run`, an ``flock`` on
 ``runs/.lock-<run_id>``, released by the system when its process dies), so
@@ -34,6 +42,7 @@ import os
 import shutil
 import socket
 import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
@@ -43,13 +52,21 @@ import pyarrow.parquet as pq
 
 from .gaussian import Gaussian
 
-__all__ = ["Store", "StoreError", "RunLock", "canonical", "run_id_of", "TABLES"]
+__all__ = ["Store", "StoreError", "RunDamaged", "RunLock", "canonical", "config_summary", "run_id_of", "TABLES"]
 
 TABLES = ("metrics", "policies", "basis", "eval")
 
 
 class StoreError(RuntimeError):
     """A problem with the results folder (unwritable, corrupt file); the message names the path."""
+
+
+class RunDamaged(StoreError):
+    """A run in the store fails its checks (:meth:`Store.check_run`); ``run_id`` and ``reason`` say which and why."""
+
+    def __init__(self, run_id, reason, summary=""):
+        super().__init__(f"run {run_id}{' (' + summary + ')' if summary else ''} is damaged: {reason}")
+        self.run_id, self.reason, self.summary = run_id, reason, summary
 
 
 def canonical(value):
@@ -96,10 +113,65 @@ def _umask():
     return mask
 
 
+def _write_bytes(path, data):
+    """Write ``data`` to a new file ``path``, flush and fsync it."""
+    with open(path, "xb") as fh:
+        fh.write(data)
+        fh.flush()
+        os.fsync(fh.fileno())
+
+
+def _fsync_dir(path):
+    """fsync a folder (its entries: files created or renamed in it)."""
+    fd = os.open(path, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def _parquet_bytes(table):
+    """bytes: ``table`` as a Parquet file with page checksums."""
+    sink = pa.BufferOutputStream()
+    pq.write_table(table, sink, write_page_checksum=True)
+    return sink.getvalue().to_pybytes()
+
+
 def _write_parquet(table, path):
-    tmp = path.with_name(f".{path.name}.tmp")
-    pq.write_table(table, tmp)
-    os.replace(tmp, path)
+    """Write ``table`` to ``path`` (durably); return its manifest entry: file, sha256, size, rows."""
+    data = _parquet_bytes(table)
+    _write_bytes(path, data)
+    return {"file": path.name, "sha256": hashlib.sha256(data).hexdigest(), "size": len(data), "rows": table.num_rows}
+
+
+def _sha256_file(path):
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def _read_parquet(path):
+    """pyarrow.Table of a Parquet file, its page checksums verified."""
+    return pq.read_table(path, page_checksum_verification=True)
+
+
+def config_summary(config):
+    """str: ``task=... algorithm=... gamma=... seed=... repeat=...`` of a run's config (how a user knows it)."""
+    if not isinstance(config, dict):
+        return ""
+    parts = []
+    task, algorithm = config.get("task"), config.get("algorithm")
+    if isinstance(task, dict) and task.get("name"):
+        parts.append(f"task={task['name']}")
+    if isinstance(algorithm, dict) and algorithm.get("name"):
+        parts.append(f"algorithm={algorithm['name']}")
+    for key in ("experiment", "gamma", "epsilon", "seed", "repeat"):
+        value = config.get(key)
+        if value is not None:
+            parts.append(f"{key}={value:g}" if isinstance(value, float) else f"{key}={value}")
+    return " ".join(parts)
 
 
 def policies_table(policies):
@@ -162,6 +234,9 @@ class Store:
     def __init__(self, root):
         self.root = Path(root)
         self.runs = self.root / "runs"
+        #: run_id -> RunDamaged: the damaged runs that readers skipped (and :meth:`sound_run_ids` found)
+        self.damaged = {}
+        self._checked = {}
 
     # ------------------------------------------------------------------ write
     def check_writable(self):
@@ -267,17 +342,21 @@ class Store:
         return path
 
     def is_complete(self, run_id):
-        """bool: a complete run with this id exists."""
+        """bool: a run folder with this id and a manifest exists (cheap; :meth:`check_run` verifies it)."""
         return (self.runs / run_id / "manifest.json").is_file()
 
     def write_run(self, run_id, manifest, metrics, policies, evaluation, basis=None):
-        """Write one complete run atomically.
+        """Write one complete run atomically and durably.
+
+        Every file and the temporary folder are fsync'ed before the folder is
+        renamed into place, and ``runs/`` is fsync'ed after the rename.
 
         Parameters
         ----------
         run_id : str
         manifest : dict
-            JSON-serialisable; ``run_id`` and ``status`` are set here.
+            JSON-serialisable; ``run_id``, ``status`` and ``tables`` (SHA-256, size and
+            rows of each table file) are set here.
         metrics : list of dict
         policies : dict of str -> Gaussian
         evaluation : list of dict
@@ -288,6 +367,13 @@ class Store:
         Path
             The run's folder.  If another process completed the same run first,
             its folder is kept and this write is discarded.
+
+        Raises
+        ------
+        StoreError
+            One line naming the run, the folder and the reason (e.g. no space
+            left on device).  Nothing of this run is then visible in ``runs/``,
+            and the other runs are untouched.
         """
         final = self.runs / run_id
         try:
@@ -295,19 +381,25 @@ class Store:
             self._clear_stale(run_id)
             tmp = Path(tempfile.mkdtemp(prefix=f".tmp-{run_id}-{os.getpid()}-", dir=self.runs))
         except OSError as exc:
-            raise StoreError(f"cannot write into {self.runs}: {exc}") from None
+            raise StoreError(f"cannot write into {self.runs}: {exc.strerror or exc}") from None
         try:
             self._write_tables(tmp, run_id, manifest, metrics, policies, evaluation, basis)
             os.chmod(tmp, 0o777 & ~_umask())  # mkdtemp makes 0700
+            _fsync_dir(tmp)
             os.rename(tmp, final)
         except OSError as exc:
             shutil.rmtree(tmp, ignore_errors=True)
-            if self.is_complete(run_id):
+            if final.is_dir() and self.check_run(run_id) is None:
                 return final  # another process completed the same run first
-            raise StoreError(f"cannot write run {run_id} into {self.runs}: {exc}") from None
+            raise StoreError(f"cannot write run {run_id} into {self.runs}: {exc.strerror or exc}") from None
         except BaseException:
             shutil.rmtree(tmp, ignore_errors=True)
             raise
+        try:
+            _fsync_dir(self.runs)
+        except OSError as exc:
+            raise StoreError(f"run {run_id} is in {self.runs} but the folder could not be synced to disk "
+                             f"({exc.strerror or exc}); it may be lost on a power cut") from None
         return final
 
     def _clear_stale(self, run_id):
@@ -322,19 +414,142 @@ class Store:
 
     @staticmethod
     def _write_tables(tmp, run_id, manifest, metrics, policies, evaluation, basis):
+        entries = {}
         mdf = pd.DataFrame(metrics)
         mdf.insert(0, "run_id", run_id)
-        _write_parquet(pa.Table.from_pandas(mdf, preserve_index=False), tmp / "metrics.parquet")
-        _write_parquet(policies_table(policies), tmp / "policies.parquet")
+        entries["metrics"] = _write_parquet(pa.Table.from_pandas(mdf, preserve_index=False), tmp / "metrics.parquet")
+        entries["policies"] = _write_parquet(policies_table(policies), tmp / "policies.parquet")
         edf = pd.DataFrame(evaluation)
         edf.insert(0, "run_id", run_id)
-        _write_parquet(pa.Table.from_pandas(edf, preserve_index=False), tmp / "eval.parquet")
+        entries["eval"] = _write_parquet(pa.Table.from_pandas(edf, preserve_index=False), tmp / "eval.parquet")
         if basis is not None:
-            _write_parquet(basis_table(*basis), tmp / "basis.parquet")
-        manifest = dict(manifest, run_id=run_id, status="complete")
-        with open(tmp / ".manifest.json.tmp", "w") as fh:
-            json.dump(manifest, fh, indent=2, sort_keys=True, default=str)
-        os.replace(tmp / ".manifest.json.tmp", tmp / "manifest.json")  # written last: marks completion
+            entries["basis"] = _write_parquet(basis_table(*basis), tmp / "basis.parquet")
+        manifest = dict(manifest, run_id=run_id, status="complete", tables=entries)
+        text = json.dumps(manifest, indent=2, sort_keys=True, default=str)
+        _write_bytes(tmp / "manifest.json", text.encode())  # written last: marks completion
+
+    # ----------------------------------------------------------------- verify
+    def run_folders(self):
+        """list of str: every run folder in ``runs/`` (not hidden), complete or not, sorted."""
+        if not self.runs.is_dir():
+            return []
+        return sorted(p.name for p in self.runs.iterdir() if not p.name.startswith(".") and p.is_dir())
+
+    def _stamp(self, run_id):
+        folder = self.runs / run_id
+        try:
+            return tuple(sorted((e.name, e.stat().st_size, e.stat().st_mtime_ns, e.inode())
+                                for e in os.scandir(folder)))
+        except OSError:
+            return None
+
+    def check_run(self, run_id):
+        """Check one run: its manifest parses; its files exist with their sizes and SHA-256;
+        the Parquet files open (page checksums verified) with their row counts; the metrics
+        hold one row per iteration.
+
+        Returns
+        -------
+        str or None
+            None if the run is sound, else the reason (one line).  Results are
+            cached while the folder's files are unchanged.
+        """
+        stamp = self._stamp(run_id)
+        cached = self._checked.get(run_id)
+        if stamp is not None and cached is not None and cached[0] == stamp:
+            return cached[1]
+        reason = self._check(run_id)
+        if stamp is not None:
+            self._checked[run_id] = (stamp, reason)
+        return reason
+
+    def _check(self, run_id):
+        folder = self.runs / run_id
+        if not folder.is_dir():
+            return "the run folder is missing"
+        path = folder / "manifest.json"
+        if not path.is_file():
+            return "manifest.json is missing"
+        try:
+            man = json.loads(path.read_bytes())
+        except (OSError, ValueError) as exc:
+            return f"manifest.json does not parse ({type(exc).__name__}: {str(exc).splitlines()[0][:80]})"
+        if not isinstance(man, dict):
+            return "manifest.json is not a JSON object"
+        if man.get("run_id") != run_id or man.get("status") != "complete":
+            return f"manifest.json is not the complete manifest of {run_id}"
+        entries = man.get("tables")
+        if entries is None:  # written before the manifest recorded hashes: the files must open
+            entries = {n: {"file": f"{n}.parquet"} for n in TABLES
+                       if n != "basis" or (folder / "basis.parquet").exists()}
+        if not isinstance(entries, dict) or "metrics" not in entries:
+            return "manifest.json lists no metrics table"
+        tables = {}
+        for name, entry in entries.items():
+            fpath = folder / str(entry.get("file", f"{name}.parquet"))
+            try:
+                data = fpath.read_bytes()
+            except FileNotFoundError:
+                return f"{fpath.name} is missing"
+            except OSError as exc:
+                return f"{fpath.name} cannot be read ({exc.strerror or exc})"
+            if "size" in entry and len(data) != entry["size"]:
+                return f"{fpath.name} has {len(data)} bytes, the manifest says {entry['size']} (truncated or changed)"
+            if "sha256" in entry and hashlib.sha256(data).hexdigest() != entry["sha256"]:
+                return f"{fpath.name} does not match its SHA-256 in the manifest (changed on disk)"
+            try:
+                table = pq.read_table(pa.BufferReader(data), page_checksum_verification=True)
+            except (pa.ArrowException, OSError) as exc:
+                return f"{fpath.name} is not a readable Parquet file ({str(exc).splitlines()[0][:100]})"
+            if "rows" in entry and table.num_rows != entry["rows"]:
+                return f"{fpath.name} has {table.num_rows} rows, the manifest says {entry['rows']}"
+            tables[name] = table
+        n_iter = (man.get("config") or {}).get("n_iterations")
+        if n_iter is not None and "iteration" in tables["metrics"].column_names:
+            its = sorted(tables["metrics"].column("iteration").to_pylist())
+            if its != list(range(1, int(n_iter) + 1)):
+                return f"metrics.parquet has {len(its)} iteration rows, not one per iteration (1..{int(n_iter)})"
+        return None
+
+    def summary(self, run_id):
+        """str: the config summary of a run (``task=... gamma=...``), or ``""`` if its manifest is unreadable."""
+        try:
+            man = json.loads((self.runs / run_id / "manifest.json").read_bytes())
+        except (OSError, ValueError):
+            return ""
+        return config_summary(man.get("config")) if isinstance(man, dict) else ""
+
+    def _damage(self, run_id, reason):
+        self.damaged[run_id] = RunDamaged(run_id, reason, self.summary(run_id))
+        return self.damaged[run_id]
+
+    def sound_run_ids(self):
+        """list of str: ids of the runs that pass :meth:`check_run`; the others go into :attr:`damaged`."""
+        out = []
+        for rid in self.run_folders():
+            reason = self.check_run(rid)
+            if reason is None:
+                out.append(rid)
+            else:
+                self._damage(rid, reason)
+        return out
+
+    def quarantine(self, run_id):
+        """Move run folder ``run_id`` to ``runs/.corrupt/<run_id>-<time>/`` (nothing deleted); return the new Path."""
+        corrupt = self.runs / ".corrupt"
+        now = time.time()
+        stamp = time.strftime("%Y%m%dT%H%M%S", time.gmtime(now)) + f".{int(now % 1 * 1e6):06d}Z"
+        dest = corrupt / f"{run_id}-{stamp}"
+        try:
+            corrupt.mkdir(exist_ok=True)
+            os.rename(self.runs / run_id, dest)
+            _fsync_dir(corrupt)
+            _fsync_dir(self.runs)
+        except OSError as exc:
+            raise StoreError(f"cannot move damaged run {run_id} to {corrupt}: {exc.strerror or exc}") from None
+        self._checked.pop(run_id, None)
+        self.damaged.pop(run_id, None)
+        return dest
 
     # ------------------------------------------------------------------- read
     def run_ids(self):
@@ -349,15 +564,20 @@ class Store:
         path = self.runs / run_id / "manifest.json"
         try:
             with open(path) as fh:
-                return json.load(fh)
-        except (OSError, json.JSONDecodeError) as exc:
+                man = json.load(fh)
+        except (OSError, ValueError) as exc:
             raise StoreError(f"cannot read {path}: {exc}") from None
+        if not isinstance(man, dict):
+            raise StoreError(f"cannot read {path}: not a JSON object")
+        return man
 
     def runs_frame(self):
-        """pandas.DataFrame: one row per complete run with ``run_id``, ``wall_s`` and
-        the flattened config (``task.name``, ``gamma``, ``seed``, ...)."""
+        """pandas.DataFrame: one row per sound run with ``run_id``, ``wall_s`` and
+        the flattened config (``task.name``, ``gamma``, ``seed``, ...).
+
+        Damaged runs (:meth:`check_run`) are left out and recorded in :attr:`damaged`."""
         rows = []
-        for rid in self.run_ids():
+        for rid in self.sound_run_ids():
             man = self.manifest(rid)
             flat = pd.json_normalize(man.get("config", {}), sep=".").to_dict("records")[0] if man.get("config") else {}
             rows.append({"run_id": rid, "status": man.get("status"), "wall_s": man.get("wall_s"), **flat})
@@ -370,37 +590,40 @@ class Store:
         ----------
         name : {"metrics", "policies", "basis", "eval"}
         run_ids : list of str, optional
-            Default: all complete runs.
+            Default: all sound runs.
 
         Returns
         -------
         pandas.DataFrame
-            With a ``run_id`` column.
-
-        Raises
-        ------
-        StoreError
-            If a file is corrupt (the message names it).
+            With a ``run_id`` column.  Damaged runs (:meth:`check_run`, or a
+            page checksum that fails on this read) are left out and recorded
+            in :attr:`damaged`.
         """
         if name not in TABLES:
             raise ValueError(f"table {name!r} is unknown; known: {', '.join(TABLES)}")
         frames = []
-        for rid in self.run_ids() if run_ids is None else run_ids:
+        for rid in self.sound_run_ids() if run_ids is None else run_ids:
+            if run_ids is not None and (reason := self.check_run(rid)) is not None:
+                self._damage(rid, reason)
+                continue
             path = self.runs / rid / f"{name}.parquet"
             if not path.is_file():
                 continue
             try:
-                df = pq.read_table(path).to_pandas()
+                df = _read_parquet(path).to_pandas()
             except (pa.ArrowException, OSError) as exc:
-                raise StoreError(f"corrupt Parquet file {path}: {exc}") from None
+                self._damage(rid, f"{path.name} is not a readable Parquet file ({str(exc).splitlines()[0][:100]})")
+                continue
             if "run_id" not in df.columns:
                 df.insert(0, "run_id", rid)
             frames.append(df)
         return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
 
     def policies(self, run_id):
-        """dict of str -> Gaussian: the stored policies of one run."""
+        """dict of str -> Gaussian: the stored policies of one run (RunDamaged if it is damaged)."""
         df = self.read_table("policies", [run_id])
+        if run_id in self.damaged:
+            raise self.damaged[run_id]
         out = {}
         for row in df.itertuples():
             d = int(row.dim)
