@@ -49,7 +49,6 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 from scipy.optimize import brentq
-from scipy.special import logsumexp
 
 from .gaussian import Gaussian, pin_dimensions, repair_covariance, weighted_moments
 
@@ -138,10 +137,11 @@ def dual(eta, f, epsilon, gamma=0.0):
     n = f.shape[0]
     f_max = float(np.max(f))
     fs = f - f_max  # shifted so that exponents are <= 0 and differences do not cancel
-    lse = logsumexp(fs / tau) - np.log(n)  # eq. A.24 (log-sum-exp), less f_max / tau
+    e = np.exp(fs / tau)  # the largest term is exp(0) = 1, so the sum is >= 1 (log-sum-exp identity)
+    total = float(np.sum(e))
+    lse = np.log(total) - np.log(n)  # eq. A.24 (log-sum-exp), less f_max / tau
     g = eta * epsilon + f_max + tau * lse
-    p = normalised_weights(fs, tau)
-    dg = epsilon + lse - float(p @ fs) / tau  # eq. A.26
+    dg = epsilon + lse - float(e @ fs) / (total * tau)  # eq. A.26, with p = e / total
     return float(g), float(dg)
 
 
