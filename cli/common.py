@@ -40,3 +40,13 @@ def open_store(root):
     except StoreError as exc:
         raise CliError(str(exc)) from None
     return store
+
+
+def warn_damaged(store):
+    """One warning line on stderr per damaged run that the store's readers skipped."""
+    import sys
+
+    for rid, err in sorted(store.damaged.items()):
+        summary = f" ({err.summary})" if err.summary else ""
+        print(f"mpadapt: warning: run {rid}{summary} is damaged and skipped: {err.reason}; "
+              f"check the store with `mpadapt verify`", file=sys.stderr)

@@ -9,7 +9,7 @@ import pandas as pd
 from mpadapt.experiment import suggest
 from mpadapt.store import StoreError
 
-from .common import add_results_dir, open_store, split_results_dir
+from .common import add_results_dir, open_store, split_results_dir, warn_damaged
 from .errors import CliError
 
 COLUMNS = ["run_id", "experiment", "task", "algorithm", "gamma", "epsilon", "delta", "n_samples", "seed", "repeat",
@@ -77,6 +77,8 @@ def main(argv):
         table = runs_table(store, filters)
     except StoreError as exc:
         raise CliError(str(exc)) from None
+    finally:
+        warn_damaged(store)
     if table.empty:
         print(f"no runs in {root}" + (" matching " + " ".join(filters) if filters else ""))
         return

@@ -1,14 +1,15 @@
-"""``mpadapt``: dispatch on the first word (run | ls | report)."""
+"""``mpadapt``: dispatch on the first word (run | ls | report | verify)."""
 
 from __future__ import annotations
 
 import sys
 
-USAGE = """usage: mpadapt [--version] {run,ls,report} ...
+USAGE = """usage: mpadapt [--version] {run,ls,report,verify} ...
 
   run      run experiments (Hydra: key=value overrides, -m for sweeps); `mpadapt run --help`
   ls       list the runs in the result store; `mpadapt ls --help`
   report   draw every thesis figure whose runs exist; `mpadapt report --help`
+  verify   check every run in the store (exit 1 if any is damaged); `mpadapt verify --help`
 
 The result store is $MPADAPT_RESULTS (default ./results), or results_dir=PATH / --results-dir PATH
 in every command.  Exit codes: 0 done, 1 failed while working, 2 bad input.
@@ -27,6 +28,8 @@ def main(argv=None):
         print(f"mpadapt {__version__}")
         return 0
     command, rest = argv[0], argv[1:]
+    from mpadapt.store import StoreError
+
     from .errors import CliError
 
     try:
@@ -42,12 +45,19 @@ def main(argv=None):
             from .report import main as report_main
 
             report_main(rest)
+        elif command == "verify":
+            from .verify import main as verify_main
+
+            return verify_main(rest)
         else:
-            print(f"mpadapt: error: command {command!r} is unknown; known: run, ls, report", file=sys.stderr)
+            print(f"mpadapt: error: command {command!r} is unknown; known: run, ls, report, verify", file=sys.stderr)
             return 2
     except CliError as exc:
         print(exc.line, file=sys.stderr)
         return exc.code
+    except StoreError as exc:  # e.g. no space left on device while writing a run
+        print(f"mpadapt: error: {exc}", file=sys.stderr)
+        return 1
     except BrokenPipeError:  # e.g. `mpadapt ls | head`
         sys.stderr.close()
         return 0

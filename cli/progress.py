@@ -64,8 +64,11 @@ class Progress:
 
     @staticmethod
     def run_done(label, res, done, total, start, verbose):
-        """One line per finished (or skipped) run."""
+        """One line per finished (or skipped) run; a damaged run that was made again is said even at verbose=0."""
         if verbose == 0:
+            if res.get("damaged"):
+                print(f"mpadapt: warning: {label} run {res['run_id']} was damaged ({res['damaged']}), moved to "
+                      f"{res['quarantined']}; recomputed", file=sys.stderr, flush=True)
             return
         elapsed = time.perf_counter() - start
         left = elapsed / done * (total - done)
@@ -79,6 +82,8 @@ class Progress:
             free_txt = "" if free is None or free != free else f", collision free {100 * free:.1f} %"
             what = (f"done in {res['wall_s']:.1f} s: reward {res['reward']:.4g}, "
                     f"KL(pi||pi_d) {res['kl_target']:.4g}{free_txt}")
+            if res.get("damaged"):
+                what = (f"was damaged ({res['damaged']}), moved to {res['quarantined']}; recomputed, " + what)
         print(f"[{done}/{total}] {label} run {res['run_id']} {what}"
               + (f" (~{left:.0f} s left)" if done < total else ""), file=sys.stderr, flush=True)
 

@@ -13,7 +13,7 @@ matplotlib.use("Agg")
 from mpadapt.experiments.tables import markdown  # noqa: E402
 from mpadapt.store import StoreError  # noqa: E402
 
-from .common import add_results_dir, open_store, pop_results_dir, split_results_dir  # noqa: E402
+from .common import add_results_dir, open_store, pop_results_dir, split_results_dir, warn_damaged  # noqa: E402
 from .errors import CliError  # noqa: E402
 
 
@@ -49,6 +49,8 @@ def main(argv):
     if unknown:
         raise CliError(f"figure {unknown[0]!r} is unknown; known: {', '.join(entries)}")
     store = open_store(root)
+    store.sound_run_ids()  # finds the damaged runs once; every entry skips them
+    warn_damaged(store)
     missing = []
     for name in names:
         entry = entries[name]

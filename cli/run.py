@@ -37,7 +37,10 @@ def run_repeat(cfg, repeat, verbose=1, wait=False):
     rows = 3 if cfg["algorithm"].get("reward_estimator") == "mean" else 1  # evaluations per sample pair
     eval_ratio = 4 * cfg["eval_samples"] / (rows * cfg["n_samples"])  # 4 policies are evaluated at the end
     progress = Progress(verbose, eval_ratio=eval_ratio)
-    return dict(run_one(cfg, repeat, progress=progress.iteration, wait=wait), repeat=repeat)
+    try:
+        return dict(run_one(cfg, repeat, progress=progress.iteration, wait=wait), repeat=repeat)
+    except StoreError as exc:  # e.g. no space left on device: one line, exit 1; nothing partial is visible
+        raise CliError(str(exc), code=1) from None
 
 
 def _dask_client(address):
@@ -163,4 +166,24 @@ def main(argv):
     sys.argv = ["mpadapt run", *argv]
     os.environ["HYDRA_FULL_ERROR"] = "1"  # Hydra re-raises; cli.main shows a CliError as one line
     logging.getLogger("hydra.core.utils").setLevel(logging.CRITICAL)  # no "Error executing job ..." line
-    hydra_main()
+    stderr = sys.stderr
+    sys.stderr = _WithoutHydraJobLine(stderr)  # Hydra also writes that line straight to stderr
+    try:
+        hydra_main()
+    finally:
+        sys.stderr = stderr
+
+
+class _WithoutHydraJobLine:
+    """A stderr that drops Hydra's "Error executing job with overrides: ..." (the error follows as one line)."""
+
+    def __init__(self, stream):
+        self._stream = stream
+
+    def write(self, text):
+        if text.startswith("Error executing job with overrides:"):
+            return len(text)
+        return self._stream.write(text)
+
+    def __getattr__(self, name):
+        return getattr(self._stream, name)
