@@ -67,8 +67,8 @@ class Progress:
         """One line per finished (or skipped) run; a damaged run that was made again is said even at verbose=0."""
         if verbose == 0:
             if res.get("damaged"):
-                print(f"mpadapt: warning: {label} run {res['run_id']} was damaged ({res['damaged']}), moved to "
-                      f"{res['quarantined']}; recomputed", file=sys.stderr, flush=True)
+                print(f"mpadapt: warning: {label} run {res['run_id']} was damaged ({res['damaged']}); moved to "
+                      f"{res['quarantined']} and recomputed", file=sys.stderr, flush=True)
             return
         elapsed = time.perf_counter() - start
         left = elapsed / done * (total - done)
@@ -83,7 +83,7 @@ class Progress:
             what = (f"done in {res['wall_s']:.1f} s: reward {res['reward']:.4g}, "
                     f"KL(pi||pi_d) {res['kl_target']:.4g}{free_txt}")
             if res.get("damaged"):
-                what = (f"was damaged ({res['damaged']}), moved to {res['quarantined']}; recomputed, " + what)
+                what = f"was damaged ({res['damaged']}); moved to {res['quarantined']} and recomputed: " + what
         print(f"[{done}/{total}] {label} run {res['run_id']} {what}"
               + (f" (~{left:.0f} s left)" if done < total else ""), file=sys.stderr, flush=True)
 

@@ -471,9 +471,13 @@ class Store:
         if not path.is_file():
             return "manifest.json is missing"
         try:
-            man = json.loads(path.read_bytes())
-        except (OSError, ValueError) as exc:
-            return f"manifest.json does not parse ({type(exc).__name__}: {str(exc).splitlines()[0][:80]})"
+            man = json.loads(path.read_text(encoding="utf-8"))
+        except OSError as exc:
+            return f"manifest.json cannot be read ({exc.strerror or exc})"
+        except json.JSONDecodeError as exc:
+            return f"manifest.json does not parse as JSON ({exc.msg} at line {exc.lineno} column {exc.colno})"
+        except ValueError:
+            return "manifest.json does not parse as JSON (not UTF-8 text)"
         if not isinstance(man, dict):
             return "manifest.json is not a JSON object"
         if man.get("run_id") != run_id or man.get("status") != "complete":
