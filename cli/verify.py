@@ -40,7 +40,15 @@ def main(argv):
         line = f"{rid} ({summary}): {reason}"
         if args.quarantine:
             try:
-                line += f"; moved to {store.quarantine(rid)}"
+                lock = store.lock_run(rid)  # not while a `mpadapt run` is replacing it
+                if lock is None:
+                    line += "; not moved: another process is making this run again"
+                else:
+                    with lock:
+                        if (store.runs / rid).is_dir() and store.check_run(rid) is not None:
+                            line += f"; moved to {store.quarantine(rid)}"
+                        else:
+                            line += "; repaired meanwhile by another process"
             except StoreError as exc:
                 raise CliError(str(exc), code=1) from None
         print(line)

@@ -227,13 +227,16 @@ def test_bad_input_is_one_line_nonzero_and_writes_nothing(results, args, message
 
 
 @pytest.mark.slow
-def test_corrupt_parquet_gives_one_line_error(results):
+def test_corrupt_parquet_is_one_warning_line_and_verify_names_it(results):
     assert run_cli(["run", *FAST], results).returncode == 0
     (rid,) = Store(results).run_ids()
     (results / "runs" / rid / "metrics.parquet").write_bytes(b"not parquet at all")
     proc = run_cli(["ls"], results)
-    assert proc.returncode == 2
-    assert proc.stderr.startswith("mpadapt: error: corrupt Parquet file") and "metrics.parquet" in proc.stderr
+    assert proc.returncode == 0 and "no runs in" in proc.stdout  # the damaged run is skipped, not read
+    (line,) = proc.stderr.splitlines()
+    assert line.startswith(f"mpadapt: warning: run {rid}") and "metrics.parquet" in line and "mpadapt verify" in line
+    proc = run_cli(["verify"], results)
+    assert proc.returncode == 1 and proc.stdout.startswith(rid) and "metrics.parquet" in proc.stdout
     assert "Traceback" not in proc.stderr
 
 
