@@ -306,7 +306,6 @@ def test_kill_9_at_20_random_moments_leaves_whole_runs_or_none_and_a_restart_com
             assert rid in expected and store.check_run(rid) is None, (rid, store.check_run(rid))
     made_before_restart = len(Store(root).run_folders())
     assert made_before_restart < len(expected)  # the kills fell inside the sweep
-    print(f"kill -9: {made_before_restart}/{len(expected)} runs made before the restart")
     proc = start()
     assert proc.stdout.readline().strip() == "done"
     assert proc.wait() == 0

@@ -1,5 +1,7 @@
 """The issue's scenario through the real CLI (subprocesses, a Hydra multirun): damaged runs found and remade."""
 
+import os
+
 import pytest
 
 from mpadapt.store import Store
@@ -41,3 +43,23 @@ def test_ls_verify_and_a_rerun_of_the_sweep_repair_exactly_the_damaged_runs(resu
 
     verify = run_cli(["verify"], results)
     assert verify.returncode == 0 and "4 runs" in verify.stdout, verify.stdout + verify.stderr
+
+
+@pytest.mark.slow
+def test_disk_full_in_a_multirun_is_one_error_line_and_nothing_partial(results, tmp_path, monkeypatch):
+    """ENOSPC in every write (a sitecustomize in the launcher's workers too): one line, exit 1, no run folder."""
+    hook = tmp_path / "hook"
+    hook.mkdir()
+    (hook / "sitecustomize.py").write_text(
+        "import errno, os\n"
+        "import mpadapt.store as s\n"
+        "def _full(*a, **k):\n"
+        "    raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))\n"
+        "s._write_bytes = _full\n")
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(hook), os.environ.get("PYTHONPATH", "")]).rstrip(os.pathsep))
+    proc = run_cli(["run", *SWEEP[:-1], "gamma=0,0.1", "verbose=0"], results)
+    assert proc.returncode == 1, proc.stderr
+    lines = [line for line in proc.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith("mpadapt: error: cannot write run "), lines
+    assert "No space left on device" in lines[0]
+    assert Store(results).run_folders() == []
