@@ -107,3 +107,11 @@ def check_obstacle(obstacle: Iterable[float] | None) -> tuple[float, float, floa
     if not (box[0] < box[2] and box[1] < box[3]):
         raise ValueError(f"task.obstacle={obstacle!r} must have x_min < x_max and y_min < y_max")
     return box
+
+
+def check_prior(prior, prior_strength, priors):
+    """Validate ``task.prior`` and ``task.prior_strength`` (``"auto"`` or a number >= 0); returns the strength."""
+    check_choice("prior", prior, priors)
+    if isinstance(prior_strength, str) and prior_strength == "auto":
+        return prior_strength
+    return check_float("prior_strength", prior_strength, 0.0)

@@ -39,7 +39,7 @@ from ..gaussian import scale_variances
 from ..primitives import PRIORS, acceleration_gram, project_onto_basis
 from . import planar
 from .base import Task, pin_dimensions
-from .checks import check_choice, check_float, check_int, check_obstacle, check_vector
+from .checks import check_choice, check_float, check_int, check_obstacle, check_prior, check_vector
 from .hole_reach_demos import (
     DEMO_VARIATION,
     INSERTION_WEIGHT,
@@ -186,9 +186,7 @@ class HoleReach(Task):
         self.ridge = check_float("ridge", ridge, 0.0)
         self.cov_reg = check_float("cov_reg", cov_reg, 0.0, lo_open=True)
         self.goal_tolerance = check_float("goal_tolerance", goal_tolerance, 0.0, lo_open=True)
-        check_choice("prior", prior, PRIORS)
-        if not (isinstance(prior_strength, str) and prior_strength == "auto"):
-            prior_strength = check_float("prior_strength", prior_strength, 0.0)
+        prior_strength = check_prior(prior, prior_strength, PRIORS)
         self.collision_penalty = check_float("collision_penalty", collision_penalty, 0.0)
         self.collision_step_cost = check_float("collision_step_cost", collision_step_cost, 0.0)
         self.acc_weight = check_float("acc_weight", acc_weight, 0.0)

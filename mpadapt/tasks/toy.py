@@ -17,10 +17,42 @@ from ..gaussian import Gaussian
 from .base import Task
 from .checks import check_float, check_vector
 
-__all__ = ["ToyGamma"]
+__all__ = ["PointToy", "ToyGamma"]
 
 
-class ToyGamma(Task):
+class PointToy(Task):
+    """A 2-D toy whose activations do not act: ``pi(w)`` alone is studied (Figures 3.2 and 3.3).
+
+    Subclasses call :meth:`_set_policies` and implement ``evaluate_weights``; the combined policy is
+    ``pi*`` itself (all activations 1).
+    """
+
+    has_collisions = False
+
+    def _set_policies(self, target_mean, target_std, init_mean, init_std):
+        """``pi_d = N(target_mean, target_std^2 I)``, the initial ``N(init_mean, init_std^2 I)``, inert activations."""
+        self.dim_w = 2
+        self.demo_policy = Gaussian(target_mean, target_std ** 2 * np.eye(2))
+        self._init = Gaussian(init_mean, init_std ** 2 * np.eye(2))
+        self.activation = ActivationMap("constant", n_dofs=2, n_basis=1)
+
+    def init_policy_w(self):
+        """Gaussian: the wide initial policy."""
+        return self._init
+
+    def activation_matrix(self, a):
+        """All ones: the activations do not act here, so the combined policy is ``pi*`` itself."""
+        return np.ones((np.atleast_2d(a).shape[0], self.dim_w))
+
+    def evaluate(self, w, a=None, rng=None):
+        """Score ``w`` (activations have no effect on this reward)."""
+        w = np.atleast_2d(np.asarray(w, float))
+        if w.shape[1] != self.dim_w:
+            raise ValueError(f"{self.name}: w must have {self.dim_w} columns, got {w.shape[1]}")
+        return self.evaluate_weights(w)
+
+
+class ToyGamma(PointToy):
     """Figure 3.3's toy problem.
 
     Parameters
@@ -52,22 +84,7 @@ class ToyGamma(Task):
         self.optimum = check_vector("optimum", optimum, 2)
         target_mean = check_vector("target_mean", target_mean, 2)
         self.disc_center = check_vector("disc_center", disc_center, 2)
-        self.dim_w = 2
-        self.demo_policy = Gaussian(target_mean, target_std ** 2 * np.eye(2))
-        self._init = Gaussian(target_mean, init_std ** 2 * np.eye(2))
-        self.activation = ActivationMap("constant", n_dofs=2, n_basis=1)
-
-    def init_policy_w(self):
-        """Gaussian: the wide initial policy."""
-        return self._init
-
-    def activation_matrix(self, a):
-        """All ones: the activations do not act here, so the combined policy is ``pi*`` itself."""
-        return np.ones((np.atleast_2d(a).shape[0], self.dim_w))
-
-    def evaluate(self, w, a=None, rng=None):
-        """Score ``w`` (activations have no effect on this reward)."""
-        return self.evaluate_weights(np.atleast_2d(np.asarray(w, float)))
+        self._set_policies(target_mean, target_std, target_mean, init_std)
 
     def evaluate_weights(self, w):
         """Reward of the module docstring; also ``in_disc`` (n,) bool.

@@ -16,15 +16,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..combination import ActivationMap
-from ..gaussian import Gaussian
-from .base import Task
 from .checks import check_float, check_int, check_vector
+from .toy import PointToy
 
 __all__ = ["ToyMultimodal"]
 
 
-class ToyMultimodal(Task):
+class ToyMultimodal(PointToy):
     """Figure 3.2's toy problem: equal bumps on a grid, the one under ``pi_d`` removed.
 
     Parameters
@@ -72,25 +70,7 @@ class ToyMultimodal(Task):
         #: array, shape (grid_size**2 - 1, 2): centres of the bumps that are present
         self.centers = grid[gap > 1e-9 * self.spacing]
         self.removed = grid[np.argmin(gap)]
-        self.dim_w = 2
-        self.demo_policy = Gaussian(target_mean, target_std ** 2 * np.eye(2))
-        self._init = Gaussian(init_mean, init_std ** 2 * np.eye(2))
-        self.activation = ActivationMap("constant", n_dofs=2, n_basis=1)
-
-    def init_policy_w(self):
-        """Gaussian: the wide initial policy."""
-        return self._init
-
-    def activation_matrix(self, a):
-        """All ones: the activations do not act here, so the combined policy is ``pi*`` itself."""
-        return np.ones((np.atleast_2d(a).shape[0], self.dim_w))
-
-    def evaluate(self, w, a=None, rng=None):
-        """Score ``w`` (activations have no effect on this reward)."""
-        w = np.atleast_2d(np.asarray(w, float))
-        if w.shape[1] != self.dim_w:
-            raise ValueError(f"{self.name}: w must have {self.dim_w} columns, got {w.shape[1]}")
-        return self.evaluate_weights(w)
+        self._set_policies(target_mean, target_std, init_mean, init_std)
 
     def nearest_center(self, w):
         """Index of the nearest present bump per sample: array, shape (n,) int."""

@@ -50,7 +50,7 @@ from ..combination import ActivationMap, pinned_ends
 from ..gaussian import scale_variances
 from ..primitives import PRIORS, RBFBasis, acceleration_gram, learn_demo_policy
 from .base import Task
-from .checks import check_choice, check_float, check_int, check_obstacle, check_vector
+from .checks import check_float, check_int, check_obstacle, check_prior, check_vector
 
 __all__ = ["ToyTraj1D", "DEFAULT_OBSTACLE", "synthesize_demos"]
 
@@ -159,9 +159,7 @@ class ToyTraj1D(Task):
         self.obstacle = check_obstacle(obstacle)
         ridge = check_float("ridge", ridge, 0.0)
         cov_reg = check_float("cov_reg", cov_reg, 0.0, lo_open=True)
-        check_choice("prior", prior, PRIORS)
-        if not (isinstance(prior_strength, str) and prior_strength == "auto"):
-            prior_strength = check_float("prior_strength", prior_strength, 0.0)
+        prior_strength = check_prior(prior, prior_strength, PRIORS)
         self.collision_penalty = check_float("collision_penalty", collision_penalty, 0.0)
         self.collision_step_cost = check_float("collision_step_cost", collision_step_cost, 0.0)
         self.acc_weight = check_float("acc_weight", acc_weight, 0.0)
