@@ -52,6 +52,11 @@ import pyarrow.parquet as pq
 
 from .gaussian import Gaussian
 
+#: Tables here are small: read them on the calling thread, without Arrow's CPU and I/O thread pools, whose
+#: teardown at interpreter exit can abort a finished process ("terminate called without an active
+#: exception", apache/arrow#34314).
+_READ_OPTIONS = {"use_threads": False, "pre_buffer": False}
+
 __all__ = ["Store", "StoreError", "RunDamaged", "RunLock", "canonical", "config_summary", "run_id_of", "TABLES"]
 
 TABLES = ("metrics", "policies", "basis", "eval")
@@ -154,7 +159,7 @@ def _sha256_file(path):
 
 def _read_parquet(path):
     """pyarrow.Table of a Parquet file, its page checksums verified."""
-    return pq.read_table(path, page_checksum_verification=True)
+    return pq.read_table(path, page_checksum_verification=True, **_READ_OPTIONS)
 
 
 def config_summary(config):
@@ -417,11 +422,13 @@ class Store:
         entries = {}
         mdf = pd.DataFrame(metrics)
         mdf.insert(0, "run_id", run_id)
-        entries["metrics"] = _write_parquet(pa.Table.from_pandas(mdf, preserve_index=False), tmp / "metrics.parquet")
+        entries["metrics"] = _write_parquet(pa.Table.from_pandas(mdf, preserve_index=False, nthreads=1),
+                                            tmp / "metrics.parquet")
         entries["policies"] = _write_parquet(policies_table(policies), tmp / "policies.parquet")
         edf = pd.DataFrame(evaluation)
         edf.insert(0, "run_id", run_id)
-        entries["eval"] = _write_parquet(pa.Table.from_pandas(edf, preserve_index=False), tmp / "eval.parquet")
+        entries["eval"] = _write_parquet(pa.Table.from_pandas(edf, preserve_index=False, nthreads=1),
+                                         tmp / "eval.parquet")
         if basis is not None:
             entries["basis"] = _write_parquet(basis_table(*basis), tmp / "basis.parquet")
         manifest = dict(manifest, run_id=run_id, status="complete", tables=entries)
@@ -502,7 +509,7 @@ class Store:
             if "sha256" in entry and hashlib.sha256(data).hexdigest() != entry["sha256"]:
                 return f"{fpath.name} does not match its SHA-256 in the manifest (changed on disk)"
             try:
-                table = pq.read_table(pa.BufferReader(data), page_checksum_verification=True)
+                table = pq.read_table(pa.BufferReader(data), page_checksum_verification=True, **_READ_OPTIONS)
             except (pa.ArrowException, OSError) as exc:
                 return f"{fpath.name} is not a readable Parquet file ({str(exc).splitlines()[0][:100]})"
             if "rows" in entry and table.num_rows != entry["rows"]:
@@ -614,7 +621,7 @@ class Store:
             if not path.is_file():
                 continue
             try:
-                df = _read_parquet(path).to_pandas()
+                df = _read_parquet(path).to_pandas(use_threads=False)
             except (pa.ArrowException, OSError) as exc:
                 self._damage(rid, f"{path.name} is not a readable Parquet file ({str(exc).splitlines()[0][:100]})")
                 continue
