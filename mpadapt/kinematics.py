@@ -207,6 +207,30 @@ def _flange_kernel(cs: np.ndarray, out: np.ndarray) -> None:
     np.multiply(z, sz, out=R[:, 2])
 
 
+def _trig_chunks(qf):
+    """Cosines and sines of joint angles, chunk by chunk so that the kernels' operands stay in cache.
+
+    Parameters
+    ----------
+    qf : array, shape (n, 7)
+
+    Yields
+    ------
+    buf : array, shape (2, 7, m)
+        ``cos`` and ``sin`` of the chunk's angles, joint-major (one buffer, reused).
+    sl : slice
+        The chunk's samples, ``m = sl.stop - sl.start <= _CHUNK``.
+    """
+    n = qf.shape[0]
+    cs = np.empty((2, N_JOINTS, min(n, _CHUNK)), dtype=qf.dtype)
+    for a in range(0, n, _CHUNK):
+        b = min(a + _CHUNK, n)
+        buf = cs[:, :, : b - a]
+        np.cos(qf[a:b].T, out=buf[0])
+        np.sin(qf[a:b].T, out=buf[1])
+        yield buf, slice(a, b)
+
+
 def iiwa14_flange(q: ArrayLike, dtype: DTypeLike = np.float64) -> tuple[np.ndarray, np.ndarray]:
     """Flange pose of the iiwa 14 in its base frame (vectorised forward kinematics).
 
@@ -234,15 +258,9 @@ def iiwa14_flange(q: ArrayLike, dtype: DTypeLike = np.float64) -> tuple[np.ndarr
     q = _check_q(q, dtype)
     batch = q.shape[:-1]
     qf = q.reshape(-1, N_JOINTS)
-    n = qf.shape[0]
-    out = np.empty((12, n), dtype=q.dtype)
-    cs = np.empty((2, N_JOINTS, min(n, _CHUNK)), dtype=q.dtype)
-    for a in range(0, n, _CHUNK):
-        b = min(a + _CHUNK, n)
-        buf = cs[:, :, : b - a]
-        np.cos(qf[a:b].T, out=buf[0])
-        np.sin(qf[a:b].T, out=buf[1])
-        _flange_kernel(buf, out[:, a:b])
+    out = np.empty((12, qf.shape[0]), dtype=q.dtype)
+    for buf, sl in _trig_chunks(qf):
+        _flange_kernel(buf, out[:, sl])
     flat = out.T  # (n, 12) view; one transposing copy per output
     return (np.ascontiguousarray(flat[:, :3]).reshape(batch + (3,)),
             np.ascontiguousarray(flat[:, 3:]).reshape(batch + (3, 3)))
@@ -325,15 +343,9 @@ def iiwa14_tool_positions(q: ArrayLike, offset: ArrayLike = (0.0, 0.0, 0.0),
     off = tuple(float(v) for v in np.asarray(offset, dtype=float).reshape(3))
     batch = q.shape[:-1]
     qf = q.reshape(-1, N_JOINTS)
-    n = qf.shape[0]
-    out = np.empty((3, n), dtype=q.dtype)
-    cs = np.empty((2, N_JOINTS, min(n, _CHUNK)), dtype=q.dtype)
-    for a in range(0, n, _CHUNK):
-        b = min(a + _CHUNK, n)
-        buf = cs[:, :, : b - a]
-        np.cos(qf[a:b].T, out=buf[0])
-        np.sin(qf[a:b].T, out=buf[1])
-        _point_kernel(buf[0], buf[1], off, out[:, a:b])
+    out = np.empty((3, qf.shape[0]), dtype=q.dtype)
+    for buf, sl in _trig_chunks(qf):
+        _point_kernel(buf[0], buf[1], off, out[:, sl])
     return np.ascontiguousarray(out.T).reshape(batch + (3,))
 
 

@@ -21,6 +21,7 @@ import time  # noqa: E402
 import numpy as np  # noqa: E402
 
 from mpadapt import tasks  # noqa: E402
+from mpadapt.experiments.benchmarks.timing import timed  # noqa: E402
 from mpadapt.tasks.planar import clip_segment_to_box  # noqa: E402
 
 
@@ -59,15 +60,6 @@ def naive_evaluate(task, w):
     return out
 
 
-def best_time(fn, repeats):
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times), float(np.median(times))
-
-
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--samples", type=int, default=2500)
@@ -85,11 +77,11 @@ def main(argv=None):
     n = args.samples
 
     task.evaluate(w[:64], a[:64], np.random.default_rng(1))  # warm-up
-    best, med = best_time(lambda: task.evaluate(w, a, np.random.default_rng(1)), args.repeats)
-    best_w, med_w = best_time(lambda: task.evaluate_weights(w), args.repeats)
+    best, med, _ = timed(lambda: task.evaluate(w, a, np.random.default_rng(1)), args.repeats)
+    best_w, med_w, _ = timed(lambda: task.evaluate_weights(w), args.repeats)
 
     m = args.naive_samples
-    t_naive, _ = best_time(lambda: naive_evaluate(task, w[:m]), 1)
+    t_naive, _, _ = timed(lambda: naive_evaluate(task, w[:m]), 1)
     ref = naive_evaluate(task, w[:m]).any(1)
     agree = np.mean(ref == task.evaluate_weights(w[:m])["collision"])
 

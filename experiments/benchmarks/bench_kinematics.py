@@ -25,10 +25,10 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUME
     os.environ[_var] = "1"
 
 import argparse  # noqa: E402
-import time  # noqa: E402
 
 import numpy as np  # noqa: E402
 
+from mpadapt.experiments.benchmarks.timing import timed  # noqa: E402
 from mpadapt.kinematics import (  # noqa: E402
     DH_ALPHA,
     DH_D,
@@ -65,17 +65,6 @@ def naive_fk(q):
             T = T @ dh_transform(qk[i], DH_D[i], 0.0, DH_ALPHA[i])
         pos[k], rot[k] = T[:3, 3], T[:3, :3]
     return pos, rot
-
-
-def timed(fn, repeats):
-    """Best wall, median wall and best process-CPU time [s] of ``fn()`` over ``repeats`` calls."""
-    wall, cpu = [], []
-    for _ in range(repeats):
-        t0, c0 = time.perf_counter(), time.process_time()
-        fn()
-        wall.append(time.perf_counter() - t0)
-        cpu.append(time.process_time() - c0)
-    return min(wall), float(np.median(wall)), min(cpu)
 
 
 def main(argv=None):
