@@ -12,7 +12,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from scipy.stats import chi2
 
-from . import figure
+from . import figure, table
 from .selection import task_of
 from .sweeps import load_sweep, select_sweep
 
@@ -68,3 +68,15 @@ def fig3_3(store):
     ax.legend()
     fig.suptitle("Figure 3.3: solutions of pi(w) for six gamma values (red: pi* 90 %, black: pi_d 90 %)")
     return fig
+
+
+@table("table3_3", COMMAND, "Figure 3.3 measured: per gamma the final KL(pi || pi_d) and the final mean reward "
+       "(mean over the runs of that gamma); the thesis's claim is that the KL falls as gamma rises.")
+def table3_3(store):
+    runs = select_sweep(store, load_sweep(NAME))
+    last = store.read_table("metrics", list(runs["run_id"])).sort_values("iteration").groupby("run_id").tail(1)
+    last = last.merge(runs[["run_id", "gamma"]], on="run_id")
+    out = last.groupby("gamma", sort=True).agg(runs=("run_id", "size"), kl_target=("kl_target", "mean"),
+                                               reward_mean=("reward_mean", "mean")).reset_index()
+    out["kl_falls"] = out["kl_target"].diff().fillna(-1.0) < 0
+    return out.round(4)

@@ -123,3 +123,15 @@ def test_conf_copy_is_complete(tiny):
     _, conf = tiny
     assert sorted(p.name for p in (conf / "experiment").iterdir()) == sorted(
         p.name for p in (Path(CONF) / "experiment").iterdir())
+
+
+def test_table3_3_holds_the_stored_final_kls(tiny):
+    """table3_3: one row per swept gamma, its KL the last iteration's kl_target of that gamma's run."""
+    store, _ = tiny
+    table = registry()["table3_3"].func(store)
+    np.testing.assert_allclose(table["gamma"], sorted(float(g) for g in load_sweep("fig3_3").params["gamma"]))
+    runs = store.runs_frame()
+    runs = runs[runs["task.name"] == "toy_gamma"]
+    m = store.read_table("metrics", list(runs["run_id"])).sort_values("iteration").groupby("run_id").tail(1)
+    m = m.merge(runs[["run_id", "gamma"]], on="run_id").groupby("gamma")["kl_target"].mean()
+    np.testing.assert_allclose(table["kl_target"], m.sort_index().to_numpy(), rtol=1e-3)
