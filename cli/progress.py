@@ -14,6 +14,10 @@ from mpadapt.store import Store
 SWEEP_ENV = "MPADAPT_SWEEP"
 
 
+def _mean(values):
+    return sum(values) / len(values)
+
+
 class Progress:
     """Throttled progress of one run.
 
@@ -24,27 +28,47 @@ class Progress:
     every_s : float
     """
 
-    def __init__(self, verbose=1, every_s=5.0, eval_ratio=0.0, clock=time.perf_counter):
+    def __init__(self, verbose=1, every_s=5.0, eval_ratio=0.0, clock=time.perf_counter, n_policies=4):
         self.verbose, self.every_s, self.eval_ratio, self.clock = verbose, every_s, eval_ratio, clock
+        self.n_policies = n_policies
         self.start = self.last = clock()
-        self.first = None
+        self.previous = None  # clock at the end of the latest iteration
         self.best = -float("inf")
+        # per iteration after the first: wall, sampling-and-evaluate and update seconds
+        self.iteration_s, self.sampling_s, self.update_s = [], [], []
 
     def left_s(self, it, total, now):
-        """Seconds left: the remaining iterations at the rate since the first one (the set-up before it is done),
-        plus the post-hoc evaluation, ``eval_ratio`` iterations' worth of samples."""
-        if self.first is None or it < 2:
+        """Seconds left in the run after iteration ``it`` of ``total``.
+
+        The remaining iterations cost the mean wall time of the iterations after
+        the first (the first also pays the set-up and warm-up).  The post-hoc
+        evaluation samples and scores ``n_policies`` policies of ``eval_samples``
+        each: ``eval_ratio`` iterations' worth of sampling-and-evaluate time
+        (``evaluate_s`` of the metrics), plus, per policy, the iteration's
+        diagnostic KLs (its wall time less sampling, evaluation and update).
+        Without the split (a caller that passes no timings) the whole iteration
+        time stands in for the sampling.
+        """
+        if not self.iteration_s:
             per = (now - self.start) / it
-        else:
-            per = (now - self.first) / (it - 1)
-        return per * (total - it + self.eval_ratio)
+            return per * (total - it + self.eval_ratio)
+        per = _mean(self.iteration_s)
+        if not self.sampling_s:
+            return per * (total - it + self.eval_ratio)
+        sampling = _mean(self.sampling_s)
+        diagnostics = max(per - _mean(self.update_s) - sampling, 0.0)
+        return per * (total - it) + self.eval_ratio * sampling + self.n_policies * diagnostics
 
     def iteration(self, run_id, it, total, record):
         """Called by the runner after each iteration."""
         self.best = max(self.best, record["reward_max"])
         now = self.clock()
-        if it == 1:
-            self.first = now
+        if self.previous is not None:
+            self.iteration_s.append(now - self.previous)
+            if "evaluate_s" in record:
+                self.sampling_s.append(record["evaluate_s"])
+                self.update_s.append(record.get("update_s", 0.0))
+        self.previous = now
         if self.verbose == 0 or (self.verbose == 1 and now - self.last < self.every_s and it < total):
             return
         if self.verbose == 1 and it == total:

@@ -52,6 +52,9 @@ class RunResult:
     wall_s: float = 0.0
 
 
+#: metrics columns that measure the machine, not the run (they differ between two runs of one config)
+TIMING_COLUMNS = ("wall_s", "evaluate_s", "update_s")
+
 def make_rng(seed, repeat):
     """numpy.random.Generator of repeat ``repeat`` of base seed ``seed``."""
     return np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(int(repeat),)))
@@ -147,20 +150,23 @@ def _rate(out, key, task_has):
 
 
 def _step(task, optimizer, n_samples, rng):
-    """One ask-evaluate-tell cycle; returns (info, evaluation of the pairs).
+    """One ask-evaluate-tell cycle; returns (info, evaluation of the pairs, seconds in ask + evaluate, seconds in tell).
 
     ``info`` has the keys :data:`mpadapt.reps.INFO_KEYS` for either optimiser.
     """
+    start = time.perf_counter()
     if isinstance(optimizer, Adapter):
         w, a = optimizer.ask(n_samples, rng)
         out = task.evaluate(w, a, rng)
+        sampled = time.perf_counter()
         info = optimizer.tell(w, a, out["reward"])
         out = {k: np.asarray(v)[:n_samples] for k, v in out.items()}  # the (w_i, a_i) pairs
     else:
         w = optimizer.ask(n_samples, rng)
         out = task.evaluate(w)
+        sampled = time.perf_counter()
         info = optimizer.tell(w, out["reward"])
-    return info, out
+    return info, out, sampled - start, time.perf_counter() - sampled
 
 
 def execute(task_cfg, algorithm, gamma, epsilon_w, epsilon_a, delta, n_samples, n_iterations, seed, repeat,
@@ -188,7 +194,8 @@ def execute(task_cfg, algorithm, gamma, epsilon_w, epsilon_a, delta, n_samples, 
         the mean of ``pi+``), kl_target (KL(pi||pi_d)), kl_combined (KL(pi+||pi_d)), kl_traj and
         kl_traj_combined (the same KLs between per-step joint-position marginals, averaged over time),
         kl_step, kl_step_sample, eta_w, eta_a, ess, collision_rate, success_rate (of the iteration's
-        samples; NaN where the task defines none), update, wall_s.
+        samples; NaN where the task defines none), update, wall_s (since the start of the run), evaluate_s
+        (this iteration's seconds in sampling and ``task.evaluate``) and update_s (in the optimiser's ``tell``).
     """
     start = time.perf_counter()
     cfg = dict(task_cfg)
@@ -198,7 +205,7 @@ def execute(task_cfg, algorithm, gamma, epsilon_w, epsilon_a, delta, n_samples, 
     init_policy = optimizer.policy
     metrics = []
     for it in range(1, int(n_iterations) + 1):
-        info, out = _step(task, optimizer, int(n_samples), rng)
+        info, out, evaluate_s, update_s = _step(task, optimizer, int(n_samples), rng)
         combined = _combined_policy(task, optimizer)
         at_mean = task.evaluate(combined.mean[None, :])
         record = {
@@ -219,6 +226,8 @@ def execute(task_cfg, algorithm, gamma, epsilon_w, epsilon_a, delta, n_samples, 
             "success_rate": _rate(out, "success", True),
             "update": str(info["update"]),
             "wall_s": time.perf_counter() - start,
+            "evaluate_s": evaluate_s,
+            "update_s": update_s,
         }
         metrics.append(record)
         if progress is not None:

@@ -3,6 +3,7 @@
 import pandas as pd
 import pytest
 
+from mpadapt.runner import TIMING_COLUMNS
 from mpadapt.store import Store
 
 from .conftest import run_cli
@@ -44,7 +45,7 @@ def test_repeats_on_local_dask_cluster_equal_local_processes(tmp_path):
         assert run_cli(["run", *FAST, "repeats=2", "n_jobs=1"], b).returncode == 0
     finally:
         cluster.close()
-    ma = Store(a).read_table("metrics").drop(columns="wall_s").sort_values(["run_id", "iteration"])
-    mb = Store(b).read_table("metrics").drop(columns="wall_s").sort_values(["run_id", "iteration"])
+    ma = Store(a).read_table("metrics").drop(columns=list(TIMING_COLUMNS)).sort_values(["run_id", "iteration"])
+    mb = Store(b).read_table("metrics").drop(columns=list(TIMING_COLUMNS)).sort_values(["run_id", "iteration"])
     assert len(ma) == 4
     pd.testing.assert_frame_equal(ma.reset_index(drop=True), mb.reset_index(drop=True))

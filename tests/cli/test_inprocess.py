@@ -248,6 +248,32 @@ def test_run_eta_leaves_out_the_set_up_and_counts_the_evaluation():
     assert progress.left_s(4, 20, now[0]) == pytest.approx(18.0)
 
 
+def test_run_eta_prices_the_evaluation_by_the_measured_sampling_time():
+    """Iterations of 1 s: 0.5 s sampling-and-evaluate, 0.3 s update, 0.2 s diagnostics.  The post-hoc evaluation
+    is 10 iterations' worth of samples (eval_ratio) for 4 policies: 10 * 0.5 + 4 * 0.2 = 5.8 s after the last one,
+    and 16 + 5.8 s after iteration 4 of 20 (the issue's 20 % point; the run's true remainder by construction)."""
+    from mpadapt.cli.progress import Progress
+
+    now = [0.0]
+    progress = Progress(verbose=0, eval_ratio=10.0, clock=lambda: now[0])
+    for it in range(1, 5):
+        now[0] = 10.0 + it
+        progress.iteration("r", it, 20, {"reward_max": 0.0, "evaluate_s": 0.5, "update_s": 0.3})
+    assert progress.left_s(4, 20, now[0]) == pytest.approx(21.8)
+    assert progress.left_s(20, 20, now[0]) == pytest.approx(5.8)
+
+
+def test_runner_times_sampling_and_update_within_each_iteration():
+    """evaluate_s and update_s are positive and never exceed the iteration's own wall time."""
+    from mpadapt.runner import execute
+
+    res = execute({"name": "toy_gamma"}, {"name": "adapter"}, 0.0, 0.5, 0.5, 0.0, 30, 4, 0, 0, eval_samples=10)
+    walls = [0.0] + [m["wall_s"] for m in res.metrics]
+    for m, before in zip(res.metrics, walls, strict=False):
+        assert 0 < m["evaluate_s"] and 0 < m["update_s"]
+        assert m["evaluate_s"] + m["update_s"] <= m["wall_s"] - before + 1e-9
+
+
 def test_sweep_line_counts_the_store_and_gives_an_eta(tmp_path):
     from mpadapt.cli.progress import SweepProgress
 

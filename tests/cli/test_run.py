@@ -12,6 +12,7 @@ import pandas as pd
 import pyarrow.parquet as pq
 import pytest
 
+from mpadapt.runner import TIMING_COLUMNS
 from mpadapt.store import Store
 
 from .conftest import REPO, run_cli
@@ -56,8 +57,8 @@ def test_repeats_are_separate_runs_and_identical_across_n_jobs(tmp_path):
     sa, sb = Store(a), Store(b)
     assert sa.run_ids() == sb.run_ids() and len(sa.run_ids()) == 3
     assert sorted(sa.runs_frame()["repeat"]) == [0, 1, 2]
-    ma = sa.read_table("metrics").drop(columns="wall_s").sort_values(["run_id", "iteration"])
-    mb = sb.read_table("metrics").drop(columns="wall_s").sort_values(["run_id", "iteration"])
+    ma = sa.read_table("metrics").drop(columns=list(TIMING_COLUMNS)).sort_values(["run_id", "iteration"])
+    mb = sb.read_table("metrics").drop(columns=list(TIMING_COLUMNS)).sort_values(["run_id", "iteration"])
     pd.testing.assert_frame_equal(ma.reset_index(drop=True), mb.reset_index(drop=True))
     # different repeats really differ
     assert ma.groupby("run_id")["reward_mean"].last().nunique() == 3
