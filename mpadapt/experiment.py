@@ -19,6 +19,7 @@ callback.
 from __future__ import annotations
 
 import difflib
+import functools
 import inspect
 import math
 import platform
@@ -252,14 +253,19 @@ def run_id(cfg, repeat):
 
 
 def package_versions():
-    """dict: versions of the packages that determine results, plus Python's."""
+    """dict: versions of the packages that determine results, plus Python's (read once per process)."""
+    return dict(_package_versions())
+
+
+@functools.cache
+def _package_versions():
     out = {"python": platform.python_version()}
     for name in _VERSIONED:
         try:
             out[name] = metadata.version(name)
         except metadata.PackageNotFoundError:
             out[name] = None
-    return out
+    return tuple(out.items())
 
 
 def _skipped(store, rid):

@@ -7,6 +7,7 @@ file, a write error (ENOSPC) at each step of writing a run, and (slow) ``kill -9
 import errno
 import os
 import random
+import shutil
 import signal
 import subprocess
 import sys
@@ -75,12 +76,20 @@ FAULTS = {
 }
 
 
+@pytest.fixture(scope="module")
+def pristine_sweep(tmp_path_factory):
+    """(folder, run ids in sweep order) of the 4-run toy sweep, computed once per module; never damaged."""
+    root = tmp_path_factory.mktemp("pristine") / "results"
+    return root, [r["run_id"] for r in run_sweep(root)]
+
+
 @pytest.fixture
-def sweep_store(tmp_path):
-    """(store, run ids in sweep order) of the 4-run toy sweep."""
-    root = tmp_path / "results"
-    res = run_sweep(root)
-    return Store(root), [r["run_id"] for r in res]
+def sweep_store(pristine_sweep, tmp_path):
+    """(store, run ids in sweep order): a fresh copy of the 4-run toy sweep (the runs are deterministic, so a
+    copy is what running the sweep again would write)."""
+    root, rids = pristine_sweep
+    shutil.copytree(root, tmp_path / "results")
+    return Store(tmp_path / "results"), list(rids)
 
 
 @pytest.mark.parametrize("fault", list(FAULTS))
@@ -157,9 +166,9 @@ def test_the_issue_scenario_ls_verify_and_a_rerun_repair_exactly_the_three(sweep
     assert code == 0 and not err
 
 
-def test_report_skips_a_damaged_run_with_one_warning(tmp_path, capsys):
-    root = tmp_path / "results"
-    rids = [r["run_id"] for r in run_sweep(root)]
+def test_report_skips_a_damaged_run_with_one_warning(sweep_store, capsys):
+    store, rids = sweep_store
+    root = store.root
     garbage_manifest(Store(root).runs / rids[0])
     code, out, err = cli(["report", f"results_dir={root}"], capsys)
     assert code == 0
@@ -225,6 +234,17 @@ def test_a_write_error_at_each_step_leaves_no_partial_run_and_the_others_intact(
     before = {p.name: p.read_bytes() for p in (store.runs / first).iterdir()}
     (cfg,) = sweep_configs(root, [*TINY, "gamma=0.5"])
     rid = run_id(cfg, 0)
+    import mpadapt.experiment as experiment_mod
+
+    computed = []  # the run is computed once: the test is about its writing, step by step
+
+    def execute_once(*args, **kwargs):
+        if not computed:
+            computed.append(execute(*args, **kwargs))
+        return computed[0]
+
+    execute = experiment_mod.execute
+    monkeypatch.setattr(experiment_mod, "execute", execute_once)
     for k in range(1, len(steps) + 1):
         with pytest.MonkeyPatch.context() as mp:
             _instrument(mp, fail_at=k)

@@ -1,5 +1,6 @@
 """Every named sweep composes, validates and expands to the jobs its figure needs (read from its file)."""
 
+import functools
 import itertools
 
 import pytest
@@ -11,11 +12,25 @@ from mpadapt.experiments.sweeps import CONF, load_sweep
 NAMES = sorted(p.stem for p in (CONF / "experiment").glob("*.yaml"))
 
 
-@pytest.mark.parametrize("name", NAMES)
+def _n_jobs(name):
+    return len(list(itertools.product(*load_sweep(name).params.values())))
+
+
+#: Hydra composes about 0.2 s per job: the sweeps of more than 6 jobs are checked in the full suite only
+COMPOSED = [name if _n_jobs(name) <= 6 else pytest.param(name, marks=pytest.mark.slow) for name in NAMES]
+
+
+@functools.cache
+def hydra_jobs(name):
+    """The configs Hydra composes for ``+experiment=name`` (composed once per session; the tests only read)."""
+    return jobs([f"+experiment={name}"], CONF_DIR)
+
+
+@pytest.mark.parametrize("name", COMPOSED)
 def test_experiment_expands_to_the_product_of_its_swept_values(name):
     """One job per combination of the file's swept values, each with the file's fixed keys."""
     sweep = load_sweep(name)
-    cfgs = jobs([f"+experiment={name}"], CONF_DIR)
+    cfgs = hydra_jobs(name)
     assert len(cfgs) == len(list(itertools.product(*sweep.params.values())))
     assert all(c["experiment"] == name and c["task"]["name"] == sweep.task for c in cfgs)
     for key, value in sweep.criteria.items():
@@ -40,16 +55,17 @@ def test_command_line_wins_over_experiment_sweep():
     assert [c["gamma"] for c in cfgs] == [0.5]
 
 
+@pytest.mark.slow
 def test_fig4_2_pairs_algorithms_and_gammas():
     """The broken-joint sweep is the full product of algorithms and gammas at 30 x 2500."""
     sweep = load_sweep("fig4_2")
-    cfgs = jobs(["+experiment=fig4_2"], CONF_DIR)
+    cfgs = hydra_jobs("fig4_2")
     pairs = sorted((c["algorithm"]["name"], float(c["gamma"])) for c in cfgs)
     assert pairs == sorted((a, float(g)) for a in sweep.params["algorithm"] for g in sweep.params["gamma"])
     assert all(c["task"]["name"] == "hole_reach_broken_joint" and c["n_samples"] == 2500 for c in cfgs)
 
 
-@pytest.mark.parametrize("name", NAMES)
+@pytest.mark.parametrize("name", COMPOSED)
 def test_hydra_free_expansion_equals_hydras(name):
     """experiments.sweeps.sweep_configs (used by the figure tests) gives exactly the configs Hydra composes."""
     import json
@@ -59,4 +75,4 @@ def test_hydra_free_expansion_equals_hydras(name):
     def key(c):
         return json.dumps(c, sort_keys=True, default=str)
 
-    assert sorted(map(key, sweep_configs(name))) == sorted(map(key, jobs([f"+experiment={name}"], CONF_DIR)))
+    assert sorted(map(key, sweep_configs(name))) == sorted(map(key, hydra_jobs(name)))

@@ -96,11 +96,12 @@ def _run(gamma, seed=4, iterations=25):
 
 
 def test_larger_gamma_gives_lower_kl_to_target():
-    kls = [_run(g)[1]["kl_target"] for g in (0.0, 0.3, 3.0)]
+    runs = {g: _run(g) for g in (0.0, 0.3, 3.0)}
+    kls = [info["kl_target"] for _, info in runs.values()]
     assert kls[0] > kls[1] > kls[2]
     # gamma = 0 reaches the optimum (2, 2); gamma = 3 stays near the target (0, 0)
-    assert np.allclose(_run(0.0)[0].policy.mean, 2.0, atol=0.1)
-    assert np.all(np.abs(_run(3.0)[0].policy.mean) < 1.0)
+    assert np.allclose(runs[0.0][0].policy.mean, 2.0, atol=0.1)
+    assert np.all(np.abs(runs[3.0][0].policy.mean) < 1.0)
 
 
 def test_seeded_determinism():

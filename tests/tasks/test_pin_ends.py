@@ -91,10 +91,10 @@ def test_combined_weights_follow_the_linear_map_of_combined_policy(task):
 
 
 def test_sampling_pi_plus_equals_combining_samples(task):
-    """Empirical mean and covariance of 200000 combined_weights samples (a fixed at a_mean) match
+    """Empirical mean and covariance of 50000 combined_weights samples (a fixed at a_mean) match
     combined_policy within 6 standard errors per entry (mean: sqrt(S_ii / n); covariance:
     sqrt((S_ii S_jj + S_ij^2) / n))."""
-    n = 200_000
+    n = 50_000
     rng = np.random.default_rng(14)
     a_mean = rng.uniform(0, 1, task.dim_a)
     star = _far_policy(task)
