@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.linalg import cho_solve, solve_triangular
+from scipy.linalg import blas, cho_solve, lapack, solve_triangular
 
 __all__ = ["Gaussian", "PSDRepair", "pin_dimensions", "repair_covariance", "scale_variances", "weighted_moments"]
 
@@ -76,6 +76,8 @@ def repair_covariance(cov, support=None, min_rcond=1e-12):
         raise np.linalg.LinAlgError("covariance has non-finite entries")
     if block.size == 0:
         return sym, PSDRepair(action)
+    if _clearly_well_conditioned(block, min_rcond):
+        return sym, PSDRepair(action)  # what eigvalsh would conclude, for the price of one Cholesky
     eig = np.linalg.eigvalsh(block)
     if eig[-1] <= 0.0:
         raise np.linalg.LinAlgError("covariance has no positive eigenvalue")
@@ -86,6 +88,69 @@ def repair_covariance(cov, support=None, min_rcond=1e-12):
     block = block + jitter * np.eye(block.shape[0])
     sym[np.ix_(s, s)] = block
     return sym, PSDRepair("jitter", float(jitter))
+
+
+def _clearly_well_conditioned(block, min_rcond):
+    """Whether a Cholesky attempt proves ``eig_min >= min_rcond * eig_max`` (no eigendecomposition needed).
+
+    ``||block||_inf >= eig_max``, so if ``block - c I`` with ``c = 2 min_rcond ||block||_inf`` is positive
+    definite (its Cholesky factorisation succeeds), ``eig_min > c >= 2 min_rcond eig_max``; the factor 2
+    covers the rounding of the factorisation.  A failed attempt proves nothing; the caller then decides
+    with the eigenvalues.
+    """
+    c = 2.0 * min_rcond * float(np.max(np.sum(np.abs(block), axis=1)))
+    if not c > 0.0:
+        return False
+    shifted = block - c * np.eye(block.shape[0])
+    _, info = lapack.dpotrf(shifted, lower=1, clean=0, overwrite_a=1)
+    return info == 0
+
+
+def factor_if_well_conditioned(cov, min_rcond=1e-12):
+    """Cholesky factor and inverse of a symmetric matrix if they prove it needs no repair, else None.
+
+    The fast path of :func:`mpadapt.reps.weighted_update`: one Cholesky factorisation and one
+    inversion from it (LAPACK ``potri``) answer what :func:`repair_covariance` asks
+    (``eig_min >= min_rcond * eig_max``): ``eig_max <= ||cov||_inf`` and ``1 / eig_min <= ||cov^-1||_inf``,
+    so ``||cov||_inf ||cov^-1||_inf <= 1 / (2 min_rcond)`` is sufficient (the factor 2 covers the rounding
+    of the inverse).  The factor is the one :class:`Gaussian` would compute, and the inverse is what its
+    :meth:`Gaussian.kl` needs when the Gaussian is the second argument, so neither is wasted.
+
+    Parameters
+    ----------
+    cov : array, shape (d, d)
+        Exactly symmetric, finite.
+    min_rcond : float
+
+    Returns
+    -------
+    (chol, precision) : (array (d, d), array (d, d)) or None
+        ``chol`` lower triangular with ``chol chol^T = cov``; ``precision = cov^-1`` (symmetric).
+    """
+    chol, info = lapack.dpotrf(cov, lower=1, clean=1)
+    if info != 0:
+        return None
+    # L_ii^2 >= eig_min and max(diag) <= eig_max: a tiny pivot proves that a repair is needed
+    if float(np.min(np.diag(chol))) ** 2 < min_rcond * float(np.max(np.diag(cov))):
+        return None
+    prec = _precision_from_chol(chol)
+    if prec is None:
+        return None
+    norm = float(np.max(np.sum(np.abs(cov), axis=1)))
+    norm_inv = float(np.max(np.sum(np.abs(prec), axis=1)))
+    if not (np.isfinite(norm_inv) and norm * norm_inv <= 0.5 / min_rcond):
+        return None
+    return chol, prec
+
+
+def _precision_from_chol(chol):
+    """``(L L^T)^-1`` from a lower Cholesky factor (LAPACK ``potri``), symmetrised; None if singular."""
+    inv, info = lapack.dpotri(chol, lower=1)
+    if info != 0:
+        return None
+    lower = np.tril(inv)
+    lower += np.tril(inv, -1).T
+    return lower
 
 
 class Gaussian:
@@ -108,7 +173,7 @@ class Gaussian:
         symmetric, or the support block is not positive definite.
     """
 
-    __slots__ = ("_mean", "_cov", "_support", "_chol", "_logdet")
+    __slots__ = ("_mean", "_cov", "_support", "_chol", "_logdet", "_prec")
 
     def __init__(self, mean: ArrayLike, cov: ArrayLike) -> None:
         mean = np.array(mean, dtype=float).reshape(-1)
@@ -134,6 +199,37 @@ class Gaussian:
         chol.flags.writeable = False
         self._mean, self._cov, self._support, self._chol = mean, cov, support, chol
         self._logdet = 2.0 * float(np.sum(np.log(np.diag(chol))))
+        self._prec = None
+
+    @classmethod
+    def _from_factor(cls, mean, cov, chol, prec=None):
+        """A full-support Gaussian from a checked factorisation (no validation; the fast path).
+
+        ``cov`` must be exactly symmetric and finite, ``chol`` its lower Cholesky factor and ``prec``
+        (optional) its inverse, e.g. from :func:`factor_if_well_conditioned`.  The result equals
+        ``Gaussian(mean, cov)``.
+        """
+        self = cls.__new__(cls)
+        mean = np.array(mean, dtype=float).reshape(-1)
+        cov = np.array(cov, dtype=float)
+        support = np.ones(mean.shape[0], dtype=bool)
+        for a in (mean, cov, support, chol) + (() if prec is None else (prec,)):
+            a.flags.writeable = False
+        self._mean, self._cov, self._support, self._chol = mean, cov, support, chol
+        self._logdet = 2.0 * float(np.sum(np.log(np.diag(chol))))
+        self._prec = prec
+        return self
+
+    def _precision(self):
+        """array, shape (d, d): the inverse covariance of a full-support Gaussian, computed once."""
+        if self._prec is None:
+            prec = _precision_from_chol(self._chol)
+            if prec is None:  # cannot happen for a valid factor; keep the triangular-solve path
+                prec = solve_triangular(self._chol, solve_triangular(self._chol, np.eye(self.dim), lower=True),
+                                        lower=True, trans="T")
+            prec.flags.writeable = False
+            self._prec = prec
+        return self._prec
 
     # ------------------------------------------------------------------ basics
     @property
@@ -188,14 +284,22 @@ class Gaussian:
             Pinned dimensions equal the mean exactly.
         """
         z = rng.standard_normal((int(n), self._chol.shape[0]))
+        if self._chol.shape[0] == self.dim:  # full support: x = mean + z L^T, L triangular (BLAS trmm)
+            if self.dim == 0 or int(n) == 0:
+                return z + self._mean
+            x = blas.dtrmm(1.0, self._chol, z.T, side=0, lower=1, overwrite_b=1).T  # (L z^T)^T, in place
+            x += self._mean
+            return x
         x = np.broadcast_to(self._mean, (int(n), self.dim)).copy()
         x[:, self._support] += z @ self._chol.T
         return x
 
     def _whiten(self, x):
         """Return L^{-1}(x - mean) on the support; x : (n, d) -> (n, d_support)."""
-        diff = (x - self._mean)[:, self._support]
-        return solve_triangular(self._chol, diff.T, lower=True).T
+        diff = x - self._mean
+        if self._chol.shape[0] != self.dim:
+            diff = diff[:, self._support]
+        return solve_triangular(self._chol, diff.T, lower=True).T  # trsm on the transposed view, no copy
 
     def logpdf(self, x: ArrayLike) -> np.ndarray:
         """Log density.
@@ -280,6 +384,11 @@ class Gaussian:
             if not np.array_equal(self._mean[both], other._mean[both]):
                 return float("inf")
         if np.all(self._support):
+            if np.all(other._support):  # eq. A.5 with the (cached) precision of other: O(d^2)
+                prec = other._precision()
+                dm = other._mean - self._mean
+                tr = float(np.sum(prec * self._cov))  # tr(S2^-1 S1)
+                return 0.5 * (other._logdet - self._logdet + tr + float(dm @ prec @ dm) - self.dim)
             p, q = self, other
         else:
             p = self.marginal(self._support)
@@ -363,8 +472,8 @@ def weighted_moments(x, weights=None, support=None, min_ess=1.0 + 1e-9):
     mean = p @ x  # eq. 2.9, mean
     diff = x - mean
     z = max(1.0 - float(p @ p), 1.0 - 1.0 / min_ess)  # eq. 2.9, Z / sum(phi)
-    cov = (diff * p[:, None]).T @ diff / z  # eq. 2.9, unbiased covariance
-    cov = 0.5 * (cov + cov.T)
+    diff *= np.sqrt(p / z)[:, None]  # rows sqrt(p_i / z) (x_i - mean)
+    cov = diff.T @ diff  # eq. 2.9, unbiased covariance: one BLAS call (syrk, exactly symmetric)
     if support is not None:
         s = np.asarray(support, dtype=bool)
         cov[~s, :] = 0.0

@@ -50,7 +50,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.optimize import brentq
 
-from .gaussian import Gaussian, pin_dimensions, repair_covariance, weighted_moments
+from .gaussian import Gaussian, factor_if_well_conditioned, pin_dimensions, repair_covariance, weighted_moments
 
 __all__ = [
     "REPS", "INFO_KEYS", "REPS_INFO_KEYS", "ADAPTER_INFO_KEYS",
@@ -168,12 +168,84 @@ def log_eta_bounds(f):
     return log_spread + LOG_ETA_SPAN[0], log_spread + LOG_ETA_SPAN[1]
 
 
+def _slope_and_curvature(x, fs, fs2, log_n, epsilon, gamma):
+    """``dg/deta`` (eq. A.26) and ``d^2 g / deta^2`` at ``eta = exp(x)``, in one pass over the samples.
+
+    ``fs = f - max(f)`` (all <= 0) and ``fs2 = fs**2`` are computed once by the caller.  With
+    ``tau = gamma + eta`` and ``p = softmax(f / tau)``: ``dg/deta = epsilon + log(1/n sum exp(fs/tau))
+    - E_p[fs] / tau`` and ``d^2 g / deta^2 = Var_p(f) / tau^3`` (the dual is convex in eta).
+
+    Returns
+    -------
+    slope, curvature : float
+    """
+    tau = gamma + np.exp(x)
+    e = np.exp(fs * (1.0 / tau))
+    total = float(e.sum())
+    m1 = float(e @ fs) / total
+    m2 = float(e @ fs2) / total
+    slope = epsilon + np.log(total) - log_n - m1 / tau  # eq. A.26
+    return slope, max(m2 - m1 * m1, 0.0) / tau ** 3
+
+
+def _newton_log_eta(fs, epsilon, gamma, lo, hi, max_iter=60):
+    """Root of eq. A.26 in ``x = log eta`` by safeguarded Newton steps; (x, active) or None if it fails.
+
+    The slope ``s(x) = dg/deta(exp x)`` is increasing (the dual is convex), with ``ds/dx = eta g''``
+    from :func:`_slope_and_curvature`.  The start is the small-step estimate ``eta = std(f) /
+    sqrt(2 epsilon)`` (``KL ~ Var(f) / (2 eta^2)``); its slope tells which end of ``[lo, hi]`` has to
+    be checked for an inactive constraint (the other end's sign follows from monotonicity).  A
+    Newton step that leaves the bracket, or does not shrink it fast enough, is replaced by bisection.
+    Converged when the step is below ``1e-12 (1 + |x|)`` (tighter than Brent's ``xtol`` before), or the
+    slope is zero to rounding.
+    """
+    n = fs.shape[0]
+    log_n = np.log(n)
+    fs2 = fs * fs
+    std = float(np.std(fs))
+    x = float(np.clip(np.log(max(std, 1e-300) / np.sqrt(2.0 * epsilon)), lo, hi))
+    s, c = _slope_and_curvature(x, fs, fs2, log_n, epsilon, gamma)
+    if s < 0.0:  # root above x
+        s_hi, _ = _slope_and_curvature(hi, fs, fs2, log_n, epsilon, gamma)
+        if s_hi <= 0.0:
+            return hi, False
+        a, b = x, hi
+    elif s > 0.0:  # root below x
+        s_lo, _ = _slope_and_curvature(lo, fs, fs2, log_n, epsilon, gamma)
+        if s_lo >= 0.0:
+            return lo, False
+        a, b = lo, x
+    else:
+        return x, True
+    for _ in range(max_iter):
+        d = np.exp(x) * c  # ds/dx
+        step = -s / d if d > 0.0 else np.inf
+        x_new = x + step
+        if not (a < x_new < b):
+            x_new = 0.5 * (a + b)  # bisection keeps the bracket shrinking
+        if abs(x_new - x) <= 1e-12 * (1.0 + abs(x)):
+            return x_new, True
+        x = x_new
+        s, c = _slope_and_curvature(x, fs, fs2, log_n, epsilon, gamma)
+        if s == 0.0:
+            return x, True
+        if s < 0.0:
+            a = x
+        else:
+            b = x
+        if b - a <= 1e-12 * (1.0 + abs(x)):
+            return x, True
+    return None
+
+
 def solve_dual(f, epsilon, gamma=0.0):
     """Minimise the dual of eq. A.24 over ``eta > 0`` (eq. A.25).
 
     The dual is convex in ``eta`` (a perspective of log-sum-exp), so its
     derivative is monotone and the minimiser is the root of eq. A.26, found by
-    Brent's method on ``log eta``.  If the derivative is positive already at
+    safeguarded Newton steps on ``log eta`` with the analytic second derivative
+    (:func:`_newton_log_eta`, about 5-8 evaluations), or, should those not
+    converge, by Brent's method on the same bracket.  If the derivative is positive already at
     the smallest ``eta`` (possible for ``gamma > 0``, or when ``epsilon`` is at
     least ``log n``), the KL constraint is inactive and the smallest ``eta`` is
     returned.
@@ -195,6 +267,10 @@ def solve_dual(f, epsilon, gamma=0.0):
     if bounds is None:
         return UNIFORM_ETA, False  # all samples equal: uniform weights
     lo, hi = bounds
+    found = _newton_log_eta(f - np.max(f), float(epsilon), float(gamma), lo, hi)
+    if found is not None:
+        x, active = found
+        return float(np.exp(x)), active
 
     def slope(x):
         return dual(np.exp(x), f, epsilon, gamma)[1]
@@ -231,9 +307,16 @@ def weighted_update(old, samples, p, delta=0.0, support=None):
         ``"refused"`` (non-finite or irreparable; the old policy is kept).
     """
     mean, cov = weighted_moments(samples, p, support=support)  # eq. 2.9
-    cov = delta * old.cov + (1.0 - delta) * cov  # covariance limiter, chapter 4.1
+    if delta:
+        cov = delta * old.cov + (1.0 - delta) * cov  # covariance limiter, chapter 4.1
     if not (np.all(np.isfinite(mean)) and np.all(np.isfinite(cov))):
         return old, "refused"
+    if support is None and np.array_equal(cov, cov.T):
+        # fast path: one Cholesky and its inverse show that no repair is needed (what repair_covariance
+        # would find with an eigendecomposition); the factor and inverse are kept in the new Gaussian
+        factor = factor_if_well_conditioned(cov)
+        if factor is not None:
+            return Gaussian._from_factor(mean, cov, *factor), "ok"
     try:
         cov, repair = repair_covariance(cov, support=support)
         new = Gaussian(mean, cov)
