@@ -310,10 +310,9 @@ class HoleReach(Task):
         n = w.shape[0]
         wj = w.reshape(n, N_LINKS, self.n_basis)
         cum = np.cumsum(wj, axis=1)  # absolute link angles are linear in the weights: phi_k = Phi sum_{j<=k} w_j
-        # float32 hot path: (n * 5, S) @ (S, T) -> (n, 5, T), time contiguous
-        phi_t = (cum.astype(np.float32).reshape(n * N_LINKS, self.n_basis) @ self._phi32).reshape(n, N_LINKS, -1)
-        hits = planar.step_collisions(phi_t, self._lengths32, self.hole_x, self.hole_width, self.hole_depth,
-                                      self.obstacle)
+        # float32 hot path: the rollout (S, T) basis product is fused into the collision chunks
+        hits = planar.step_collisions_from_weights(cum.astype(np.float32), self._phi32, self._lengths32, self.hole_x,
+                                                   self.hole_width, self.hole_depth, self.obstacle)
         frac = hits.mean(axis=1)
         collision = hits.any(axis=1)
         acc = np.sum((wj @ self._gram) * wj, axis=(1, 2))  # 1/T sum_t ||qdd_t||^2 = sum_j w_j^T G w_j, exact

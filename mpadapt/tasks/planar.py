@@ -42,6 +42,7 @@ __all__ = [
     "segment_hits_box",
     "segment_collisions",
     "step_collisions",
+    "step_collisions_from_weights",
     "clip_segment_to_box",
     "DEFAULT_CHUNK",
 ]
@@ -234,53 +235,139 @@ def step_collisions(cum_angles, link_lengths, hole_x, hole_width, hole_depth, ob
     if lengths.shape != (n_dofs,):
         raise ValueError(f"need {n_dofs} link lengths, got shape {lengths.shape}")
     out = np.zeros((n, n_steps), dtype=bool)
-    hw = dt.type(0.5 * hole_width)
-    hx, hd = dt.type(hole_x), dt.type(hole_depth)
-    if obstacle is not None:
-        bx0, by0, bx1, by1 = (float(v) for v in obstacle)
-        cx, cy = dt.type(0.5 * (bx0 + bx1)), dt.type(0.5 * (by0 + by1))
-        ex, ey = dt.type(0.5 * (bx1 - bx0)), dt.type(0.5 * (by1 - by0))
+    scene = _Scene(dt, lengths, hole_x, hole_width, hole_depth, obstacle)
     for lo in range(0, n, chunk):
-        ph = phi[lo:lo + chunk]
-        m = ph.shape[0]
-        c = np.cos(ph)  # cos phi_k, once per chunk
-        s = np.sin(ph)
-        hit = out[lo:lo + m]
-        x0 = np.zeros((m, n_steps), dt)
-        y0 = np.zeros((m, n_steps), dt)
-        solid0 = np.zeros((m, n_steps), bool)  # base (0, 0) is on the ground, free
-        above0 = np.ones((m, n_steps), bool)
-        for k in range(n_dofs):
-            lk = dt.type(lengths[k])
-            dx = c[:, k] * lk  # link vector d = l_k (cos phi_k, sin phi_k)
-            dy = s[:, k] * lk
-            x1 = x0 + dx
-            y1 = y0 + dy
-            # --- ground with hole (segment_hits_ground), end point 1
-            above1 = y1 >= 0
-            if above1.all() and above0.all():
-                solid1 = np.zeros_like(above1)
-            else:
-                rx1 = x1 - hx
-                solid1 = ~above1 & ~((np.abs(rx1) < hw) & (y1 > -hd))
-                crosses = above0 ^ above1
-                if crosses.any():
-                    num = np.abs(rx1 * y0 - (x0 - hx) * y1)  # (x_c - h)(y0 - y1)
-                    hit |= crosses & (num >= hw * np.abs(dy))
-                hit |= solid1
-                hit |= solid0
-            # --- obstacle (segment_hits_box): separating axes x, y, normal
-            if obstacle is not None:
-                adx = np.abs(dx)
-                ady = np.abs(dy)
-                ux = cx - (x0 + dx * 0.5)
-                uy = cy - (y0 + dy * 0.5)
-                box = np.abs(ux) <= adx * 0.5 + ex
-                box &= np.abs(uy) <= ady * 0.5 + ey
-                box &= np.abs(dx * uy - dy * ux) <= adx * ey + ady * ex
-                hit |= box
-            x0, y0, solid0, above0 = x1, y1, solid1, above1
+        ph = phi[lo:lo + chunk].transpose(1, 0, 2).astype(dt, order="C")  # (n_dofs, m, n_steps), a copy
+        scene.chunk(ph, out[lo:lo + ph.shape[1]])
     return out
+
+
+def step_collisions_from_weights(cum_weights, basis_t, link_lengths, hole_x, hole_width, hole_depth,
+                                 obstacle=None, chunk=DEFAULT_CHUNK):
+    """:func:`step_collisions` of a radial-basis primitive, with the rollout fused into the chunks.
+
+    The absolute link angles are linear in the weights (``phi_k = Phi sum_{j<=k} w_j``), so each chunk
+    computes its angles by one matrix product straight into the links-outermost layout, and the
+    ``(n_samples, n_dofs, n_steps)`` angle array is never built.
+
+    Parameters
+    ----------
+    cum_weights : array, shape (n_samples, n_dofs, n_basis)
+        Weights summed over the joints up to each link, ``sum_{j<=k} w_j``; its dtype is the compute
+        dtype (float32 for the hot path).
+    basis_t : array, shape (n_basis, n_steps)
+        The basis functions over time (``basis.phi.T``).
+    link_lengths, hole_x, hole_width, hole_depth, obstacle, chunk
+        As :func:`step_collisions`.
+
+    Returns
+    -------
+    hit : array of bool, shape (n_samples, n_steps)
+    """
+    cw = np.asarray(cum_weights)
+    n, n_dofs, n_basis = cw.shape
+    basis_t = np.asarray(basis_t, dtype=cw.dtype)
+    if basis_t.shape[0] != n_basis:
+        raise ValueError(f"basis_t must have {n_basis} rows, got shape {basis_t.shape}")
+    lengths = np.asarray(link_lengths, dtype=float)
+    if lengths.shape != (n_dofs,):
+        raise ValueError(f"need {n_dofs} link lengths, got shape {lengths.shape}")
+    n_steps = basis_t.shape[1]
+    out = np.zeros((n, n_steps), dtype=bool)
+    scene = _Scene(cw.dtype, lengths, hole_x, hole_width, hole_depth, obstacle)
+    links_first = cw.transpose(1, 0, 2)  # (n_dofs, n, n_basis), a view
+    for lo in range(0, n, chunk):
+        ph = links_first[:, lo:lo + chunk] @ basis_t  # (n_dofs, m, n_steps), contiguous
+        scene.chunk(ph, out[lo:lo + ph.shape[1]])
+    return out
+
+
+class _Scene:
+    """The constants of the collision tests in the compute dtype, and the test of one chunk."""
+
+    def __init__(self, dt, lengths, hole_x, hole_width, hole_depth, obstacle):
+        self.dt = dt
+        self.lengths = [dt.type(v) for v in lengths]
+        self.hw = dt.type(0.5 * hole_width)
+        self.hx, self.hd = dt.type(hole_x), dt.type(hole_depth)
+        self.box_links = ()
+        if obstacle is not None:
+            bx0, by0, bx1, by1 = (float(v) for v in obstacle)
+            self.cx, self.cy = dt.type(0.5 * (bx0 + bx1)), dt.type(0.5 * (by0 + by1))
+            self.ex, self.ey = dt.type(0.5 * (bx1 - bx0)), dt.type(0.5 * (by1 - by0))
+            # link k stays within the reach sum_{j<=k} l_j of the base: links that cannot reach the box
+            # are not tested against it (exact; a small margin covers float32 rounding)
+            gap = float(np.hypot(max(bx0, 0.0, -bx1), max(by0, 0.0, -by1)))
+            reach = np.cumsum(np.asarray(lengths, dtype=float))
+            self.box_links = tuple(k for k in range(len(lengths)) if reach[k] * (1.0 + 1e-5) + 1e-6 >= gap)
+
+    def chunk(self, ph, out):
+        """OR the collisions of one chunk into ``out``.
+
+        Parameters
+        ----------
+        ph : array, shape (n_dofs, m, n_steps), contiguous
+            Absolute link angles (overwritten).
+        out : array of bool, shape (m, n_steps)
+        """
+        hx, hw, hd = self.hx, self.hw, self.hd
+        c = np.cos(ph)  # cos phi_k, once per chunk
+        s = np.sin(ph, out=ph)
+        hit = out.reshape(-1)  # a view: (m * n_steps,)
+        x0 = y0 = None  # the base (0, 0): on the ground and free
+        below0 = None
+        for k, lk in enumerate(self.lengths):
+            dx = c[k].reshape(-1)  # a view
+            dx *= lk  # link vector d = l_k (cos phi_k, sin phi_k), in place in the chunk's buffer
+            dy = s[k].reshape(-1)
+            dy *= lk
+            x1, y1 = (dx, dy) if x0 is None else (x0 + dx, y0 + dy)
+            # --- ground with hole (segment_hits_ground): only segments with an end point below y = 0
+            # can touch the solid; they are gathered and tested exactly (no per-sample Python)
+            below1 = y1 < 0
+            cand = below1 if below0 is None else below1 | below0
+            if cand.any():
+                i = np.flatnonzero(cand)
+                hit[i] |= _ground_hits(_take(x0, i), _take(y0, i), x1[i], y1[i], dy[i], hx, hw, hd)
+            # --- obstacle (segment_hits_box): |x1 - c| <= e + l_k is necessary (|x1 - x0| <= l_k);
+            # the candidates get the exact separating-axis test
+            if k in self.box_links:
+                cand = np.abs(x1 - self.cx) <= self.ex + lk
+                cand &= np.abs(y1 - self.cy) <= self.ey + lk
+                if cand.any():
+                    i = np.flatnonzero(cand)
+                    hit[i] |= _box_hits(_take(x0, i), _take(y0, i), dx[i], dy[i], self.cx, self.cy, self.ex,
+                                        self.ey)
+            x0, y0, below0 = x1, y1, below1
+
+
+def _take(a, i):
+    """``a[i]``, or the scalar 0 for the base (``a`` is None)."""
+    return 0.0 if a is None else a[i]
+
+
+def _ground_hits(x0, y0, x1, y1, dy, hx, hw, hd):
+    """Exact ground-with-hole test of gathered segments (the formulas of :func:`segment_hits_ground`)."""
+    below0 = y0 < 0
+    below1 = y1 < 0
+    hit = below1 & ~((np.abs(x1 - hx) < hw) & (y1 > -hd))  # end point 1 in the solid
+    hit |= below0 & ~((np.abs(x0 - hx) < hw) & (y0 > -hd))  # end point 0 (already counted, harmless)
+    crosses = below0 != below1
+    num = np.abs((x1 - hx) * y0 - (x0 - hx) * y1)  # (x_c - h)(y0 - y1)
+    hit |= crosses & (num >= hw * np.abs(dy))
+    return hit
+
+
+def _box_hits(x0, y0, dx, dy, cx, cy, ex, ey):
+    """Exact separating-axis test of gathered segments (the formulas of :func:`segment_hits_box`)."""
+    adx = np.abs(dx)
+    ady = np.abs(dy)
+    ux = cx - (x0 + dx * 0.5)
+    uy = cy - (y0 + dy * 0.5)
+    box = np.abs(ux) <= adx * 0.5 + ex
+    box &= np.abs(uy) <= ady * 0.5 + ey
+    box &= np.abs(dx * uy - dy * ux) <= adx * ey + ady * ex
+    return box
 
 
 def clip_segment_to_box(p0, p1, box):
