@@ -78,16 +78,23 @@ def repair_covariance(cov, support=None, min_rcond=1e-12):
         return sym, PSDRepair(action)
     if _clearly_well_conditioned(block, min_rcond):
         return sym, PSDRepair(action)  # what eigvalsh would conclude, for the price of one Cholesky
+    jitter = _eigen_jitter(block, min_rcond)
+    if jitter == 0.0:
+        return sym, PSDRepair(action)
+    block = block + jitter * np.eye(block.shape[0])
+    sym[np.ix_(s, s)] = block
+    return sym, PSDRepair("jitter", float(jitter))
+
+
+def _eigen_jitter(block, min_rcond):
+    """The smallest ``c >= 0`` with ``eig_min(block + c I) >= min_rcond * eig_max(block)`` (eigenvalues)."""
     eig = np.linalg.eigvalsh(block)
     if eig[-1] <= 0.0:
         raise np.linalg.LinAlgError("covariance has no positive eigenvalue")
     floor = min_rcond * eig[-1]
     if eig[0] >= floor:
-        return sym, PSDRepair(action)
-    jitter = floor - eig[0]
-    block = block + jitter * np.eye(block.shape[0])
-    sym[np.ix_(s, s)] = block
-    return sym, PSDRepair("jitter", float(jitter))
+        return 0.0
+    return float(floor - eig[0])
 
 
 def _clearly_well_conditioned(block, min_rcond):
@@ -104,6 +111,32 @@ def _clearly_well_conditioned(block, min_rcond):
     shifted = block - c * np.eye(block.shape[0])
     _, info = lapack.dpotrf(shifted, lower=1, clean=0, overwrite_a=1)
     return info == 0
+
+
+def factor_or_repair(cov, min_rcond=1e-12):
+    """What :func:`repair_covariance` does to an exactly symmetric, finite, full-support matrix, with its factor.
+
+    The fast path of :func:`mpadapt.reps.weighted_update`: :func:`factor_if_well_conditioned` first;
+    only if that cannot prove the matrix fine are the eigenvalues computed (the same jitter as
+    :func:`repair_covariance`), skipping the checks already done.
+
+    Returns
+    -------
+    cov : array, shape (d, d)
+    chol : array, shape (d, d)
+    prec : array, shape (d, d) or None
+    repair : PSDRepair
+    """
+    fast = factor_if_well_conditioned(cov, min_rcond)
+    if fast is not None:
+        return cov, fast[0], fast[1], PSDRepair("none")
+    jitter = _eigen_jitter(cov, min_rcond)
+    if jitter > 0.0:
+        cov = cov + jitter * np.eye(cov.shape[0])
+    chol, info = lapack.dpotrf(cov, lower=1, clean=1)
+    if info != 0:
+        raise np.linalg.LinAlgError("covariance is not positive definite after the repair")
+    return cov, chol, None, PSDRepair("jitter", jitter) if jitter > 0.0 else PSDRepair("none")
 
 
 def factor_if_well_conditioned(cov, min_rcond=1e-12):

@@ -50,7 +50,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.optimize import brentq
 
-from .gaussian import Gaussian, factor_if_well_conditioned, pin_dimensions, repair_covariance, weighted_moments
+from .gaussian import Gaussian, factor_or_repair, pin_dimensions, repair_covariance, weighted_moments
 
 __all__ = [
     "REPS", "INFO_KEYS", "REPS_INFO_KEYS", "ADAPTER_INFO_KEYS",
@@ -313,10 +313,13 @@ def weighted_update(old, samples, p, delta=0.0, support=None):
         return old, "refused"
     if support is None and np.array_equal(cov, cov.T):
         # fast path: one Cholesky and its inverse show that no repair is needed (what repair_covariance
-        # would find with an eigendecomposition); the factor and inverse are kept in the new Gaussian
-        factor = factor_if_well_conditioned(cov)
-        if factor is not None:
-            return Gaussian._from_factor(mean, cov, *factor), "ok"
+        # would find with an eigendecomposition), else the eigenvalues give its jitter; the factor (and
+        # the inverse) are kept in the new Gaussian
+        try:
+            cov, chol, prec, repair = factor_or_repair(cov)
+        except (np.linalg.LinAlgError, ValueError):
+            return old, "refused"
+        return Gaussian._from_factor(mean, cov, chol, prec), ("ok" if repair.action == "none" else repair.action)
     try:
         cov, repair = repair_covariance(cov, support=support)
         new = Gaussian(mean, cov)
