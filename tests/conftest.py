@@ -1,0 +1,11 @@
+"""Test-wide settings, loaded by pytest before any test module (and so before numpy).
+
+One BLAS thread: the test problems are 1-400 dimensional, and OpenBLAS's thread pool on 2 shared cores made
+them several times slower (measured: the toy_traj1d optimiser test 1.31 s -> 0.17 s, Adapter tests 0.62 s -> 0.17 s
+on a loaded machine).  Sweeps need no such setting: joblib's loky workers already get cores // n_jobs threads.
+"""
+
+import os
+
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
