@@ -171,7 +171,7 @@ class EndStatePin:
                 k[j][free] = np.linalg.lstsq(c[:, free], c, rcond=None)[0]  # K_j = E_f C_f^+ C
         self.corrections = k
 
-    def apply(self, w_plus, w_d):
+    def apply(self, w_plus: ArrayLike, w_d: ArrayLike) -> np.ndarray:
         """Correct combined weights so that their end states are those of ``w_d``.
 
         Parameters
@@ -195,7 +195,7 @@ class EndStatePin:
         corr = np.einsum("jrs,njs->njr", self.corrections, diff)  # K_j (w_d - w+)_j
         return w_plus + corr.reshape(w_plus.shape)
 
-    def matrix(self, activation):
+    def matrix(self, activation: ArrayLike) -> np.ndarray:
         """The combination matrix ``M = (I - K) diag(A)`` of the corrected eq. 2.10.
 
         Parameters
@@ -370,7 +370,7 @@ PIN_ENDS = {True: ("start", "end"), "both": ("start", "end"), "start": ("start",
             False: (), "none": (), None: ()}
 
 
-def pinned_ends(value):
+def pinned_ends(value: bool | str) -> tuple[str, ...]:
     """The ends pinned by a ``pin_ends`` value: a tuple drawn from ("start", "end").
 
     Raises

@@ -134,7 +134,7 @@ class RBFBasis:
         return trajectory_moments((self.phi, self.dphi, self.ddphi)[derivative], policy, n_dofs)
 
 
-def trajectory_moments(phi, policy, n_dofs):
+def trajectory_moments(phi: np.ndarray, policy: Gaussian, n_dofs: int) -> tuple[np.ndarray, np.ndarray]:
     """Mean and marginal standard deviation of ``y = Phi w`` per joint (eq. A.3 with M = Phi).
 
     Parameters
@@ -191,7 +191,7 @@ def fit_weights(basis: RBFBasis, y: ArrayLike, ridge: float = 1e-6) -> np.ndarra
 PRIORS = ("shrinkage", "floor", "ridge")
 
 
-def shrinkage_intensity(w):
+def shrinkage_intensity(w: ArrayLike) -> float:
     """Analytic shrinkage intensity towards the diagonal (Schaefer & Strimmer 2005, target "D").
 
     The covariance estimate ``(1 - rho) S + rho diag(S)`` keeps every weight's
@@ -233,7 +233,8 @@ def shrinkage_intensity(w):
     return float(np.clip(np.sum(var_r[off]) / denom, 0.0, 1.0))
 
 
-def demo_covariance(w, n_dofs, prior="shrinkage", strength="auto", cov_reg=1e-6):
+def demo_covariance(w: ArrayLike, n_dofs: int, prior: str = "shrinkage", strength: float | str = "auto",
+                    cov_reg: float = 1e-6) -> np.ndarray:
     """Covariance of the demonstration prior from the demonstrations' fitted weights.
 
     With fewer demonstrations than weights the sample covariance ``S`` is
@@ -341,7 +342,7 @@ def learn_demo_policy(basis: RBFBasis, demos: ArrayLike, ridge: float = 1e-6, pr
     return Gaussian(w.mean(0), cov)
 
 
-def trajectory_kl(phi, p, q, n_dofs):
+def trajectory_kl(phi: np.ndarray, p: Gaussian, q: Gaussian, n_dofs: int) -> float:
     """KL between the per-step joint-position marginals of two weight Gaussians, averaged over steps.
 
     At step ``t`` the joint positions ``y_t = Phi_t W`` of ``w ~ N(mu, Sigma)``

@@ -44,6 +44,7 @@ import socket
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -74,7 +75,7 @@ class RunDamaged(StoreError):
         self.run_id, self.reason, self.summary = run_id, reason, summary
 
 
-def canonical(value):
+def canonical(value: Any) -> Any:
     """The form of a config value that is hashed: whole numbers compare equal whatever their type.
 
     ``4`` and ``4.0`` become ``4.0``; integers beyond 2**53 stay exact integers;
@@ -89,7 +90,7 @@ def canonical(value):
     return value
 
 
-def run_id_of(identity):
+def run_id_of(identity: dict) -> str:
     """A stable 12-hex-digit id of a run's identity (a JSON-serialisable mapping).
 
     Keys are sorted, numbers made canonical (:func:`canonical`) and floats
@@ -162,7 +163,7 @@ def _read_parquet(path):
     return pq.read_table(path, page_checksum_verification=True, **_READ_OPTIONS)
 
 
-def config_summary(config):
+def config_summary(config: dict | None) -> str:
     """str: ``task=... algorithm=... gamma=... seed=... repeat=...`` of a run's config (how a user knows it)."""
     if not isinstance(config, dict):
         return ""
@@ -179,7 +180,7 @@ def config_summary(config):
     return " ".join(parts)
 
 
-def policies_table(policies):
+def policies_table(policies: dict[str, Gaussian]) -> pa.Table:
     """pyarrow.Table of named Gaussians: name, dim, mean (list<double>), cov (list<double> row-major)."""
     names = list(policies)
     return pa.table({
@@ -190,7 +191,7 @@ def policies_table(policies):
     })
 
 
-def basis_table(t, phi):
+def basis_table(t: np.ndarray, phi: np.ndarray) -> pa.Table:
     """pyarrow.Table with one row per time step: step, t, phi (list<double>)."""
     return pa.table({
         "step": pa.array(np.arange(len(t)), pa.int64()),
@@ -210,7 +211,7 @@ class RunLock:
     def __init__(self, path, fd):
         self.path, self._fd = path, fd
 
-    def release(self):
+    def release(self) -> None:
         if self._fd is None:
             return
         try:
@@ -244,7 +245,7 @@ class Store:
         self._checked = {}
 
     # ------------------------------------------------------------------ write
-    def check_writable(self):
+    def check_writable(self) -> None:
         """Create the folder if needed and prove it is writable.
 
         Raises
@@ -260,7 +261,7 @@ class Store:
         except OSError as exc:
             raise StoreError(f"results_dir={str(self.root)!r} is not writable ({exc.strerror or exc})") from None
 
-    def check_readable(self):
+    def check_readable(self) -> None:
         """Prove the folder exists and is a folder (an empty or new store is fine).
 
         Raises
@@ -273,7 +274,7 @@ class Store:
         if not self.root.is_dir():
             raise StoreError(f"results_dir={str(self.root)!r} is not a folder")
 
-    def lock_run(self, run_id, wait=False):
+    def lock_run(self, run_id: str, wait: bool = False) -> RunLock | None:
         """Take the per-run lock of ``run_id``.
 
         Parameters
@@ -314,7 +315,7 @@ class Store:
                 return RunLock(path, fd)
             os.close(fd)
 
-    def write_report_file(self, name, data):
+    def write_report_file(self, name: str, data: bytes | str) -> Path:
         """Write ``report/<name>`` atomically (a temporary name, then a rename); return its Path.
 
         Parameters
@@ -346,11 +347,12 @@ class Store:
             raise StoreError(f"cannot write {path}: {exc.strerror or exc}") from None
         return path
 
-    def is_complete(self, run_id):
+    def is_complete(self, run_id: str) -> bool:
         """bool: a run folder with this id and a manifest exists (cheap; :meth:`check_run` verifies it)."""
         return (self.runs / run_id / "manifest.json").is_file()
 
-    def write_run(self, run_id, manifest, metrics, policies, evaluation, basis=None):
+    def write_run(self, run_id: str, manifest: dict, metrics: list[dict], policies: dict[str, Gaussian],
+                  evaluation: list[dict], basis: tuple[np.ndarray, np.ndarray] | None = None) -> Path:
         """Write one complete run atomically and durably.
 
         Every file and the temporary folder are fsync'ed before the folder is
@@ -436,7 +438,7 @@ class Store:
         _write_bytes(tmp / "manifest.json", text.encode())  # written last: marks completion
 
     # ----------------------------------------------------------------- verify
-    def run_folders(self):
+    def run_folders(self) -> list[str]:
         """list of str: every run folder in ``runs/`` (not hidden), complete or not, sorted."""
         if not self.runs.is_dir():
             return []
@@ -450,7 +452,7 @@ class Store:
         except OSError:
             return None
 
-    def check_run(self, run_id):
+    def check_run(self, run_id: str) -> str | None:
         """Check one run: its manifest parses; its files exist with their sizes and SHA-256;
         the Parquet files open (page checksums verified) with their row counts; the metrics
         hold one row per iteration.
@@ -522,7 +524,7 @@ class Store:
                 return f"metrics.parquet has {len(its)} iteration rows, not one per iteration (1..{int(n_iter)})"
         return None
 
-    def summary(self, run_id):
+    def summary(self, run_id: str) -> str:
         """str: the config summary of a run (``task=... gamma=...``), or ``""`` if its manifest is unreadable."""
         try:
             man = json.loads((self.runs / run_id / "manifest.json").read_bytes())
@@ -534,7 +536,7 @@ class Store:
         self.damaged[run_id] = RunDamaged(run_id, reason, self.summary(run_id))
         return self.damaged[run_id]
 
-    def sound_run_ids(self):
+    def sound_run_ids(self) -> list[str]:
         """list of str: ids of the runs that pass :meth:`check_run`; the others go into :attr:`damaged`."""
         out = []
         for rid in self.run_folders():
@@ -545,7 +547,7 @@ class Store:
                 self._damage(rid, reason)
         return out
 
-    def quarantine(self, run_id):
+    def quarantine(self, run_id: str) -> Path:
         """Move run folder ``run_id`` to ``runs/.corrupt/<run_id>-<time>/`` (nothing deleted); return the new Path."""
         corrupt = self.runs / ".corrupt"
         now = time.time()
@@ -563,14 +565,14 @@ class Store:
         return dest
 
     # ------------------------------------------------------------------- read
-    def run_ids(self):
+    def run_ids(self) -> list[str]:
         """list of str: ids of complete runs, sorted."""
         if not self.runs.is_dir():
             return []
         return sorted(p.name for p in self.runs.iterdir() if not p.name.startswith(".") and
                       (p / "manifest.json").is_file())
 
-    def manifest(self, run_id):
+    def manifest(self, run_id: str) -> dict:
         """dict: the manifest of a run (StoreError if unreadable)."""
         path = self.runs / run_id / "manifest.json"
         try:
@@ -582,7 +584,7 @@ class Store:
             raise StoreError(f"cannot read {path}: not a JSON object")
         return man
 
-    def runs_frame(self):
+    def runs_frame(self) -> pd.DataFrame:
         """pandas.DataFrame: one row per sound run with ``run_id``, ``wall_s`` and
         the flattened config (``task.name``, ``gamma``, ``seed``, ...).
 
@@ -594,7 +596,7 @@ class Store:
             rows.append({"run_id": rid, "status": man.get("status"), "wall_s": man.get("wall_s"), **flat})
         return pd.DataFrame(rows)
 
-    def read_table(self, name, run_ids=None):
+    def read_table(self, name: str, run_ids: list[str] | None = None) -> pd.DataFrame:
         """Concatenate one table over runs.
 
         Parameters
@@ -630,7 +632,7 @@ class Store:
             frames.append(df)
         return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
 
-    def policies(self, run_id):
+    def policies(self, run_id: str) -> dict[str, Gaussian]:
         """dict of str -> Gaussian: the stored policies of one run (RunDamaged if it is damaged)."""
         df = self.read_table("policies", [run_id])
         if run_id in self.damaged:
