@@ -252,6 +252,8 @@ def evaluate_policy(task, name, policy, n_samples, rng):
            "kl_target": float(policy.kl(task.demo_policy)),
            "kl_traj": trajectory_kl_to_target(task, policy),
            "reward_mean": float(np.mean(out["reward"])), "reward_std": float(np.std(out["reward"]))}
+    for col, key in getattr(task, "eval_rates", {}).items():  # task-named rates, e.g. table_wipe's contact_rate
+        row[col] = float(np.mean(out[key]))
     for key, value in out.items():
         if key in ("reward", "collision", "success"):
             continue

@@ -23,6 +23,7 @@ _REGISTRY = {
     "hole_reach": "mpadapt.tasks.hole_reach:HoleReach",
     "hole_reach_broken_joint": "mpadapt.tasks.hole_reach:HoleReachBrokenJoint",
     "toy_traj1d": "mpadapt.tasks.toy_traj1d:ToyTraj1D",
+    "table_wipe": "mpadapt.tasks.table_wipe:TableWipe",
 }
 
 
