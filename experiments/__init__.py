@@ -21,6 +21,7 @@ _MODULES = (
     "mpadapt.experiments.fig3_4",
     "mpadapt.experiments.fig4_1",
     "mpadapt.experiments.fig4_2",
+    "mpadapt.experiments.fig4_5",
 )
 
 

@@ -1,0 +1,258 @@
+"""Thesis Figure 4.5 and table4_5: table wiping with the 7-DOF arm around an item (4.2).
+
+- ``fig4_5``: (a) the sponge's path over the table seen from above, with the item, for pi_d (replayed
+  demonstrations) and the adapted pi+ of every repeat, and the seven joint trajectories (mean +- 2 sigma);
+  (b) the learned activations over the basis centres (mean over repeats of the binarised activations) and
+  over time.
+- ``table4_5``: collision-free, contact and success rates of 500 samples, joint-limit violations, KLs to
+  pi_d and the share of activations that are on, per policy; the thesis's claims beside them.
+
+Every setting is read from ``conf/experiment/fig4_5.yaml``; the paths are drawn from the stored policies
+(samples of the stored Gaussians through the task's kinematics), nothing is optimised again.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
+from matplotlib.patches import Circle, Polygon, Rectangle
+
+from . import MissingRuns, figure, table
+from .hole_reach_store import joint_mean_and_std, task_of
+from .stats import mean_std
+from .sweeps import load_sweep, select_sweep
+
+NAME = "fig4_5"
+COMMAND = load_sweep(NAME).command
+#: Samples per stored policy drawn for the path plots (fixed seed; drawing, not results).
+N_DRAW = 40
+
+#: What the thesis claims (4.2, Figure 4.5); it prints no rates.  The targets are those of the issue.
+THESIS = {
+    "pi_d": "collides with the items (demonstrated on an empty table)",
+    "ours": "avoids the item locally, exactly matches pi_d elsewhere; found after 30 x 500 samples",
+    "REPS": "(not shown in the thesis)",
+}
+TARGETS = {"pi_d": "collision free <= 10 %", "ours": "collision free >= 90 %, contact >= 90 %, "
+           "activations on for part of the motion"}
+
+
+def _runs(store):
+    sweep = load_sweep(NAME)
+    runs = select_sweep(store, sweep)
+    return sweep, runs
+
+
+def _ids(runs, algorithm, gamma):
+    sel = runs[(runs["algorithm.name"] == algorithm) & np.isclose(runs["gamma"].astype(float), gamma)]
+    return list(sel.sort_values(["seed", "repeat"])["run_id"])
+
+
+def binarized_activations(store, run_ids):
+    """Binarised per-basis activations of the mean of each run's ``lambda(a)``.
+
+    Returns
+    -------
+    act : array, shape (n_runs, n_basis)
+        In {0, 1}, ends pinned to 0 as the task's activation map does.
+    """
+    out = []
+    for rid in run_ids:
+        task = task_of(store, rid)
+        out.append(task.activation.per_basis(store.policies(rid)["activation"].mean[None, :])[0])
+    return np.array(out)
+
+
+def per_run(store):
+    """One row per run: algorithm, gamma, policy executed and its eval numbers (500 samples)."""
+    sweep, runs = _runs(store)
+    ids = list(runs["run_id"])
+    ev = store.read_table("eval", ids)
+    rows = []
+    for _, run in runs.iterrows():
+        rid = run["run_id"]
+        e = ev[ev["run_id"] == rid].set_index("policy")
+        algo = run["algorithm.name"]
+        pol = "combined" if algo == "adapter" else "optimized"
+        on = np.nan
+        if algo == "adapter":
+            on = 100 * float(binarized_activations(store, [rid])[0, 1:-1].mean())
+        for label, p in ((f"{algo} pi{'+' if algo == 'adapter' else '*'}", pol), ("pi_d (replayed)", "demo_replay")):
+            rows.append({"run_id": rid, "algorithm": algo, "gamma": float(run["gamma"]), "policy": label,
+                         "seed": run["seed"], "repeat": run["repeat"],
+                         "collision_free": 100 * e.loc[p, "collision_free_rate"],
+                         "contact": 100 * e.loc[p, "contact_rate"], "success": 100 * e.loc[p, "success_rate"],
+                         "joint_limit_violation": 100 * e.loc[p, "joint_limit_violation_rate"],
+                         "kl_traj": e.loc[p, "kl_traj"], "kl_w": e.loc[p, "kl_target"],
+                         "activation_on": on if p != "demo_replay" else np.nan})
+    return sweep, pd.DataFrame(rows)
+
+
+@table("table4_5", COMMAND, "Table wiping (thesis 4.2): per policy, rates of 500 samples (collision free with "
+       "the item, contact = share of the contact steps with the sponge within contact_tolerance = 1 cm of the "
+       "table, success = collision free and in contact at >= 90 % of them, joint-limit violations), KL(. || pi_d) "
+       "in trajectories and weights, and the share of inner activations on (mean, std over repeats); ours is "
+       "the Adapter at report.ours_gamma; pi_d is the same in every run.")
+def table4_5(store):
+    sweep, frame = per_run(store)
+    ours_gamma = float(sweep.report.get("ours_gamma", 1e-3))
+    demo = frame[frame["policy"] == "pi_d (replayed)"].drop_duplicates("run_id")
+    groups = [("pi_d", "pi_d (replayed)", np.nan, demo)]
+    for (algo, g), grp in frame[frame["policy"] != "pi_d (replayed)"].groupby(["algorithm", "gamma"], sort=True):
+        who = "ours" if algo == "adapter" and np.isclose(g, ours_gamma) else ("REPS" if algo == "reps" else "")
+        groups.append((who, grp["policy"].iloc[0], g, grp))
+    rows = []
+    for who, label, g, grp in groups:
+        row = {"policy": label, "gamma": g, "ours": who == "ours", "runs": int(grp["run_id"].nunique())}
+        for col in ("collision_free", "contact", "success", "joint_limit_violation", "kl_traj", "kl_w",
+                    "activation_on"):
+            row[f"{col}_mean"], row[f"{col}_std"] = mean_std(grp[col])
+        row["thesis"] = THESIS.get(who, "")
+        row["target"] = TARGETS.get(who, "")
+        rows.append(row)
+    return pd.DataFrame(rows).round(4)
+
+
+# ------------------------------------------------------------------ drawing
+def draw_table(ax, task):
+    """Wiping area, sponge pick-up place and the items (solid) with the sponge radius around them (dashed)."""
+    from mpadapt.tasks.table_wipe_demos import AREA_CENTER, AREA_SIZE, SPONGE_PICK
+
+    (cx, cy), (sx, sy) = AREA_CENTER, AREA_SIZE
+    ax.add_patch(Rectangle((cx - sx / 2, cy - sy / 2), sx, sy, fc="0.95", ec="0.6", lw=1, zorder=0))
+    ax.add_patch(Circle(SPONGE_PICK, task.sponge_radius, fc="gold", ec="0.4", zorder=1))
+    ax.annotate("sponge", SPONGE_PICK, xytext=(6, -12), textcoords="offset points", fontsize=8)
+    r = task.sponge_radius
+    for bx, by, yaw, lx, ly, _h in task.boxes:
+        c, s = np.cos(np.deg2rad(yaw)), np.sin(np.deg2rad(yaw))
+        rot = np.array([[c, -s], [s, c]])
+        corners = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]]) * [lx / 2, ly / 2]
+        ax.add_patch(Polygon(corners @ rot.T + [bx, by], fc="C1", ec="k", alpha=0.8, zorder=3))
+        t = np.linspace(0, 2 * np.pi, 200)  # the region the sponge centre must stay out of (rounded box)
+        u = np.clip(np.cos(t) * (lx / 2 + r), -lx / 2, lx / 2) + r * np.cos(t)
+        v = np.clip(np.sin(t) * (ly / 2 + r), -ly / 2, ly / 2) + r * np.sin(t)
+        ax.plot(*(np.stack([u, v], 1) @ rot.T + [bx, by]).T, color="C1", ls="--", lw=1, zorder=3)
+    for x, y, rc, _h in task.cylinders:
+        ax.add_patch(Circle((x, y), rc, fc="C1", ec="k", alpha=0.8, zorder=3))
+        ax.add_patch(Circle((x, y), rc + r, fc="none", ec="C1", ls="--", zorder=3))
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m] (away from the robot)")
+    ax.set_ylabel("y [m]")
+
+
+def _paths(task, policy, rng):
+    """Sponge paths (N_DRAW, n_steps, 3) of samples of a stored policy, and the path of its mean."""
+    return task.sponge_positions(policy.sample(N_DRAW, rng)), task.sponge_positions(policy.mean)
+
+
+@figure("fig4_5", COMMAND, "Table wiping around an item (thesis Figure 4.5). a) the sponge seen from above: pi_d "
+        "(replayed demonstrations, grey: 40 samples and the mean) runs through the item, the adapted pi+ (red: 40 "
+        "samples of the first repeat, the mean of every repeat) goes around it and follows pi_d elsewhere; the "
+        "dashed line is where the sponge centre touches the item; the seven joints (mean +- 2 sigma, first "
+        "repeat). b) the learned activations: binarised per basis function (mean over repeats, every repeat as "
+        "a raster) and over time; shaded: the steps where pi_d's mean collides.")
+def fig4_5(store):
+    sweep, runs = _runs(store)
+    ours_gamma = float(sweep.report.get("ours_gamma", 1e-3))
+    ids = _ids(runs, "adapter", ours_gamma)
+    if not ids:
+        raise MissingRuns(COMMAND)
+    task = task_of(store, ids[0])
+    rng = np.random.default_rng(0)
+    pols = [store.policies(rid) for rid in ids]
+    d_samples, d_mean = _paths(task, pols[0]["demo_replay"], rng)
+    c_samples, _ = _paths(task, pols[0]["combined"], rng)
+    c_means = [task.sponge_positions(p["combined"].mean) for p in pols]
+    ev = store.read_table("eval", ids)
+    comb = ev[ev["policy"] == "combined"]
+    demo = ev[ev["policy"] == "demo_replay"]
+    hit = task.step_collisions(d_mean)
+    t = task.basis.t
+
+    fig = Figure(figsize=(16, 9.5), layout="constrained")
+    grid = fig.add_gridspec(7, 3, width_ratios=[1.25, 1, 1])
+    ax = fig.add_subplot(grid[:5, 0])
+    draw_table(ax, task)
+    for p in d_samples:
+        ax.plot(p[:, 0], p[:, 1], color="0.5", lw=0.4, alpha=0.5)
+    ax.plot(d_mean[:, 0], d_mean[:, 1], color="k", lw=1.8, label="pi_d (replayed), mean")
+    for p in c_samples:
+        ax.plot(p[:, 0], p[:, 1], color="C3", lw=0.4, alpha=0.4)
+    for i, p in enumerate(c_means):
+        ax.plot(p[:, 0], p[:, 1], color="C3", lw=1.4, alpha=0.9, label="pi+ (ours), mean of each repeat" if i == 0
+                else None)
+    ax.set_xlim(0.33, 0.76)
+    ax.set_ylim(-0.48, 0.34)
+    ax.legend(loc="upper left", fontsize=8)
+    cf_m, cf_s = mean_std(100 * comb["collision_free_rate"])
+    ct_m, _ = mean_std(100 * comb["contact_rate"])
+    ax.set_title(f"a) sponge from above; {len(ids)} repeats, gamma = {ours_gamma:g}\n"
+                 f"collision free: pi_d {100 * demo['collision_free_rate'].mean():.1f} %, pi+ {cf_m:.1f} +- "
+                 f"{cf_s:.1f} %; contact pi+ {ct_m:.1f} %", fontsize=10)
+
+    # joint trajectories (first repeat): pi_d and pi+
+    md, sd = joint_mean_and_std(store, ids[0], "demo_replay")
+    mc, sc = joint_mean_and_std(store, ids[0], "combined")
+    for j in range(7):
+        axj = fig.add_subplot(grid[j, 1])
+        for m, s, color, label in ((md, sd, "0.3", "pi_d"), (mc, sc, "C3", "pi+")):
+            axj.fill_between(t, m[:, j] - 2 * s[:, j], m[:, j] + 2 * s[:, j], color=color, alpha=0.2, lw=0)
+            axj.plot(t, m[:, j], color=color, lw=1.4, label=label)
+        _shade(axj, t, hit)
+        axj.set_ylabel(f"q{j + 1}", fontsize=8)
+        axj.tick_params(labelsize=7)
+        if j < 6:
+            axj.set_xticklabels([])
+    axj.set_xlabel("phase")
+    fig.axes[1].legend(fontsize=7, ncols=2, loc="upper right")
+    fig.axes[1].set_title("a) joint trajectories [rad], mean +- 2 sigma (first repeat)", fontsize=10)
+
+    # b) activations
+    act = binarized_activations(store, ids)
+    axb = fig.add_subplot(grid[:3, 2])
+    c = task.basis.centers
+    axb.imshow(act, aspect="auto", cmap="Reds", vmin=0, vmax=1, interpolation="nearest",
+               extent=(c[0], c[-1], len(ids) - 0.5, -0.5))
+    axb.set_ylabel("repeat")
+    axb.set_title(f"b) binarised activation per basis function ({len(ids)} repeats)", fontsize=10)
+    axb.tick_params(labelbottom=False)
+    axt = fig.add_subplot(grid[3:5, 2], sharex=axb)
+    axt.step(c, act.mean(0), where="mid", color="C3", lw=1.5, label="mean over repeats")
+    phi = task.basis.phi
+    time_act = (phi @ act.T) / phi.sum(1, keepdims=True)  # share of each step's weights taken from pi*
+    axt.plot(t, time_act.mean(1), color="C0", lw=1.2, label="over time (basis-weighted)")
+    _shade(axt, t, hit)
+    axt.set_ylim(-0.05, 1.05)
+    axt.set_xlim(0, 1)
+    axt.set_xlabel("phase")
+    axt.set_ylabel("activation")
+    inner = act[:, 1:-1].mean()
+    axt.set_title(f"on for {100 * inner:.0f} % of the inner basis functions; shaded: pi_d collides", fontsize=9)
+    axt.legend(fontsize=7, loc="upper right")
+
+    # sponge height (contact) under the plots
+    axz = fig.add_subplot(grid[5:, :])
+    axz.plot(t, 100 * (d_mean[:, 2] - task.contact_z), color="k", lw=1.2, label="pi_d mean")
+    for i, p in enumerate(c_means):
+        axz.plot(t, 100 * (p[:, 2] - task.contact_z), color="C3", lw=0.9, label="pi+ means" if i == 0 else None)
+    tol = 100 * task.contact_tolerance
+    axz.axhspan(-tol, tol, color="C2", alpha=0.15, lw=0, label=f"contact tolerance +- {tol:g} cm")
+    axz.plot(t[task.contact_steps], np.full(task.contact_steps.size, -1.5 * tol), "|", color="C2", ms=6,
+             label="contact steps")
+    _shade(axz, t, hit)
+    axz.set_ylim(-2.5 * tol, 12 * tol)
+    axz.set_xlim(0, 1)
+    axz.set_xlabel("phase")
+    axz.set_ylabel("sponge above table [cm]")
+    axz.legend(fontsize=7, ncols=4, loc="upper center")
+    fig.suptitle("Figure 4.5: obstacle avoidance in the table-wiping task (simulated KUKA LBR iiwa 14, 400 parameters)")
+    return fig
+
+
+def _shade(ax, t, mask):
+    """Shade the phases where ``mask`` (n_steps,) is true."""
+    idx = np.flatnonzero(mask)
+    if idx.size:
+        for run in np.split(idx, np.flatnonzero(np.diff(idx) > 1) + 1):
+            ax.axvspan(t[run[0]], t[run[-1]], color="C1", alpha=0.15, lw=0)
