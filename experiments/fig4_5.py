@@ -170,9 +170,9 @@ def fig4_5(store):
     hit = task.step_collisions(d_mean)
     t = task.basis.t
 
-    fig = Figure(figsize=(16, 9.5), layout="constrained")
-    grid = fig.add_gridspec(7, 3, width_ratios=[1.25, 1, 1])
-    ax = fig.add_subplot(grid[:5, 0])
+    fig = Figure(figsize=(16, 11), layout="constrained")
+    grid = fig.add_gridspec(9, 3, width_ratios=[1.25, 1, 1])
+    ax = fig.add_subplot(grid[:7, 0])
     draw_table(ax, task)
     for p in d_samples:
         ax.plot(p[:, 0], p[:, 1], color="0.5", lw=0.4, alpha=0.5)
@@ -210,14 +210,14 @@ def fig4_5(store):
 
     # b) activations
     act = binarized_activations(store, ids)
-    axb = fig.add_subplot(grid[:3, 2])
+    axb = fig.add_subplot(grid[:4, 2])
     c = task.basis.centers
     axb.imshow(act, aspect="auto", cmap="Reds", vmin=0, vmax=1, interpolation="nearest",
                extent=(c[0], c[-1], len(ids) - 0.5, -0.5))
     axb.set_ylabel("repeat")
     axb.set_title(f"b) binarised activation per basis function ({len(ids)} repeats)", fontsize=10)
     axb.tick_params(labelbottom=False)
-    axt = fig.add_subplot(grid[3:5, 2], sharex=axb)
+    axt = fig.add_subplot(grid[4:7, 2], sharex=axb)
     axt.step(c, act.mean(0), where="mid", color="C3", lw=1.5, label="mean over repeats")
     phi = task.basis.phi
     time_act = (phi @ act.T) / phi.sum(1, keepdims=True)  # share of each step's weights taken from pi*
@@ -232,7 +232,7 @@ def fig4_5(store):
     axt.legend(fontsize=7, loc="upper right")
 
     # sponge height (contact) under the plots
-    axz = fig.add_subplot(grid[5:, :])
+    axz = fig.add_subplot(grid[7:, :])
     axz.plot(t, 100 * (d_mean[:, 2] - task.contact_z), color="k", lw=1.2, label="pi_d mean")
     for i, p in enumerate(c_means):
         axz.plot(t, 100 * (p[:, 2] - task.contact_z), color="C3", lw=0.9, label="pi+ means" if i == 0 else None)
@@ -256,3 +256,41 @@ def _shade(ax, t, mask):
     if idx.size:
         for run in np.split(idx, np.flatnonzero(np.diff(idx) > 1) + 1):
             ax.axvspan(t[run[0]], t[run[-1]], color="C1", alpha=0.15, lw=0)
+
+
+@figure("fig4_5_render", COMMAND, "MuJoCo render (headless, MUJOCO_GL=egl) of the iiwa 14 passing the item: top, "
+        "pi_d's mean at the step where it hits the item; bottom, ours (pi+'s mean, first repeat) before, at and "
+        "after that step. Where MuJoCo cannot render offscreen the figure says why instead.")
+def fig4_5_render(store):
+    from .table_wipe_render import RenderUnavailable, render_frames
+
+    sweep, runs = _runs(store)
+    ids = _ids(runs, "adapter", float(sweep.report.get("ours_gamma", 1e-3)))
+    if not ids:
+        raise MissingRuns(COMMAND)
+    task = task_of(store, ids[0])
+    pols = store.policies(ids[0])
+    q_d = task.joint_trajectories(pols["demo_replay"].mean)
+    q_c = task.joint_trajectories(pols["combined"].mean)
+    hit = np.flatnonzero(task.step_collisions(task.sponge_positions(pols["demo_replay"].mean)))
+    mid = int(hit[len(hit) // 2]) if hit.size else task.n_steps // 2
+    steps = [max(mid - 8, 0), mid, min(mid + 8, task.n_steps - 1)]
+    fig = Figure(figsize=(13, 7), layout="constrained")
+    try:
+        frames = render_frames(task, np.vstack([q_d[mid], q_c[steps]]))
+    except RenderUnavailable as exc:
+        ax = fig.add_subplot()
+        ax.text(0.5, 0.5, f"no render: {exc}", ha="center", va="center", wrap=True)
+        ax.set_axis_off()
+        return fig
+    axes = fig.subplots(2, 3)
+    for ax in axes.ravel():
+        ax.set_axis_off()
+    t = task.basis.t
+    axes[0, 1].imshow(frames[0])
+    axes[0, 1].set_title(f"pi_d mean at phase {t[mid]:.2f}: the sponge runs into the item", fontsize=10)
+    for ax, img, s in zip(axes[1], frames[1:], steps, strict=True):
+        ax.imshow(img)
+        ax.set_title(f"ours (pi+ mean) at phase {t[s]:.2f}", fontsize=10)
+    fig.suptitle("Figure 4.5 (render): the simulated KUKA LBR iiwa 14 wiping around the item")
+    return fig

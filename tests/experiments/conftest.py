@@ -29,6 +29,7 @@ TINY = {
     "fig4_1_estimators": {"n_iterations": 3, "n_samples": 30, "repeats": 2, "eval_samples": 60},
     "fig4_2": {"n_iterations": 3, "n_samples": 60, "repeats": 1, "eval_samples": 60,
                "report": {"ours_rule": "lowest_kl_reaching_goal", "goal_distance": 10.0, "start_deviation": 10.0}},
+    "fig4_5": {"n_iterations": 2, "n_samples": 40, "repeats": 2, "eval_samples": 40},
 }
 
 
