@@ -64,8 +64,18 @@ def binarized_activations(store, run_ids):
     return np.array(out)
 
 
+#: A step of the executed policy's mean sponge path "matches" pi_d's mean when it is this close [m].
+MATCH_DISTANCE = 0.005
+
+
 def per_run(store):
-    """One row per run: algorithm, gamma, policy executed and its eval numbers (500 samples)."""
+    """One row per run and policy: the executed policy (pi+ for the Adapter, pi* for REPS) and pi_d (replayed).
+
+    Columns: collision_free, contact, success, joint_limit_violation (% of 500 samples, eval.parquet),
+    kl_traj, kl_w (KL(policy || pi_d)), activation_on (% of the inner basis functions on, binarised mean of
+    lambda(a)), match (% of the steps at which the policy's mean sponge path is within
+    :data:`MATCH_DISTANCE` of pi_d's mean path; from the stored means through the kinematics).
+    """
     sweep, runs = _runs(store)
     ids = list(runs["run_id"])
     ev = store.read_table("eval", ids)
@@ -75,24 +85,30 @@ def per_run(store):
         e = ev[ev["run_id"] == rid].set_index("policy")
         algo = run["algorithm.name"]
         pol = "combined" if algo == "adapter" else "optimized"
+        task, pols = task_of(store, rid), store.policies(rid)
         on = np.nan
         if algo == "adapter":
-            on = 100 * float(binarized_activations(store, [rid])[0, 1:-1].mean())
+            on = 100 * float(task.activation.per_basis(pols["activation"].mean[None, :])[0, 1:-1].mean())
+        ref = task.sponge_positions(pols["demo_replay"].mean)
+        dev = np.linalg.norm(task.sponge_positions(pols[pol].mean) - ref, axis=1)
         for label, p in ((f"{algo} pi{'+' if algo == 'adapter' else '*'}", pol), ("pi_d (replayed)", "demo_replay")):
+            mine = p != "demo_replay"
             rows.append({"run_id": rid, "algorithm": algo, "gamma": float(run["gamma"]), "policy": label,
                          "seed": run["seed"], "repeat": run["repeat"],
                          "collision_free": 100 * e.loc[p, "collision_free_rate"],
                          "contact": 100 * e.loc[p, "contact_rate"], "success": 100 * e.loc[p, "success_rate"],
                          "joint_limit_violation": 100 * e.loc[p, "joint_limit_violation_rate"],
                          "kl_traj": e.loc[p, "kl_traj"], "kl_w": e.loc[p, "kl_target"],
-                         "activation_on": on if p != "demo_replay" else np.nan})
+                         "activation_on": on if mine else np.nan,
+                         "match": 100 * float(np.mean(dev < MATCH_DISTANCE)) if mine else np.nan})
     return sweep, pd.DataFrame(rows)
 
 
 @table("table4_5", COMMAND, "Table wiping (thesis 4.2): per policy, rates of 500 samples (collision free with "
        "the item, contact = share of the contact steps with the sponge within contact_tolerance = 1 cm of the "
        "table, success = collision free and in contact at >= 90 % of them, joint-limit violations), KL(. || pi_d) "
-       "in trajectories and weights, and the share of inner activations on (mean, std over repeats); ours is "
+       "in trajectories and weights, the share of inner activations on, and match = share of the steps where the "
+       "policy's mean sponge path is within 5 mm of pi_d's (mean, std over repeats); ours is "
        "the Adapter at report.ours_gamma; pi_d is the same in every run.")
 def table4_5(store):
     sweep, frame = per_run(store)
@@ -106,7 +122,7 @@ def table4_5(store):
     for who, label, g, grp in groups:
         row = {"policy": label, "gamma": g, "ours": who == "ours", "runs": int(grp["run_id"].nunique())}
         for col in ("collision_free", "contact", "success", "joint_limit_violation", "kl_traj", "kl_w",
-                    "activation_on"):
+                    "activation_on", "match"):
             row[f"{col}_mean"], row[f"{col}_std"] = mean_std(grp[col])
         row["thesis"] = THESIS.get(who, "")
         row["target"] = TARGETS.get(who, "")

@@ -74,8 +74,8 @@ def render_frames(task, configurations, width=420, height=320):
     except Exception as exc:  # noqa: BLE001  (any GL or model failure means: no picture here)
         raise RenderUnavailable(f"MuJoCo cannot render offscreen here ({type(exc).__name__}: {exc})") from None
     cam = mujoco.MjvCamera()
-    cam.lookat[:] = (0.5, -0.05, 0.05)
-    cam.distance, cam.azimuth, cam.elevation = 1.2, 150.0, -55.0
+    cam.lookat[:] = (0.5, -0.03, 0.05)
+    cam.distance, cam.azimuth, cam.elevation = 0.8, 180.0, -50.0
     images = []
     try:
         for q in np.asarray(configurations, dtype=float):
