@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import sys
 
 USAGE = """usage: mpadapt [--version] {run,ls,report,verify} ...
@@ -14,6 +15,30 @@ USAGE = """usage: mpadapt [--version] {run,ls,report,verify} ...
 The result store is $MPADAPT_RESULTS (default ./results), or results_dir=PATH / --results-dir PATH
 in every command.  Exit codes: 0 done, 1 failed while working, 2 bad input.
 """
+
+
+#: BLAS threads per mpadapt process (override with this environment variable)
+BLAS_THREADS_ENV = "MPADAPT_BLAS_THREADS"
+
+
+def limit_blas_threads():
+    """One BLAS thread per process, unless $MPADAPT_BLAS_THREADS says otherwise.
+
+    mpadapt's matrices are at most a few hundred wide, where OpenBLAS's thread pool costs more than it gives, and
+    on a shared machine its spinning threads make things far worse: one table-wiping run (400 parameters, 30 x
+    500 samples) took 66 s with the default pool and 16 s with one thread, on 2 busy cores.  Parallelism comes
+    from the processes instead (repeats and sweeps over the cores).  Child processes inherit the setting.
+    """
+    value = os.environ.get(BLAS_THREADS_ENV, "1")
+    if not value.isdigit() or int(value) < 1:
+        from .errors import CliError
+
+        raise CliError(f"{BLAS_THREADS_ENV}={value!r} must be a whole number >= 1")
+    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(var, value)
+    from threadpoolctl import threadpool_limits
+
+    threadpool_limits(limits=int(value), user_api="blas")
 
 
 def main(argv=None):
@@ -33,6 +58,7 @@ def main(argv=None):
     from .errors import CliError
 
     try:
+        limit_blas_threads()
         if command == "run":
             from .run import main as run_main
 

@@ -296,3 +296,17 @@ def test_version_is_printed(capsys):
 
     assert main(["--version"]) == 0
     assert capsys.readouterr().out.strip() == f"mpadapt {__version__}"
+
+
+def test_the_cli_runs_with_one_blas_thread_unless_told_otherwise(monkeypatch, capsys):
+    """limit_blas_threads: 1 by default, $MPADAPT_BLAS_THREADS otherwise; a bad value is one line, exit 2."""
+    from threadpoolctl import threadpool_info
+
+    from mpadapt.cli.main import limit_blas_threads
+
+    monkeypatch.delenv("MPADAPT_BLAS_THREADS", raising=False)
+    limit_blas_threads()
+    assert {pool["num_threads"] for pool in threadpool_info() if pool["user_api"] == "blas"} == {1}
+    monkeypatch.setenv("MPADAPT_BLAS_THREADS", "two")
+    code, _, err = cli(["ls"], capsys)
+    assert code == 2 and err == ["mpadapt: error: MPADAPT_BLAS_THREADS='two' must be a whole number >= 1"]
