@@ -16,8 +16,10 @@ from .sweep import _compose, overrides_of
 
 
 def _comments(path):
-    """dict key -> the comment at the end of its line in a YAML file."""
+    """dict key -> the comment at the end of its line in a YAML file ({} for a task without one: a plugin)."""
     out = {}
+    if not Path(path).is_file():
+        return out
     for line in Path(path).read_text().splitlines():
         found = re.match(r"^(\w+):[^#]*#\s*(.+)$", line)
         if found:
@@ -26,7 +28,12 @@ def _comments(path):
 
 
 def _options(conf_dir, group):
-    return sorted(p.stem for p in (Path(conf_dir) / group).glob("*.yaml"))
+    found = {p.stem for p in (Path(conf_dir) / group).glob("*.yaml")}
+    if group == "task":
+        from mpadapt.tasks import plugins
+
+        found |= set(plugins())  # tasks of installed packages (entry points), see cli/validate.py
+    return sorted(found)
 
 
 def _value(v):
@@ -55,6 +62,10 @@ def run_help(argv, conf_dir):
         lines.append(f"  {group}: {', '.join(_options(conf_dir, group))}  (now: {job[group]['name']}; "
                      f"default: {defaults[group]['name']})")
     lines.append(f"  experiment: {', '.join(_options(conf_dir, 'experiment'))}  (a named sweep: -m +experiment=NAME)")
+    from mpadapt.tasks import plugins
+
+    for name, where in plugins().items():
+        lines.append(f"  task={name} is installed by a package: {where}")
     lines += ["", "== Keys (key=value): meaning [allowed; default; now] =="]
     for key, spec in KEYS.items():
         now, default = _value(job.get(key)), _value(defaults.get(key))

@@ -1,13 +1,73 @@
-"""Translate the library's config checks into the CLI's one-line error.
+"""Translate the library's config checks into the CLI's one-line error; make installed tasks composable.
 
 The checks themselves live in :func:`mpadapt.experiment.normalise`; this module adds none of its own.
+Tasks that installed packages register (the ``mpadapt.tasks`` entry points) have no file in
+``conf/task/``; :func:`register_plugin_tasks` gives each a node in Hydra's ConfigStore, so that
+``task=NAME`` composes like a built-in task, with the factory's keyword defaults as its ``task.*`` keys.
+This module is imported by every command that composes a config (run, its sweep check and --help).
 """
 
 from __future__ import annotations
 
+import inspect
+
 from mpadapt.experiment import normalise
 
 from .errors import CliError
+
+_PLAIN = (bool, int, float, str, type(None))
+
+
+def _plain(value):
+    if isinstance(value, _PLAIN):
+        return True
+    if isinstance(value, (list, tuple)):
+        return all(_plain(v) for v in value)
+    if isinstance(value, dict):
+        return all(isinstance(k, str) and _plain(v) for k, v in value.items())
+    return False
+
+
+def plugin_defaults(name):
+    """dict: the ``task.*`` keys of installed task ``name`` with their defaults (``???`` where required)."""
+    from mpadapt import tasks
+
+    node = {"name": name}
+    try:
+        params = inspect.signature(tasks.factory(name)).parameters
+    except (TypeError, ValueError):
+        return node
+    for key, p in params.items():
+        if key in ("self", "name") or p.kind in (p.VAR_KEYWORD, p.VAR_POSITIONAL):
+            continue
+        if p.default is inspect.Parameter.empty:
+            node[key] = "???"
+        elif _plain(p.default):
+            node[key] = list(p.default) if isinstance(p.default, tuple) else p.default
+    return node
+
+
+def register_plugin_tasks():
+    """Store a ``task/NAME`` node in Hydra's ConfigStore for every entry-point task; return their names.
+
+    A task whose module fails to import is left out (``mpadapt run task=NAME`` then names the error).
+    """
+    from hydra.core.config_store import ConfigStore
+
+    from mpadapt import tasks
+
+    done = []
+    for name in tasks.plugins():
+        try:
+            node = plugin_defaults(name)
+        except Exception:  # noqa: BLE001 -- a broken plugin must not break the other commands
+            continue
+        ConfigStore.instance().store(group="task", name=name, node=node)
+        done.append(name)
+    return done
+
+
+register_plugin_tasks()
 
 
 def validate(cfg):

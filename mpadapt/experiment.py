@@ -29,6 +29,7 @@ from pathlib import Path
 
 from . import tasks
 from .adapter import Adapter
+from .cmaes import CMAES
 from .reps import REPS
 from .runner import ALGORITHMS, build_optimizer, execute
 from .store import Store, run_id_of
@@ -45,6 +46,7 @@ _VERSIONED = ("mpadapt", "numpy", "scipy", "pandas", "pyarrow", "hydra-core", "o
 _TOP_LEVEL = {
     "adapter": (Adapter, {"init_w", "init_a", "target_w", "gamma", "epsilon_w", "epsilon_a", "delta", "forced_zero"}),
     "reps": (REPS, {"init", "epsilon", "target", "gamma", "delta", "forced_zero"}),
+    "cmaes": (CMAES, {"init_w", "init_a", "target_w", "forced_zero"}),
 }
 
 
@@ -240,6 +242,8 @@ def identity(cfg, repeat):
     run); :func:`mpadapt.store.run_id_of` makes numbers canonical when hashing.
     """
     ident = {k: v for k, v in cfg.items() if k not in OPERATIONAL_KEYS and k != "hydra"}
+    if isinstance(ident.get("task"), dict) and "n_jobs" in ident["task"]:  # processes per batch (task=gym)
+        ident["task"] = {k: v for k, v in ident["task"].items() if k != "n_jobs"}
     if cfg["algorithm"]["name"] == "reps":
         ident.pop("epsilon_a", None)
     ident["repeat"] = int(repeat)

@@ -16,12 +16,13 @@ import numpy as np
 
 from . import tasks
 from .adapter import Adapter
+from .cmaes import CMAES
 from .primitives import trajectory_kl
 from .reps import REPS
 
 __all__ = ["RunResult", "execute", "make_rng", "build_optimizer", "algorithm_options", "ALGORITHMS"]
 
-ALGORITHMS = ("adapter", "reps")
+ALGORITHMS = ("adapter", "reps", "cmaes")
 
 #: Arguments of the optimisers that :func:`build_optimizer` sets itself (from the task and the top-level keys).
 _SET_BY_RUNNER = ("init", "init_w", "init_a", "target", "target_w", "epsilon", "gamma", "epsilon_w", "epsilon_a",
@@ -62,7 +63,7 @@ def algorithm_options(name):
 
     Parameters
     ----------
-    name : {"adapter", "reps"}
+    name : {"adapter", "reps", "cmaes"}
 
     Returns
     -------
@@ -77,7 +78,7 @@ def algorithm_options(name):
     """
     if name not in ALGORITHMS:
         raise ValueError(f"algorithm={name!r} is unknown; known: {', '.join(ALGORITHMS)}")
-    cls = {"adapter": Adapter, "reps": REPS}[name]
+    cls = {"adapter": Adapter, "reps": REPS, "cmaes": CMAES}[name]
     params = inspect.signature(cls).parameters
     return {p: v.default for p, v in params.items() if p not in _SET_BY_RUNNER}
 
@@ -89,12 +90,12 @@ def build_optimizer(task, algorithm, gamma, epsilon_w, epsilon_a, delta):
     ----------
     task : Task
     algorithm : dict
-        ``name`` in {"adapter", "reps"} plus that optimiser's extra keyword arguments.
+        ``name`` in {"adapter", "reps", "cmaes"} plus that optimiser's extra keyword arguments.
     gamma, epsilon_w, epsilon_a, delta : float
 
     Returns
     -------
-    REPS or Adapter
+    REPS, Adapter or CMAES
 
     Raises
     ------
@@ -119,12 +120,23 @@ def build_optimizer(task, algorithm, gamma, epsilon_w, epsilon_a, delta):
                              "allowed: algorithm=reps, or enable the task's activations")
         return Adapter(task.init_policy_w(), task.init_policy_a(), task.demo_policy, gamma, epsilon_w, epsilon_a,
                        delta=delta, forced_zero=task.forced_zero, **opts)
+    if name == "cmaes":  # ignores pi_d, epsilon and delta while optimising; the runner still records the KLs
+        if gamma != 0:
+            raise ValueError(f"gamma={gamma!r} is not allowed with algorithm=cmaes (CMA-ES has no KL penalty); "
+                             "allowed: gamma=0")
+        return CMAES(task.init_policy_w(), task.init_policy_a(), task.demo_policy, forced_zero=task.forced_zero,
+                     **opts)
     raise AssertionError(name)  # unreachable: algorithm_options checked the name
+
+
+def _has_activations(optimizer):
+    """Whether the optimiser asks for ``(w, a)`` pairs (the Adapter; CMA-ES on a task with activations)."""
+    return getattr(optimizer, "policy_a", None) is not None
 
 
 def _combined_policy(task, optimizer):
     """``pi+`` from the current policies (eq. 2.10), or ``pi*`` without activations."""
-    if not isinstance(optimizer, Adapter):
+    if not _has_activations(optimizer):
         return optimizer.policy
     return task.combined_policy(optimizer.policy_w, optimizer.policy_a.mean)
 
@@ -151,7 +163,7 @@ def _step(task, optimizer, n_samples, rng):
 
     ``info`` has the keys :data:`mpadapt.reps.INFO_KEYS` for either optimiser.
     """
-    if isinstance(optimizer, Adapter):
+    if _has_activations(optimizer):
         w, a = optimizer.ask(n_samples, rng)
         out = task.evaluate(w, a, rng)
         info = optimizer.tell(w, a, out["reward"])
@@ -225,7 +237,7 @@ def execute(task_cfg, algorithm, gamma, epsilon_w, epsilon_a, delta, n_samples, 
             progress(run_id, it, int(n_iterations), record)
     policies = {"demo": task.demo_policy, "demo_replay": task.demo_replay, "init": init_policy,
                 "optimized": optimizer.policy, "combined": _combined_policy(task, optimizer)}
-    if isinstance(optimizer, Adapter):
+    if _has_activations(optimizer):
         policies["activation"] = optimizer.policy_a
     evaluation = [evaluate_policy(task, name, policies[name], eval_samples, rng)
                   for name in ("demo", "demo_replay", "optimized", "combined")]

@@ -1,19 +1,35 @@
 """Task registry: ``tasks.make(name, **kwargs)`` builds a task by name.
 
 Tasks register a factory under a name; configuration keys map one-to-one to
-the factory's keyword arguments.
+the factory's keyword arguments.  Three sources, in this order:
+
+- :data:`_REGISTRY`, the tasks of this package (one line each);
+- the ``mpadapt.tasks`` entry-point group: an installed package registers its tasks
+  in its ``pyproject.toml`` (``[project.entry-points."mpadapt.tasks"]``,
+  ``circle_reach = "my_pkg.tasks:CircleReach"``) and they run by name, ``task=circle_reach``;
+- an import path ``"module:attr"`` (what ``task=custom task.target=...`` uses).
+
+Tasks from the last two are checked against :mod:`mpadapt.tasks.protocol`.
 """
 
 from __future__ import annotations
 
 import importlib
+import os
+import sys
 from collections.abc import Callable
+from importlib import metadata
 from typing import Any
 
 from ..gaussian import pin_dimensions
 from .base import Task
+from .protocol import TaskProtocol, as_task
 
-__all__ = ["Task", "make", "names", "pin_dimensions", "UnknownTaskError"]
+__all__ = ["Task", "TaskProtocol", "make", "names", "plugins", "load", "pin_dimensions", "UnknownTaskError",
+           "ENTRY_POINT_GROUP"]
+
+#: the entry-point group that installed packages register their tasks in
+ENTRY_POINT_GROUP = "mpadapt.tasks"
 
 # name -> "module:factory", imported lazily so that ``names()`` is cheap
 _REGISTRY = {
@@ -23,6 +39,8 @@ _REGISTRY = {
     "hole_reach": "mpadapt.tasks.hole_reach:HoleReach",
     "hole_reach_broken_joint": "mpadapt.tasks.hole_reach:HoleReachBrokenJoint",
     "toy_traj1d": "mpadapt.tasks.toy_traj1d:ToyTraj1D",
+    "custom": "mpadapt.tasks.custom:custom",
+    "gym": "mpadapt.tasks.gym_task:GymTask",
 }
 
 
@@ -33,17 +51,77 @@ class UnknownTaskError(KeyError):
         return str(self.args[0])
 
 
+def plugins() -> dict[str, str]:
+    """dict name -> ``"module:attr (distribution)"``: the tasks installed packages register (entry points).
+
+    Names that :data:`_REGISTRY` already has are left out (the package's own tasks win).
+    """
+    out = {}
+    for ep in metadata.entry_points(group=ENTRY_POINT_GROUP):
+        if ep.name not in _REGISTRY and ep.name not in out:
+            dist = getattr(ep, "dist", None)
+            out[ep.name] = f"{ep.value} ({dist.name})" if dist is not None else ep.value
+    return out
+
+
 def names() -> list[str]:
-    """list of str: the registered task names, sorted."""
-    return sorted(_REGISTRY)
+    """list of str: the registered task names (this package's and the entry points'), sorted."""
+    return sorted({*_REGISTRY, *plugins()})
+
+
+def load(target: str) -> Callable[..., Any]:
+    """The object at import path ``"package.module:attr"`` (``attr`` may be dotted).
+
+    A module in the current folder is found too (as with ``python -m``).
+
+    Raises
+    ------
+    ValueError
+        For a malformed path, a missing module or a missing attribute.
+    """
+    if not isinstance(target, str) or target.count(":") != 1 or not all(target.split(":")):
+        raise ValueError(f"task.target={target!r} is not an import path; allowed: 'package.module:Name'")
+    module_name, attr = target.split(":")
+    try:
+        module = importlib.import_module(module_name)
+    except ModuleNotFoundError as exc:
+        top = module_name.split(".")[0]
+        if exc.name != top or os.getcwd() in sys.path:
+            raise ValueError(f"task.target={target!r}: cannot import {module_name!r} ({exc})") from None
+        sys.path.append(os.getcwd())
+        try:
+            module = importlib.import_module(module_name)
+        except ModuleNotFoundError as exc2:
+            raise ValueError(f"task.target={target!r}: cannot import {module_name!r} ({exc2})") from None
+    obj = module
+    for part in attr.split("."):
+        if not hasattr(obj, part):
+            raise ValueError(f"task.target={target!r}: module {module_name!r} has no {attr!r}")
+        obj = getattr(obj, part)
+    return obj
+
+
+def _checked(make_it, where):
+    """A factory whose result is checked against the protocol (and wrapped if it is not a Task)."""
+
+    def build(*args, **kwargs):
+        return as_task(make_it(*args, **kwargs), where)
+
+    build.__wrapped__ = make_it  # inspect.signature (the task.* keys) follows this
+    build.__name__ = getattr(make_it, "__name__", where)
+    build.__doc__ = getattr(make_it, "__doc__", None)
+    return build
 
 
 def factory(name: str) -> Callable[..., Task]:
-    """The class or function registered under ``name``."""
-    if name not in _REGISTRY:
-        raise UnknownTaskError(f"task {name!r} is unknown; known tasks: {', '.join(names())}")
-    module, attr = _REGISTRY[name].split(":")
-    return getattr(importlib.import_module(module), attr)
+    """The class or function registered under ``name`` (entry points: a checking wrapper around it)."""
+    if name in _REGISTRY:
+        module, attr = _REGISTRY[name].split(":")
+        return getattr(importlib.import_module(module), attr)
+    for ep in metadata.entry_points(group=ENTRY_POINT_GROUP):
+        if ep.name == name:
+            return _checked(ep.load(), f"task {name!r} ({ep.value})")
+    raise UnknownTaskError(f"task {name!r} is unknown; known tasks: {', '.join(names())}")
 
 
 def make(name: str, **kwargs: Any) -> Task:
