@@ -24,7 +24,7 @@ from mpadapt.store import Store, StoreError
 
 from .errors import CliError
 from .progress import Progress, SweepProgress
-from .validate import validate
+from .validate import force_params, validate
 
 #: the Hydra configs: the repository's conf/ (installs are editable), or $MPADAPT_CONF
 CONF_DIR = os.environ.get("MPADAPT_CONF") or str(Path(__file__).resolve().parent.parent / "conf")
@@ -150,7 +150,7 @@ def main(argv):
     if not os.path.isfile(os.path.join(CONF_DIR, "config.yaml")):
         raise CliError(f"the config folder {CONF_DIR} has no config.yaml; install mpadapt from its source "
                        "checkout with `pip install -e .`, or point $MPADAPT_CONF at a copy of conf/")
-    argv = _results_dir_option(argv)
+    argv = force_params(_results_dir_option(argv))
     if any(a in ("--help", "-h") for a in argv):
         from .help import run_help
 

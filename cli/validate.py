@@ -70,6 +70,14 @@ def register_plugin_tasks():
 register_plugin_tasks()
 
 
+def force_params(argv):
+    """``task.params.KEY=V`` as ``++task.params.KEY=V``: ``task.params`` of ``task=custom`` takes any key.
+
+    (Hydra refuses a key its config lacks unless it is added with ``+``; ``++`` adds or overrides.)
+    """
+    return ["++" + a if a.startswith("task.params.") and "=" in a else a for a in argv]
+
+
 def validate(cfg):
     """:func:`mpadapt.experiment.normalise`, with its ValueError as a one-line CliError (exit 2)."""
     try:

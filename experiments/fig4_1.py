@@ -8,6 +8,8 @@
   rate against the KL -- the trade-off the method exists for -- and the gamma that the rule in
   ``conf/experiment/fig4_1_gamma.yaml`` (``report.ours_rule``) picks as "ours".
 - ``table4_1_estimators``: ``reward_estimator`` joint/mean x ``expectation_term`` on/off at ours' gamma.
+- CMA-ES (``fig4_1_cmaes``, pycma at the same 40 x 250 rollouts): a row of ``table4_1`` and a point of
+  ``fig4_1_tradeoff`` once its runs exist.
 
 Every setting is read from the experiment files (:mod:`experiments.sweeps`).
 """
@@ -24,7 +26,7 @@ from .hole_reach_store import joint_mean_and_std, task_of
 from .stats import mean_std, paired_difference
 from .sweeps import load_sweep, select_sweep
 
-FIG, GAMMA_SWEEP, ESTIMATORS = "fig4_1", "fig4_1_gamma", "fig4_1_estimators"
+FIG, GAMMA_SWEEP, ESTIMATORS, CMAES = "fig4_1", "fig4_1_gamma", "fig4_1_estimators", "fig4_1_cmaes"
 
 #: The thesis's rates (4.1.1) as printed, and as we read them: with 500 samples a rate moves in steps of
 #: 0.2 %, so "0.008 %" and "0.45 %" cannot be percentages of 500 samples; read as fractions they are
@@ -127,6 +129,14 @@ def pick_ours(summary, rule):
     return float(near.sort_values("kl_w_mean")["gamma"].iloc[0])
 
 
+def _cmaes_frame(store):
+    """:func:`per_run` of the CMA-ES baseline (``fig4_1_cmaes``), or None while its runs are missing."""
+    try:
+        return per_run(store, select_sweep(store, load_sweep(CMAES)))
+    except MissingRuns:
+        return None
+
+
 def _fig4_1_runs(store):
     sweep = load_sweep(FIG)
     runs = select_sweep(store, sweep)
@@ -181,6 +191,9 @@ def table4_1(store):
     rows = [dict(policy="pi_d", gamma=float("nan"), **_summary_row(demo)),
             dict(policy="gamma = 0", gamma=0.0, **_summary_row(base)),
             dict(policy="ours", gamma=gamma, **_summary_row(ours, base))]
+    cmaes = _cmaes_frame(store)
+    if cmaes is not None:  # same seeds and rollouts; its differences are to gamma = 0 as well
+        rows.append(dict(policy="CMA-ES", gamma=float("nan"), **_summary_row(cmaes, base)))
     out = pd.DataFrame(rows)
     out["thesis_printed"] = out["policy"].map(THESIS_PRINTED)
     out["thesis_collision_free_%_read"] = out["policy"].map(THESIS_READ)
@@ -208,9 +221,13 @@ def table4_1_gamma(store):
 
 @figure("fig4_1_tradeoff", load_sweep(GAMMA_SWEEP).command, "The trade-off of the obstacle study: success and "
         "collision-free rate of pi+ against the final KL(pi* || pi_d), in weights (a) and in trajectories (b), one "
-        "point per gamma (mean +- std over repeats); the ring marks the gamma the sweep's rule picks as ours.")
+        "point per gamma (mean +- std over repeats); the ring marks the gamma the sweep's rule picks as ours, the "
+        "star CMA-ES (fig4_1_cmaes, same rollouts).")
 def fig4_1_tradeoff(store):
     sweep, frame, summary, ours = _gamma_study(store)
+    cmaes = _cmaes_frame(store)
+    if cmaes is not None:
+        cmaes = cmaes.rename(columns={"kl": "kl_w"})
     fig = Figure(figsize=(13, 5.2), layout="constrained")
     axes = fig.subplots(1, 2, sharey=True)
     for ax, kl, xlabel in ((axes[0], "kl_w", "final KL(pi* || pi_d), weights (nats)"),
@@ -227,6 +244,10 @@ def fig4_1_tradeoff(store):
             r = summary[np.isclose(summary["gamma"], ours)].iloc[0]
             ax.plot(r[f"{kl}_mean"], r["success_%_mean"], "o", ms=18, mfc="none", mec="k", mew=1.5,
                     label=f"ours: gamma = {ours:g} ({sweep.report.get('ours_rule', 'rule')})")
+        if cmaes is not None:
+            ax.errorbar(cmaes[kl].mean(), cmaes["success"].mean(), xerr=cmaes[kl].std(), yerr=cmaes["success"].std(),
+                        fmt="*", ms=13, color="k", capsize=3, lw=1,
+                        label=f"CMA-ES (pycma), success; same rollouts, {len(cmaes)} repeats")
         ax.set_xscale("log")
         ax.set_xlabel(xlabel)
         ax.grid(alpha=0.3)

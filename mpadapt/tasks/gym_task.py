@@ -65,8 +65,11 @@ def run_episodes(env_id, env_kwargs, w, seeds, max_steps):
             total += float(reward)
             steps += 1
             done = terminated or truncated
-        success = info.get("is_success", info.get("success", np.nan)) if isinstance(info, dict) else np.nan
-        out[i] = total, steps, float(success) if success is not None else np.nan
+        success = info.get("is_success", info.get("success")) if isinstance(info, dict) else None
+        if success is not None:  # black-box wrappers report it per step of the primitive: the last counts
+            success = np.asarray(success, dtype=float).reshape(-1)
+            success = success[-1] if success.size else None
+        out[i] = total, steps, np.nan if success is None else success
     return out
 
 

@@ -1,0 +1,57 @@
+"""README "Write your own task": the example file and its commands, run exactly as the README shows them."""
+
+import re
+import shlex
+
+import numpy as np
+import pandas as pd
+
+from mpadapt.store import Store
+
+from .conftest import ROOT, mpadapt
+
+
+def _section(title):
+    text = (ROOT / "README.md").read_text()
+    start = text.index(f"## {title}\n")
+    end = text.find("\n## ", start + 1)
+    return text[start:] if end < 0 else text[start:end]
+
+
+def readme_example():
+    """(the python block, the command lines of the sh block) of the README's "Write your own task"."""
+    section = _section("Write your own task")
+    code = re.search(r"```python\n(.*?)```", section, re.S).group(1)
+    shell = re.search(r"```sh\n(.*?)```", section, re.S).group(1)
+    return code, [line for line in shell.splitlines() if line.startswith("mpadapt ")]
+
+
+def test_readme_example_runs_and_is_listed(tmp_path):
+    code, commands = readme_example()
+    assert 25 <= len(code.splitlines()) <= 45  # "about 30 lines"
+    (tmp_path / "my_tasks.py").write_text(code)
+    results = tmp_path / "results"
+    out = ""
+    for line in commands:
+        out = mpadapt(shlex.split(line)[1:], tmp_path, results).stdout
+    assert "custom" in out and out.count("complete") == 3  # mpadapt ls, the last command
+    store = Store(results)
+    runs = store.runs_table() if hasattr(store, "runs_table") else None
+    ev = store.read_table("eval")
+    opt = ev[ev["policy"] == "optimized"]
+    assert len(opt) == 3 and "miss_mean" in opt.columns and "miss_at_mean" in opt.columns
+    assert np.all(np.isfinite(opt["kl_target"])) and runs is None or isinstance(runs, pd.DataFrame)
+
+
+def test_readme_example_builds_and_is_batched(tmp_path, monkeypatch):
+    from mpadapt import tasks
+
+    code, _ = readme_example()
+    (tmp_path / "my_tasks.py").write_text(code)
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    task = tasks.make("custom", target="my_tasks:CircleReach", params={"n_via": 4})
+    assert task.dim_w == 8
+    out = task.evaluate(task.demo_policy.sample(7, np.random.default_rng(0)))
+    assert out["reward"].shape == (7,) and out["collision"].dtype == bool
+    assert bool(task.evaluate(task.demo_policy.mean[None])["collision"][0])  # the disc sits on the demonstrated arc
