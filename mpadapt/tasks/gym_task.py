@@ -85,7 +85,8 @@ def _prior_from_file(path, dim, cov_reg):
         raise ValueError(f"task.demo_file={str(path)!r} has vectors of dimension {w.shape[1]}; the action has {dim}")
     if w.shape[0] < 2:
         raise ValueError(f"task.demo_file={str(path)!r} has {w.shape[0]} vector; allowed: 2 or more")
-    return Gaussian(w.mean(axis=0), demo_covariance(w, 1, cov_reg=cov_reg))
+    cov, _ = demo_covariance(w, 1, cov_reg=cov_reg)  # shrinkage towards the diagonal (auto intensity)
+    return Gaussian(w.mean(axis=0), cov)
 
 
 def _vector(value, dim, key, default=None):

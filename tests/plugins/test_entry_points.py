@@ -1,0 +1,60 @@
+"""A user package with one task, installed into this environment: it is listed by --help and runs by name."""
+
+import importlib
+import shutil
+import subprocess
+import sys
+
+import pytest
+
+from .conftest import ROOT, mpadapt
+
+PKG = ROOT / "tests" / "plugins" / "user_pkg"
+
+
+def _pip(*args):
+    return subprocess.run([sys.executable, "-m", "pip", *args], capture_output=True, text=True, timeout=300)
+
+
+@pytest.fixture
+def installed(tmp_path):
+    """tests/plugins/user_pkg installed (from a copy, so no build files land in the repository), then removed."""
+    if _pip("--version").returncode != 0:
+        pytest.skip("pip is not available in this environment")
+    src = tmp_path / "user_pkg"
+    shutil.copytree(PKG, src)
+    done = _pip("install", "--no-deps", "--no-build-isolation", "--no-index", "-q", str(src))
+    if done.returncode != 0:
+        pytest.skip(f"cannot install the test package: {done.stderr.strip().splitlines()[-1:]}")
+    importlib.invalidate_caches()
+    try:
+        yield
+    finally:
+        _pip("uninstall", "-y", "-q", "mpadapt-user-tasks")
+        importlib.invalidate_caches()
+
+
+@pytest.mark.slow
+def test_installed_task_is_listed_and_runs_by_name(installed, tmp_path):
+    from mpadapt import tasks
+
+    assert "ring_reach" in tasks.names() and "mpadapt_user_tasks:RingReach" in tasks.plugins()["ring_reach"]
+    results = tmp_path / "results"
+    help_text = mpadapt(["run", "--help"], tmp_path, results).stdout
+    assert "ring_reach" in help_text and "mpadapt-user-tasks" in help_text
+    keys = mpadapt(["run", "task=ring_reach", "--help"], tmp_path, results).stdout
+    assert "task.radius:" in keys and "task.demo_std:" in keys  # the factory's defaults are the task.* keys
+    mpadapt(["run", "task=ring_reach", "task.radius=1.5", "algorithm=reps", "n_iterations=5", "n_samples=30",
+             "eval_samples=50", "verbose=0"], tmp_path, results)
+    bad = mpadapt(["run", "task=ring_reach", "task.radiuss=1.5", "verbose=0"], tmp_path, results, check=False)
+    assert bad.returncode == 2 and "did you mean radius" in bad.stderr
+    ls = mpadapt(["ls"], tmp_path, results).stdout
+    assert "ring_reach" in ls and "complete" in ls
+    task = tasks.make("ring_reach", radius=1.5)
+    assert task.dim_w == 2 and task.evaluate([[1.5, 0.0]])["success"][0]
+
+
+def test_entry_point_names_do_not_shadow_the_packages_tasks():
+    from mpadapt import tasks
+
+    assert set(tasks.plugins()).isdisjoint(tasks._REGISTRY)
