@@ -25,7 +25,8 @@ def installed(tmp_path):
     shutil.copytree(PKG, src)
     done = _pip("install", "--no-deps", "--no-build-isolation", "--no-index", "-q", str(src))
     if done.returncode != 0:
-        pytest.skip(f"cannot install the test package: {done.stderr.strip().splitlines()[-1:]}")
+        errors = [line.strip() for line in done.stderr.splitlines() if "error" in line.lower()]
+        pytest.skip(f"cannot install the test package: {'; '.join(errors[:3]) or done.stderr[-300:]}")
     importlib.invalidate_caches()
     try:
         yield
