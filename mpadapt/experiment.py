@@ -185,6 +185,16 @@ def _check_algorithm(algorithm):
     return algorithm
 
 
+def _task_key_hint(cfg, key):
+    """``"; did you mean task.KEY?"`` when ``KEY`` is a key of the config's task (``task=gym env_id=...``)."""
+    name = (cfg.get("task") or {}).get("name")
+    try:
+        task_keys = _keyword_names(tasks.factory(name)) if name in tasks.names() else []
+    except Exception:  # noqa: BLE001 -- only a hint
+        task_keys = []
+    return f"; did you mean task.{key}?" if key in task_keys else ""
+
+
 def normalise(cfg):
     """Check a resolved config (plain dict) and return its normalised copy.
 
@@ -203,7 +213,8 @@ def normalise(cfg):
     known = [*KEYS, "task", "algorithm"]
     for key in cfg:
         if key not in known:
-            raise ConfigError(f"{key} is not a config key{suggest(key, known)}; known: {', '.join(known)}")
+            raise ConfigError(f"{key} is not a config key{suggest(key, known) or _task_key_hint(cfg, key)}; "
+                              f"known: {', '.join(known)}")
     task = dict(cfg.get("task") or {})
     name = task.get("name")
     if name not in tasks.names():

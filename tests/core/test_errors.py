@@ -39,12 +39,12 @@ def test_algorithm_options_read_from_the_signatures():
     assert algorithm_options("adapter") == {"delta_a": 0.0, "reward_estimator": "joint", "expectation_term": True}
     assert list(algorithm_options("adapter")) == ["delta_a", "reward_estimator", "expectation_term"]
     assert algorithm_options("reps") == {}
-    with pytest.raises(ValueError, match=r"^algorithm='cma' is unknown; known: adapter, reps$"):
+    with pytest.raises(ValueError, match=r"^algorithm='cma' is unknown; known: adapter, reps, cmaes$"):
         algorithm_options("cma")
 
 
 @pytest.mark.parametrize("task_kwargs, algorithm, match", [
-    ({}, {"name": "cma"}, r"^algorithm='cma' is unknown; known: adapter, reps$"),
+    ({}, {"name": "cma"}, r"^algorithm='cma' is unknown; known: adapter, reps, cmaes$"),
     ({}, {"name": "adapter", "reward_estimatr": "mean"},
      r"^algorithm\.reward_estimatr is not a key of algorithm=adapter; known: delta_a, reward_estimator, "
      r"expectation_term$"),

@@ -78,3 +78,9 @@ def test_gym_config_errors_and_identity():
     a = normalise(_cfg({"name": "gym", "env_id": ENV, "n_jobs": 1}))
     b = normalise(_cfg({"name": "gym", "env_id": ENV, "n_jobs": 2}))
     assert identity(a, 0) == identity(b, 0)  # processes per batch do not change results
+
+
+def test_a_task_key_given_at_the_top_level_points_to_task_dot_key():
+    cfg = dict(_cfg({"name": "gym", "env_id": ENV}), env_id=ENV)
+    with pytest.raises(ConfigError, match="did you mean task.env_id"):
+        normalise(cfg)
