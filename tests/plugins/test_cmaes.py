@@ -26,7 +26,13 @@ def test_cmaes_first_samples_follow_the_initial_policy_and_the_seed():
     init = Gaussian(np.array([1.0, -2.0]), np.array([[4.0, 1.0], [1.0, 1.0]]))
     a = CMAES(init).ask(4000, np.random.default_rng(3))
     b = CMAES(init).ask(4000, np.random.default_rng(3))
-    assert np.array_equal(a, b)  # pycma samples from the run's generator
+    state = np.random.get_state()[1].copy()
+    opt = CMAES(init)
+    for _ in range(3):
+        x = opt.ask(20, np.random.default_rng(1))
+        opt.tell(x, -np.sum(x ** 2, 1))
+    assert np.array_equal(a, b)  # pycma samples from the run's generator ...
+    assert np.array_equal(state, np.random.get_state()[1])  # ... and never touches the global np.random
     assert np.allclose(a.mean(0), init.mean, atol=0.1) and np.allclose(np.cov(a.T), init.cov, atol=0.25)
 
 

@@ -47,10 +47,12 @@ def test_installed_task_is_listed_and_runs_by_name(installed, tmp_path):
     assert "task.radius:" in keys and "task.demo_std:" in keys  # the factory's defaults are the task.* keys
     mpadapt(["run", "task=ring_reach", "task.radius=1.5", "algorithm=reps", "n_iterations=5", "n_samples=30",
              "eval_samples=50", "verbose=0"], tmp_path, results)
+    mpadapt(["run", "-m", "task=ring_reach", "task.radius=1.0,2.5", "algorithm=reps", "n_iterations=3",
+             "n_samples=20", "eval_samples=20", "verbose=0"], tmp_path, results)  # sweeps compose it in workers
     bad = mpadapt(["run", "task=ring_reach", "task.radiuss=1.5", "verbose=0"], tmp_path, results, check=False)
     assert bad.returncode == 2 and "did you mean radius" in bad.stderr
     ls = mpadapt(["ls"], tmp_path, results).stdout
-    assert "ring_reach" in ls and "complete" in ls
+    assert "ring_reach" in ls and ls.count("complete") == 3
     task = tasks.make("ring_reach", radius=1.5)
     assert task.dim_w == 2 and task.evaluate([[1.5, 0.0]])["success"][0]
 
