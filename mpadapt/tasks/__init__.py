@@ -69,10 +69,27 @@ def names() -> list[str]:
     return sorted({*_REGISTRY, *plugins()})
 
 
+def import_module(module_name: str):
+    """``importlib.import_module``, finding a module in the current folder too (as with ``python -m``).
+
+    Raises
+    ------
+    ModuleNotFoundError
+        If the module is found neither on ``sys.path`` nor in the current folder.
+    """
+    try:
+        return importlib.import_module(module_name)
+    except ModuleNotFoundError as exc:
+        if exc.name != module_name.split(".")[0] or os.getcwd() in sys.path:
+            raise
+    sys.path.append(os.getcwd())
+    return importlib.import_module(module_name)
+
+
 def load(target: str) -> Callable[..., Any]:
     """The object at import path ``"package.module:attr"`` (``attr`` may be dotted).
 
-    A module in the current folder is found too (as with ``python -m``).
+    A module in the current folder is found too (:func:`import_module`).
 
     Raises
     ------
@@ -83,16 +100,9 @@ def load(target: str) -> Callable[..., Any]:
         raise ValueError(f"task.target={target!r} is not an import path; allowed: 'package.module:Name'")
     module_name, attr = target.split(":")
     try:
-        module = importlib.import_module(module_name)
+        module = import_module(module_name)
     except ModuleNotFoundError as exc:
-        top = module_name.split(".")[0]
-        if exc.name != top or os.getcwd() in sys.path:
-            raise ValueError(f"task.target={target!r}: cannot import {module_name!r} ({exc})") from None
-        sys.path.append(os.getcwd())
-        try:
-            module = importlib.import_module(module_name)
-        except ModuleNotFoundError as exc2:
-            raise ValueError(f"task.target={target!r}: cannot import {module_name!r} ({exc2})") from None
+        raise ValueError(f"task.target={target!r}: cannot import {module_name!r} ({exc})") from None
     obj = module
     for part in attr.split("."):
         if not hasattr(obj, part):

@@ -42,11 +42,15 @@ def _env(env_id, env_kwargs):
     if key not in _ENVS:
         import gymnasium as gym
 
-        try:  # fancy_gym registers its environments on import
-            if env_id.startswith("fancy"):
+        from . import import_module
+
+        if ":" in env_id:  # "module:Id": the module registers Id; found in the current folder too
+            import_module(env_id.split(":")[0])
+        elif env_id.startswith("fancy"):  # fancy_gym registers its environments on import
+            try:
                 import fancy_gym  # noqa: F401
-        except ImportError:
-            pass
+            except ImportError:
+                pass
         _ENVS[key] = gym.make(env_id, **env_kwargs)
     return _ENVS[key]
 
