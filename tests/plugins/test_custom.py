@@ -90,6 +90,7 @@ def test_check_task_names_what_is_missing():
         check_task(Empty())
 
 
+@pytest.mark.slow
 def test_custom_runs_from_the_command_line(tmp_path, cli):
     out = cli(["run", "task=custom", f"task.target={TARGET}", "task.params.centre=2.0", "algorithm=reps",
                "n_iterations=3", "n_samples=20", "eval_samples=20", "verbose=0"], ROOT, tmp_path)

@@ -4,7 +4,7 @@ import re
 import shlex
 
 import numpy as np
-import pandas as pd
+import pytest
 
 from mpadapt.store import Store
 
@@ -26,6 +26,7 @@ def readme_example():
     return code, [line for line in shell.splitlines() if line.startswith("mpadapt ")]
 
 
+@pytest.mark.slow
 def test_readme_example_runs_and_is_listed(tmp_path):
     code, commands = readme_example()
     assert 25 <= len(code.splitlines()) <= 45  # "about 30 lines"
@@ -36,12 +37,15 @@ def test_readme_example_runs_and_is_listed(tmp_path):
         out = mpadapt(shlex.split(line)[1:], tmp_path, results).stdout
     assert "custom" in out and out.count("complete") == 3  # mpadapt ls, the last command
     store = Store(results)
-    runs = store.runs_table() if hasattr(store, "runs_table") else None
-    ev = store.read_table("eval")
-    opt = ev[ev["policy"] == "optimized"]
-    assert len(opt) == 3 and "miss_mean" in opt.columns and "miss_at_mean" in opt.columns
-    assert np.all(np.isfinite(opt["kl_target"])) and runs is None or isinstance(runs, pd.DataFrame)
-
+    runs = store.runs_frame()[["run_id", "gamma", "algorithm.name"]]
+    ev = store.read_table("eval").merge(runs, on="run_id")
+    opt = ev[ev["policy"] == "optimized"].set_index(["algorithm.name", "gamma"])
+    assert len(opt) == 3 and {"miss_mean", "miss_at_mean"} <= set(opt.columns)
+    free, penalised = opt.loc[("reps", 0.0)], opt.loc[("reps", 0.01)]
+    # the README's numbers (seed 0): 99.6 % at KL 51 against 83 % at KL 12; seeded bounds around them
+    assert free["success_rate"] > 0.95 and free["kl_target"] > 35
+    assert 0.7 < penalised["success_rate"] < free["success_rate"] and penalised["kl_target"] < 0.4 * free["kl_target"]
+    assert np.isfinite(opt.loc[("cmaes", 0.0), "kl_target"])
 
 def test_readme_example_builds_and_is_batched(tmp_path, monkeypatch):
     from mpadapt import tasks
