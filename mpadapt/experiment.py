@@ -30,6 +30,7 @@ from pathlib import Path
 
 from . import tasks
 from .adapter import Adapter
+from .cmaes import CMAES
 from .reps import REPS
 from .runner import ALGORITHMS, build_optimizer, execute
 from .store import Store, run_id_of
@@ -46,6 +47,7 @@ _VERSIONED = ("mpadapt", "numpy", "scipy", "pandas", "pyarrow", "hydra-core", "o
 _TOP_LEVEL = {
     "adapter": (Adapter, {"init_w", "init_a", "target_w", "gamma", "epsilon_w", "epsilon_a", "delta", "forced_zero"}),
     "reps": (REPS, {"init", "epsilon", "target", "gamma", "delta", "forced_zero"}),
+    "cmaes": (CMAES, {"init_w", "init_a", "target_w", "forced_zero"}),
 }
 
 
@@ -184,6 +186,16 @@ def _check_algorithm(algorithm):
     return algorithm
 
 
+def _task_key_hint(cfg, key):
+    """``"; did you mean task.KEY?"`` when ``KEY`` is a key of the config's task (``task=gym env_id=...``)."""
+    name = (cfg.get("task") or {}).get("name")
+    try:
+        task_keys = _keyword_names(tasks.factory(name)) if name in tasks.names() else []
+    except Exception:  # noqa: BLE001 -- only a hint
+        task_keys = []
+    return f"; did you mean task.{key}?" if key in task_keys else ""
+
+
 def normalise(cfg):
     """Check a resolved config (plain dict) and return its normalised copy.
 
@@ -202,7 +214,8 @@ def normalise(cfg):
     known = [*KEYS, "task", "algorithm"]
     for key in cfg:
         if key not in known:
-            raise ConfigError(f"{key} is not a config key{suggest(key, known)}; known: {', '.join(known)}")
+            raise ConfigError(f"{key} is not a config key{suggest(key, known) or _task_key_hint(cfg, key)}; "
+                              f"known: {', '.join(known)}")
     task = dict(cfg.get("task") or {})
     name = task.get("name")
     if name not in tasks.names():
@@ -241,6 +254,8 @@ def identity(cfg, repeat):
     run); :func:`mpadapt.store.run_id_of` makes numbers canonical when hashing.
     """
     ident = {k: v for k, v in cfg.items() if k not in OPERATIONAL_KEYS and k != "hydra"}
+    if isinstance(ident.get("task"), dict) and "n_jobs" in ident["task"]:  # processes per batch (task=gym)
+        ident["task"] = {k: v for k, v in ident["task"].items() if k != "n_jobs"}
     if cfg["algorithm"]["name"] == "reps":
         ident.pop("epsilon_a", None)
     ident["repeat"] = int(repeat)
