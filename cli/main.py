@@ -1,15 +1,16 @@
-"""``mpadapt``: dispatch on the first word (run | ls | report | verify)."""
+"""``mpadapt``: dispatch on the first word (run | ls | report | verify | bench)."""
 
 from __future__ import annotations
 
 import sys
 
-USAGE = """usage: mpadapt [--version] {run,ls,report,verify} ...
+USAGE = """usage: mpadapt [--version] {run,ls,report,verify,bench} ...
 
   run      run experiments (Hydra: key=value overrides, -m for sweeps); `mpadapt run --help`
   ls       list the runs in the result store; `mpadapt ls --help`
   report   draw every thesis figure whose runs exist; `mpadapt report --help`
   verify   check every run in the store (exit 1 if any is damaged); `mpadapt verify --help`
+  bench    time optimisers and task evaluation against baselines and peers; `mpadapt bench --help`
 
 The result store is $MPADAPT_RESULTS (default ./results), or results_dir=PATH / --results-dir PATH
 in every command.  Exit codes: 0 done, 1 failed while working, 2 bad input.
@@ -28,6 +29,10 @@ def main(argv=None):
         print(f"mpadapt {__version__}")
         return 0
     command, rest = argv[0], argv[1:]
+    if command == "bench":  # BLAS threads are pinned before numpy is imported (one core)
+        from .bench import pin_threads
+
+        pin_threads()
     from mpadapt.store import StoreError
 
     from .errors import CliError
@@ -49,8 +54,13 @@ def main(argv=None):
             from .verify import main as verify_main
 
             return verify_main(rest)
+        elif command == "bench":
+            from .bench import main as bench_main
+
+            return bench_main(rest)
         else:
-            print(f"mpadapt: error: command {command!r} is unknown; known: run, ls, report, verify", file=sys.stderr)
+            print(f"mpadapt: error: command {command!r} is unknown; known: run, ls, report, verify, bench",
+                  file=sys.stderr)
             return 2
     except CliError as exc:
         print(exc.line, file=sys.stderr)

@@ -113,7 +113,7 @@ def _clearly_well_conditioned(block, min_rcond):
     return info == 0
 
 
-def factor_or_repair(cov, min_rcond=1e-12):
+def factor_or_repair(cov, min_rcond=1e-12):  # noqa: D417
     """What :func:`repair_covariance` does to an exactly symmetric, finite, full-support matrix, with its factor.
 
     The fast path of :func:`mpadapt.reps.weighted_update`: :func:`factor_if_well_conditioned` first;
@@ -127,9 +127,12 @@ def factor_or_repair(cov, min_rcond=1e-12):
     prec : array, shape (d, d) or None
     repair : PSDRepair
     """
-    fast = factor_if_well_conditioned(cov, min_rcond)
-    if fast is not None:
-        return cov, fast[0], fast[1], PSDRepair("none")
+    chol = factor_if_well_conditioned(cov, min_rcond)
+    if chol is not None:
+        return cov, chol, None, PSDRepair("none")
+    if _clearly_well_conditioned(cov, min_rcond):  # the estimate was not conclusive; a shifted Cholesky is
+        chol, _ = lapack.dpotrf(cov, lower=1, clean=1)
+        return cov, chol, None, PSDRepair("none")
     jitter = _eigen_jitter(cov, min_rcond)
     if jitter > 0.0:
         cov = cov + jitter * np.eye(cov.shape[0])
@@ -139,26 +142,27 @@ def factor_or_repair(cov, min_rcond=1e-12):
     return cov, chol, None, PSDRepair("jitter", jitter) if jitter > 0.0 else PSDRepair("none")
 
 
-def factor_if_well_conditioned(cov, min_rcond=1e-12):
-    """Cholesky factor and inverse of a symmetric matrix if they prove it needs no repair, else None.
+def factor_if_well_conditioned(cov, min_rcond=1e-12, margin=1e3):
+    """Cholesky factor of a symmetric matrix if it shows that the matrix needs no repair, else None.
 
-    The fast path of :func:`mpadapt.reps.weighted_update`: one Cholesky factorisation and one
-    inversion from it (LAPACK ``potri``) answer what :func:`repair_covariance` asks
-    (``eig_min >= min_rcond * eig_max``): ``eig_max <= ||cov||_inf`` and ``1 / eig_min <= ||cov^-1||_inf``,
-    so ``||cov||_inf ||cov^-1||_inf <= 1 / (2 min_rcond)`` is sufficient (the factor 2 covers the rounding
-    of the inverse).  The factor is the one :class:`Gaussian` would compute, and the inverse is what its
-    :meth:`Gaussian.kl` needs when the Gaussian is the second argument, so neither is wasted.
+    The fast path of :func:`mpadapt.reps.weighted_update`: one Cholesky factorisation (LAPACK ``potrf``)
+    and LAPACK's condition estimate from it (``pocon``, O(d^2)) answer what :func:`repair_covariance`
+    asks with an eigendecomposition, ``eig_min >= min_rcond * eig_max``.  For a symmetric matrix
+    ``eig_max / eig_min = cond_2 <= cond_1``, and ``pocon`` estimates ``1 / cond_1`` from above (its
+    estimate of ``||cov^-1||_1`` is a lower bound, in practice within a factor of a few); the
+    estimate must clear the threshold by ``margin`` (1000), else the eigenvalues decide.  A pivot
+    ``L_ii^2 < min_rcond * max(diag)`` proves at once that a repair is needed (``L_ii^2 >= eig_min``).
 
     Parameters
     ----------
     cov : array, shape (d, d)
         Exactly symmetric, finite.
-    min_rcond : float
+    min_rcond, margin : float
 
     Returns
     -------
-    (chol, precision) : (array (d, d), array (d, d)) or None
-        ``chol`` lower triangular with ``chol chol^T = cov``; ``precision = cov^-1`` (symmetric).
+    chol : array, shape (d, d) or None
+        Lower triangular with ``chol chol^T = cov`` (the factor :class:`Gaussian` would compute).
     """
     chol, info = lapack.dpotrf(cov, lower=1, clean=1)
     if info != 0:
@@ -166,14 +170,11 @@ def factor_if_well_conditioned(cov, min_rcond=1e-12):
     # L_ii^2 >= eig_min and max(diag) <= eig_max: a tiny pivot proves that a repair is needed
     if float(np.min(np.diag(chol))) ** 2 < min_rcond * float(np.max(np.diag(cov))):
         return None
-    prec = _precision_from_chol(chol)
-    if prec is None:
+    anorm = float(np.max(np.sum(np.abs(cov), axis=0)))
+    rcond, info = lapack.dpocon(chol, anorm, uplo="L")
+    if info != 0 or not rcond >= margin * min_rcond:
         return None
-    norm = float(np.max(np.sum(np.abs(cov), axis=1)))
-    norm_inv = float(np.max(np.sum(np.abs(prec), axis=1)))
-    if not (np.isfinite(norm_inv) and norm * norm_inv <= 0.5 / min_rcond):
-        return None
-    return chol, prec
+    return chol
 
 
 def _precision_from_chol(chol):
@@ -254,15 +255,25 @@ class Gaussian:
         return self
 
     def _precision(self):
-        """array, shape (d, d): the inverse covariance of a full-support Gaussian, computed once."""
+        """array (d, d) or None: the inverse covariance of a full-support Gaussian, computed once.
+
+        None if the covariance's condition number (LAPACK's estimate) exceeds ``1e6``: an explicit
+        inverse would lose more than about ``1e-10`` of relative accuracy, and :meth:`kl` keeps the
+        triangular solves.
+        """
         if self._prec is None:
+            anorm = float(np.max(np.sum(np.abs(self._cov), axis=0))) if self.dim else 0.0
+            rcond, info = lapack.dpocon(self._chol, anorm, uplo="L") if self.dim else (1.0, 0)
+            if info != 0 or not rcond >= 1e-6:
+                self._prec = False
+                return None
             prec = _precision_from_chol(self._chol)
             if prec is None:  # cannot happen for a valid factor; keep the triangular-solve path
                 prec = solve_triangular(self._chol, solve_triangular(self._chol, np.eye(self.dim), lower=True),
                                         lower=True, trans="T")
             prec.flags.writeable = False
             self._prec = prec
-        return self._prec
+        return self._prec if self._prec is not False else None
 
     # ------------------------------------------------------------------ basics
     @property
@@ -316,16 +327,20 @@ class Gaussian:
         x : array, shape (n, d)
             Pinned dimensions equal the mean exactly.
         """
+        return self._sample_normals(n, rng)[0]
+
+    def _sample_normals(self, n, rng):
+        """:meth:`sample` and the standard normals behind it: ``(x, z)``, ``x[:, support] = mean + z L^T``."""
         z = rng.standard_normal((int(n), self._chol.shape[0]))
         if self._chol.shape[0] == self.dim:  # full support: x = mean + z L^T, L triangular (BLAS trmm)
             if self.dim == 0 or int(n) == 0:
-                return z + self._mean
-            x = blas.dtrmm(1.0, self._chol, z.T, side=0, lower=1, overwrite_b=1).T  # (L z^T)^T, in place
+                return z + self._mean, z
+            x = blas.dtrmm(1.0, self._chol, z.T, side=0, lower=1).T  # (L z^T)^T
             x += self._mean
-            return x
+            return x, z
         x = np.broadcast_to(self._mean, (int(n), self.dim)).copy()
         x[:, self._support] += z @ self._chol.T
-        return x
+        return x, z
 
     def _whiten(self, x):
         """Return L^{-1}(x - mean) on the support; x : (n, d) -> (n, d_support)."""
@@ -417,8 +432,8 @@ class Gaussian:
             if not np.array_equal(self._mean[both], other._mean[both]):
                 return float("inf")
         if np.all(self._support):
-            if np.all(other._support):  # eq. A.5 with the (cached) precision of other: O(d^2)
-                prec = other._precision()
+            prec = other._precision() if np.all(other._support) else None
+            if prec is not None:  # eq. A.5 with the (cached) precision of other: O(d^2)
                 dm = other._mean - self._mean
                 tr = float(np.sum(prec * self._cov))  # tr(S2^-1 S1)
                 return 0.5 * (other._logdet - self._logdet + tr + float(dm @ prec @ dm) - self.dim)

@@ -286,6 +286,8 @@ def solve_dual(f, epsilon, gamma=0.0):
 def weighted_update(old, samples, p, delta=0.0, support=None):
     """Reward-weighted maximum-likelihood update with covariance limiter and repair.
 
+    (:func:`_weighted_update` also returns the jitter that was added.)
+
     Parameters
     ----------
     old : Gaussian
@@ -306,26 +308,57 @@ def weighted_update(old, samples, p, delta=0.0, support=None):
         ``"ok"``, ``"symmetrised"``, ``"jitter"`` (the covariance was repaired) or
         ``"refused"`` (non-finite or irreparable; the old policy is kept).
     """
+    return _weighted_update(old, samples, p, delta, support)[:2]
+
+
+def _weighted_update(old, samples, p, delta=0.0, support=None):
+    """:func:`weighted_update`, returning ``(new, status, jitter)``."""
     mean, cov = weighted_moments(samples, p, support=support)  # eq. 2.9
     if delta:
         cov = delta * old.cov + (1.0 - delta) * cov  # covariance limiter, chapter 4.1
     if not (np.all(np.isfinite(mean)) and np.all(np.isfinite(cov))):
-        return old, "refused"
-    if support is None and np.array_equal(cov, cov.T):
+        return old, "refused", 0.0
+    if support is None:  # weighted_moments is exactly symmetric (syrk), and so is the limiter's mix
         # fast path: one Cholesky and its inverse show that no repair is needed (what repair_covariance
         # would find with an eigendecomposition), else the eigenvalues give its jitter; the factor (and
         # the inverse) are kept in the new Gaussian
         try:
             cov, chol, prec, repair = factor_or_repair(cov)
         except (np.linalg.LinAlgError, ValueError):
-            return old, "refused"
-        return Gaussian._from_factor(mean, cov, chol, prec), ("ok" if repair.action == "none" else repair.action)
+            return old, "refused", 0.0
+        new = Gaussian._from_factor(mean, cov, chol, prec)
+        return new, ("ok" if repair.action == "none" else repair.action), repair.jitter
     try:
         cov, repair = repair_covariance(cov, support=support)
         new = Gaussian(mean, cov)
     except (np.linalg.LinAlgError, ValueError):
-        return old, "refused"
-    return new, ("ok" if repair.action == "none" else repair.action)
+        return old, "refused", 0.0
+    return new, ("ok" if repair.action == "none" else repair.action), repair.jitter
+
+
+def _kl_step_from_normals(new, old, z, p, delta, jitter, min_ess=1.0 + 1e-9):
+    """``KL(new || old)`` (eq. A.5) of a weighted update from the normals ``z`` that drew its samples, O(n d).
+
+    With ``x_i = mu_old + L_old z_i`` and ``c = L_old^-1 (mu_new - mu_old)``, ``L_old^-1 (x_i - mu_new) =
+    z_i - c``, so for ``Sigma_new = delta Sigma_old + (1 - delta) Sigma_fit + jitter I`` (eq. 2.9 and the
+    limiter) ``tr(Sigma_old^-1 Sigma_new) = delta d + (1 - delta) sum_i p_i ||z_i - c||^2 / Z + jitter
+    tr(Sigma_old^-1)`` and the mean term is ``||c||^2``: no d x d solve.  Full-support Gaussians only.
+    """
+    from scipy.linalg import solve_triangular
+
+    d = old.dim
+    c = solve_triangular(old._chol, new.mean - old.mean, lower=True)
+    q = p / np.sum(p)
+    zn = max(1.0 - float(q @ q), 1.0 - 1.0 / min_ess)  # Z of eq. 2.9, as weighted_moments
+    zc = z - c
+    tr = (1.0 - delta) * float(q @ np.einsum("ij,ij->i", zc, zc)) / zn + delta * d
+    if jitter:
+        from scipy.linalg import lapack
+
+        inv_l, _ = lapack.dtrtri(old._chol, lower=1)  # L_old^-1 (triangular inverse, d^3 / 6)
+        tr += jitter * float(np.sum(inv_l * inv_l))  # tr(Sigma_old^-1) = ||L_old^-1||_F^2
+    return 0.5 * (old._logdet - new._logdet + tr + float(c @ c) - d)
+
 
 
 def check_hyperparameters(**values):
@@ -426,13 +459,35 @@ class REPS:
         """
         if int(n) < 2:
             raise ValueError(f"n_samples={n!r} must be >= 2")
-        return self.policy.sample(int(n), rng)
+        x, z = self.policy._sample_normals(int(n), rng)
+        self._asked = (x, z, self.policy)  # tell reuses the normals of these samples (O(n d) KL, log q)
+        return x
 
-    def log_ratio(self, samples: np.ndarray) -> np.ndarray:
-        """``log pi_d(w) - log q(w)`` per sample (0 without target or gamma)."""
+    def _normals_of(self, samples):
+        """The normals ``z`` of :meth:`ask` if ``samples`` are its unchanged, full-support output, else None.
+
+        A cheap check (one projection, O(n d)) guards against samples changed in place after ``ask``.
+        """
+        asked = getattr(self, "_asked", None)
+        if asked is None or samples is not asked[0] or asked[2] is not self.policy or self._support is not None:
+            return None
+        z, pol = asked[1], asked[2]
+        v = np.cos(np.arange(pol.dim))  # any fixed direction
+        lhs = (samples - pol.mean) @ v
+        rhs = z @ (pol._chol.T @ v)
+        if not np.allclose(lhs, rhs, rtol=1e-9, atol=1e-9 * (1.0 + float(np.max(np.abs(rhs), initial=0.0)))):
+            return None
+        return z
+
+    def log_ratio(self, samples: np.ndarray, z: np.ndarray | None = None) -> np.ndarray:
+        """``log pi_d(w) - log q(w)`` per sample (0 without target or gamma); ``z``: the normals of ``samples``."""
         if self.gamma == 0.0:
             return np.zeros(samples.shape[0])
-        return self.target.logpdf(samples) - self.policy.logpdf(samples)
+        if z is None:
+            log_q = self.policy.logpdf(samples)
+        else:  # log q(x) = -(||z||^2 + log det Sigma + d log 2 pi) / 2 for x = mean + L z
+            log_q = -0.5 * (np.einsum("ij,ij->i", z, z) + self.policy._logdet + z.shape[1] * np.log(2.0 * np.pi))
+        return self.target.logpdf(samples) - log_q
 
     def tell(self, samples: ArrayLike, rewards: ArrayLike) -> dict[str, Any]:
         """Update the policy from evaluated samples of the current policy.
@@ -450,16 +505,22 @@ class REPS:
         """
         samples = np.asarray(samples, dtype=float)
         rewards = check_rewards(rewards, samples.shape[0])
-        f = rewards + self.gamma * self.log_ratio(samples)  # eq. A.24, numerator of s_i
+        z = self._normals_of(samples)
+        self._asked = None
+        f = rewards + self.gamma * self.log_ratio(samples, z)  # eq. A.24, numerator of s_i
         eta, active = solve_dual(f, self.epsilon, self.gamma)
         p = normalised_weights(f, self.gamma + eta)  # phi_i, Algorithm 1 / eq. A.17
         old = self.policy
-        self.policy, status = weighted_update(old, samples, p, self.delta, self._support)
+        self.policy, status, jitter = _weighted_update(old, samples, p, self.delta, self._support)
+        if z is not None and status in ("ok", "jitter"):
+            kl_step = _kl_step_from_normals(self.policy, old, z, p, self.delta, jitter)  # eq. A.5, O(n d)
+        else:
+            kl_step = self.policy.kl(old)  # eq. A.5
         self.iteration += 1
         return {
             "eta_w": eta,
             "eta_a": float("nan"),
-            "kl_step": self.policy.kl(old),
+            "kl_step": kl_step,
             "kl_step_sample": sample_kl(p),
             "kl_target": self.policy.kl(self.target) if self.target is not None else float("nan"),
             "ess": effective_sample_size(p),

@@ -53,13 +53,13 @@ def reps_case(d, n, seed, iterations, epsilon):
     for it in range(iterations):
         theta = dist._mu + rng.standard_normal((n, d)) @ dist._chol_sigma.T
         jep = -np.sum((theta - x_star) ** 2, axis=1)
-        t0 = time.perf_counter()
+        t0 = time.process_time()  # CPU seconds, as mpadapt's rows (BLAS pinned to one thread)
         try:
             agent._update(jep, theta)
         except np.linalg.LinAlgError as exc:
             crashed = {"iteration": it + 1, "error": f"LinAlgError: {exc}"}
             break
-        times.append(time.perf_counter() - t0)
+        times.append(time.process_time() - t0)
     return {"times": times, "crashed": crashed}
 
 
@@ -74,11 +74,11 @@ def hole_reach_case(n_rollouts, n_steps, seed):
     env.reset(seed=seed)
     times = []
     for _ in range(n_rollouts):
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         env.reset(seed=seed)
         for t in range(n_steps):
             env.step(actions[t])
-        times.append(time.perf_counter() - t0)
+        times.append(time.process_time() - t0)
     return {"times": times}
 
 

@@ -1,0 +1,107 @@
+"""`mpadapt bench` at tiny sizes: the rows, the files, the skips and the errors (timings are not asserted)."""
+
+import sys
+
+import pandas as pd
+import pytest
+
+from mpadapt.cli.main import main
+
+from .conftest import run_cli
+
+
+@pytest.fixture
+def pinned(monkeypatch):
+    """BLAS variables set, so the bench runs in this process instead of re-starting itself."""
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMEXPR_NUM_THREADS"):
+        monkeypatch.setenv(var, "1")
+    monkeypatch.delenv("MPADAPT_PEER_PYTHON", raising=False)
+
+
+def test_reps_and_hole_reach_rows_with_same_run_baselines(tmp_path, pinned, capsys):
+    """Each REPS size gives 4 rows (gamma 0 / > 0, ask+tell / tell), each with a baseline slower than ours."""
+    code = main(["bench", "--case", "reps,hole_reach", "--sizes", "6x30,12x40", "--iterations", "2",
+                 "--samples", "20", "--results-dir", str(tmp_path)])
+    assert code == 0
+    out = capsys.readouterr().out
+    assert "peer not installed" in out
+    frame = pd.read_csv(tmp_path / "bench" / "bench.csv")
+    reps = frame[frame["case"] == "reps"]
+    assert sorted(set(reps["size"])) == ["12x40", "6x30"]
+    assert set(reps["what"]) == {"REPS gamma=0 ask+tell", "REPS gamma=0 tell", "REPS gamma=1 ask+tell",
+                                 "REPS gamma=1 tell"}
+    assert (frame["ours_s"] > 0).all() and (frame["baseline_s"] > 0).all()
+    both = reps.set_index(["size", "what"])["ours_s"]
+    for size in ("6x30", "12x40"):  # ask + tell includes tell
+        assert both[(size, "REPS gamma=0 ask+tell")] >= both[(size, "REPS gamma=0 tell")]
+    hole = frame[frame["case"] == "hole_reach"].iloc[0]
+    assert hole["unit"] == "rollout" and hole["size"] == "20x200"
+    assert hole["baseline_s"] > hole["ours_s"]  # the per-step Python loop is slower (by ~50x)
+    md = (tmp_path / "bench" / "bench.md").read_text()
+    assert "| REPS gamma=0 tell | 6x30 |" in md and "machine:" in md
+    assert not (tmp_path / "bench" / "scaling.png").exists()  # no scaling rows, no plot
+
+
+def test_scaling_plot_and_the_guarded_cases(tmp_path, pinned, capsys):
+    """--quick scaling writes the PNG; table_wipe is skipped with a message until the task is registered."""
+    from mpadapt import tasks
+
+    code = main(["bench", "--case", "scaling,table_wipe", "--quick", "--iterations", "3",
+                 "--results-dir", str(tmp_path)])
+    assert code == 0
+    out = capsys.readouterr().out
+    png = tmp_path / "bench" / "scaling.png"
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    frame = pd.read_csv(tmp_path / "bench" / "bench.csv")
+    assert set(frame["series"].dropna()) == {"samples", "steps", "dims"}
+    if "table_wipe" not in tasks.names():
+        assert "table_wipe: skipped: task 'table_wipe' is not registered" in out
+    else:
+        assert "table_wipe evaluate" in set(frame["what"])
+
+
+def test_peer_interpreter_without_the_peers_says_so(tmp_path, pinned, capsys):
+    """A peer interpreter without mushroom_rl gives 'peer not installed: mushroom_rl' in the row."""
+    code = main(["bench", "--case", "reps", "--sizes", "4x20", "--iterations", "1", "--peer-python", sys.executable,
+                 "--results-dir", str(tmp_path)])
+    assert code == 0
+    frame = pd.read_csv(tmp_path / "bench" / "bench.csv")
+    try:
+        import mushroom_rl  # noqa: F401
+    except ImportError:
+        assert frame["peer_note"].str.contains("peer not installed: mushroom_rl").all()
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--case", "nope"], "--case 'nope' is unknown; known: reps"),
+    (["--sizes", "60by250"], "--sizes entry '60by250' is not PARAMSxSAMPLES"),
+    (["--peer-python", "/no/such/python"], "--peer-python '/no/such/python' does not exist"),
+    (["--iterations", "0"], "--iterations=0 must be >= 1"),
+])
+def test_bad_options_exit_2_with_one_line(tmp_path, pinned, capsys, args, message):
+    assert main(["bench", *args, "--results-dir", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
+
+
+def test_reproduction_is_opt_in_and_skips_without_run_missing(tmp_path, results):
+    """The real CLI (fresh process, BLAS pinned by the bench itself): --case reproduction skips with a message."""
+    if "--run-missing" in run_cli(["report", "--help"], results).stdout:
+        pytest.skip("report --run-missing exists: the row runs the whole reproduction (test_reproduction_row)")
+    proc = run_cli(["bench", "--case", "reproduction", "--results-dir", str(tmp_path)], results)
+    assert proc.returncode == 0, proc.stderr
+    assert "reproduction: skipped: `mpadapt report` has no --run-missing option yet" in proc.stdout
+    assert "BLAS threads 1" in proc.stdout
+    assert "reproduction" not in main.__module__  # the default case list does not include it:
+    assert "reproduction" not in run_cli(["bench", "--help"], results).stdout.split("(default:")[1].split(";")[0]
+
+
+@pytest.mark.slow
+def test_reproduction_row(tmp_path, results):
+    """With report --run-missing, the row times the whole reproduction into a temporary store."""
+    if "--run-missing" not in run_cli(["report", "--help"], results).stdout:
+        pytest.skip("report has no --run-missing option yet")
+    proc = run_cli(["bench", "--case", "reproduction", "--results-dir", str(tmp_path)], results, timeout=3600)
+    assert proc.returncode == 0, proc.stderr
+    frame = pd.read_csv(tmp_path / "bench" / "bench.csv")
+    assert frame.iloc[0]["case"] == "reproduction" and frame.iloc[0]["ours_s"] > 0

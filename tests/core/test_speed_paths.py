@@ -1,0 +1,261 @@
+"""The fast paths give the numbers of the straightforward float64 computations they replace.
+
+Each test names the fast path and its reference: Newton on log eta against Brent's method, the
+Cholesky-first covariance checks against eigenvalues, the cached-precision KL against triangular
+solves and the textbook formula, syrk moments against per-sample sums, trmm sampling against
+``mean + z L^T``, the float32 candidate-gathering collision kernel against the float64 exact
+segment tests, and the bench's loop baselines against the vectorised code (so the bench compares
+equal computations).
+"""
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+
+from mpadapt import REPS, Gaussian, reps, tasks
+from mpadapt.experiments.benchmarks.baselines import (
+    _loop_kl,
+    loop_hole_reach_collisions,
+    loop_reps_tell,
+    loop_sample,
+)
+from mpadapt.gaussian import (
+    _eigen_jitter,
+    factor_if_well_conditioned,
+    factor_or_repair,
+    repair_covariance,
+    weighted_moments,
+)
+from mpadapt.tasks import planar
+
+
+def brent_reference(f, epsilon, gamma):
+    """The solver before the Newton path: Brent's method on the slope of eq. A.26 in log eta."""
+    f = np.asarray(f, float)
+    lo, hi = reps.log_eta_bounds(f)
+
+    def slope(x):
+        return reps.dual(np.exp(x), f, epsilon, gamma)[1]
+
+    if slope(lo) >= 0:
+        return np.exp(lo), False
+    if slope(hi) <= 0:
+        return np.exp(hi), False
+    return np.exp(brentq(slope, lo, hi, xtol=1e-13, rtol=1e-15, maxiter=500)), True
+
+
+@pytest.mark.parametrize("scale", [1e-6, 1.0, 1e4])
+@pytest.mark.parametrize("gamma", [0.0, 0.3, 50.0])
+@pytest.mark.parametrize("epsilon", [0.01, 0.5, 3.0, 10.0])
+def test_newton_dual_matches_brent(scale, gamma, epsilon):
+    """Newton on log eta finds Brent's root to 1e-9 (relative) and the same activity, over scales and gammas."""
+    rng = np.random.default_rng(int(1e3 * epsilon + gamma))
+    for f in (scale * rng.standard_normal(250), scale * -rng.exponential(size=80),
+              scale * np.r_[np.zeros(99), 5.0]):  # Gaussian, skewed, one outlier
+        eta, active = reps.solve_dual(f, epsilon, gamma * scale)
+        ref, ref_active = brent_reference(f, epsilon, gamma * scale)
+        assert active == ref_active
+        assert eta == pytest.approx(ref, rel=1e-9)
+        if active:
+            _, dg = reps.dual(eta, f, epsilon, gamma * scale)
+            assert abs(dg) < 1e-9 * max(1.0, epsilon)
+
+
+def test_dual_slope_and_curvature_are_the_derivatives():
+    """The one-pass slope equals eq. A.26 and the curvature the central difference of the slope."""
+    rng = np.random.default_rng(3)
+    f = rng.standard_normal(300) * 2.0
+    fs = f - f.max()
+    for gamma in (0.0, 0.7):
+        x, h = np.log(0.8), 1e-5
+        s, c = reps._slope_and_curvature(x, fs, fs * fs, np.log(f.size), 0.5, gamma)
+        assert s == pytest.approx(reps.dual(np.exp(x), f, 0.5, gamma)[1], rel=1e-12)
+        num = (reps.dual(np.exp(x + h), f, 0.5, gamma)[1] - reps.dual(np.exp(x - h), f, 0.5, gamma)[1]) / (2 * h)
+        assert np.exp(x) * c == pytest.approx(num, rel=1e-6)
+
+
+def test_solver_falls_back_to_brent(monkeypatch):
+    """If the Newton steps report failure, the Brent path gives the same root."""
+    f = np.random.default_rng(4).standard_normal(200)
+    fast = reps.solve_dual(f, 0.4)
+    monkeypatch.setattr(reps, "_newton_log_eta", lambda *a, **k: None)
+    slow = reps.solve_dual(f, 0.4)
+    assert slow[1] == fast[1] and slow[0] == pytest.approx(fast[0], rel=1e-9)
+
+
+def test_weighted_moments_equal_per_sample_sums():
+    """The syrk covariance equals sum_i p_i (x_i - m)(x_i - m)^T / (1 - sum p^2), exactly symmetric."""
+    rng = np.random.default_rng(5)
+    x = rng.standard_normal((120, 7)) * [1, 2, 3, 4, 5, 6, 1e-3]
+    w = rng.exponential(size=120)
+    mean, cov = weighted_moments(x, w)
+    p = w / w.sum()
+    m_ref = sum(p[i] * x[i] for i in range(len(p)))
+    c_ref = sum(p[i] * np.outer(x[i] - m_ref, x[i] - m_ref) for i in range(len(p))) / (1 - p @ p)
+    np.testing.assert_allclose(mean, m_ref, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(cov, c_ref, rtol=1e-11, atol=1e-17)
+    assert np.array_equal(cov, cov.T)
+
+
+def _spd(rng, d, cond):
+    q, _ = np.linalg.qr(rng.standard_normal((d, d)))
+    lam = np.geomspace(1.0, 1.0 / cond, d)
+    a = (q * lam) @ q.T
+    return 0.5 * (a + a.T)
+
+
+@pytest.mark.parametrize("cond", [1e2, 1e8, 1e11, 1e13, 1e18])
+def test_cholesky_first_checks_agree_with_eigenvalues(cond):
+    """repair_covariance and factor_or_repair give the eigenvalue answer: no jitter, or the same jitter."""
+    rng = np.random.default_rng(int(np.log10(cond)))
+    a = _spd(rng, 30, cond)
+    eig_jitter = _eigen_jitter(a, 1e-12)
+    fixed, rep = repair_covariance(a)
+    assert (rep.action == "jitter") == (eig_jitter > 0)
+    assert rep.jitter == pytest.approx(eig_jitter, rel=1e-9, abs=0)
+    cov, chol, prec, rep2 = factor_or_repair(a.copy())
+    assert rep2.action == rep.action and rep2.jitter == pytest.approx(rep.jitter, rel=1e-9, abs=0)
+    np.testing.assert_allclose(cov, fixed, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(chol @ chol.T, cov, rtol=0, atol=1e-12)
+    assert prec is None
+    if factor_if_well_conditioned(a.copy()) is not None:  # the estimate cleared the threshold by 1000
+        assert cond <= 1e9
+
+
+def test_factor_check_refuses_an_ill_conditioned_matrix():
+    """A Cholesky that succeeds is not enough: cond 1e13 is sent to the eigenvalues."""
+    a = _spd(np.random.default_rng(0), 20, 1e13)
+    assert np.linalg.cholesky(a) is not None
+    assert factor_if_well_conditioned(a) is None
+
+
+@pytest.mark.parametrize("d", [1, 5, 60])
+def test_kl_with_cached_precision_equals_triangular_and_textbook(d):
+    """KL via the cached precision equals the triangular-solve formula and the explicit-inverse formula."""
+    rng = np.random.default_rng(d)
+    p = Gaussian(rng.standard_normal(d), _spd(rng, d, 1e3) if d > 1 else [[0.3]])
+    q = Gaussian(rng.standard_normal(d), _spd(rng, d, 1e4) if d > 1 else [[2.0]])
+    fast = p.kl(q)
+    from scipy.linalg import solve_triangular
+
+    a = solve_triangular(q._chol, p._chol, lower=True)
+    dm = solve_triangular(q._chol, q.mean - p.mean, lower=True)
+    tri = 0.5 * (q._logdet - p._logdet + np.sum(a * a) + dm @ dm - d)
+    assert fast == pytest.approx(tri, rel=1e-10)
+    assert fast == pytest.approx(_loop_kl(p, q), rel=1e-9)
+    assert p.kl(p) == pytest.approx(0.0, abs=1e-10)
+
+
+def test_trmm_sampling_equals_mean_plus_z_lt():
+    """Full-support sampling (BLAS trmm) gives mean + z L^T for the same normals, and loop_sample too."""
+    rng = np.random.default_rng(7)
+    g = Gaussian(rng.standard_normal(9), _spd(rng, 9, 50.0))
+    x = g.sample(33, np.random.default_rng(1))
+    z = np.random.default_rng(1).standard_normal((33, 9))
+    np.testing.assert_allclose(x, g.mean + z @ g._chol.T, rtol=1e-13, atol=1e-14)
+    np.testing.assert_allclose(loop_sample(g, 33, np.random.default_rng(1)), x, rtol=1e-13, atol=1e-14)
+    assert x.flags.c_contiguous and x.shape == (33, 9)
+
+
+@pytest.mark.parametrize("n", [30, 400])
+def test_weighted_update_fast_path_equals_repair_path(n):
+    """weighted_update's one-factorisation path equals repair_covariance + Gaussian (ok and jitter cases)."""
+    rng = np.random.default_rng(n)
+    old = Gaussian(np.zeros(40), np.eye(40))
+    x = old.sample(n, rng)
+    p = np.exp(rng.standard_normal(n) * 3)
+    p /= p.sum()
+    new, status = reps.weighted_update(old, x, p)
+    mean, cov = weighted_moments(x, p)
+    fixed, rep = repair_covariance(cov)
+    ref = Gaussian(mean, fixed)
+    assert status == ("ok" if rep.action == "none" else rep.action)
+    assert status == ("jitter" if n == 30 else "ok")  # 30 samples cannot span 40 dimensions
+    np.testing.assert_array_equal(new.mean, ref.mean)
+    np.testing.assert_allclose(new.cov, ref.cov, rtol=1e-12, atol=1e-13 * np.abs(ref.cov).max())
+    # log det of a jittered covariance (condition 1e12) is only defined to about 1e-9 relative
+    assert new.kl(old) == pytest.approx(ref.kl(old), rel=1e-12 if n == 400 else 1e-8)
+
+
+def test_loop_baseline_does_what_reps_tell_does():
+    """The bench's per-sample baseline step equals REPS.tell (eta, mean, covariance, info KLs)."""
+    rng = np.random.default_rng(11)
+    d = 6
+    pd = Gaussian(np.zeros(d), np.eye(d))
+    for gamma in (0.0, 1.0):
+        opt = REPS(Gaussian(np.full(d, 0.2), 2 * np.eye(d)), 0.5, target=pd, gamma=gamma)
+        x = opt.ask(80, rng)
+        r = -np.sum((x - 1) ** 2, axis=1)
+        old = opt.policy
+        info = opt.tell(x, r)
+        ref, ref_info = loop_reps_tell(old, x, r, 0.5, gamma, pd)
+        assert info["eta_w"] == pytest.approx(ref_info["eta_w"], rel=1e-8)
+        np.testing.assert_allclose(opt.policy.mean, ref.mean, rtol=1e-8, atol=1e-10)
+        np.testing.assert_allclose(opt.policy.cov, ref.cov, rtol=1e-7, atol=1e-10)
+        assert info["kl_step"] == pytest.approx(ref_info["kl_step"], rel=1e-7)
+        assert info["kl_target"] == pytest.approx(ref_info["kl_target"], rel=1e-7)
+
+
+def test_fused_float32_collisions_equal_float64_exact_tests():
+    """The float32 kernel with gathered candidates agrees with float64 segment tests (all but a few steps)."""
+    task = tasks.make("hole_reach", n_steps=60)
+    rng = np.random.default_rng(2)
+    w = task.init_policy_w().sample(300, rng)
+    a = task.init_policy_a().sample(300, rng)
+    wp = task.combined_weights(w, a, np.random.default_rng(1))
+    exact = task.step_collisions(task.joint_trajectories(wp))  # float64, planar.segment_collisions
+    cum = np.cumsum(wp.reshape(300, 5, task.n_basis), axis=1)
+    fast32 = planar.step_collisions_from_weights(cum.astype(np.float32), task._phi32, task._lengths32, task.hole_x,
+                                                 task.hole_width, task.hole_depth, task.obstacle, chunk=37)
+    fast64 = planar.step_collisions_from_weights(cum, task.basis.phi.T, task.link_lengths, task.hole_x,
+                                                 task.hole_width, task.hole_depth, task.obstacle, chunk=37)
+    assert 0.05 < exact.mean() < 0.95
+    np.testing.assert_array_equal(fast64, exact)
+    assert np.sum(fast32 != exact) <= 3
+    np.testing.assert_array_equal(task.evaluate_weights(wp)["collision"], fast32.any(1))
+    # the per-sample loop baseline of the bench computes the same collisions
+    np.testing.assert_array_equal(loop_hole_reach_collisions(task, wp[:5]), exact[:5])
+
+
+def test_box_reach_prune_keeps_a_box_in_reach_of_the_first_link():
+    """A box within the first link's reach is still tested for that link (the prune is exact)."""
+    phi = np.zeros((1, 5, 3))  # all links along +x
+    hit = planar.step_collisions(phi, np.ones(5), 20.0, 0.5, 1.0, obstacle=(0.4, -0.1, 0.6, 0.1))
+    assert hit.all()
+    hit = planar.step_collisions(phi, np.ones(5), 20.0, 0.5, 1.0, obstacle=(5.5, -0.1, 6.0, 0.1))
+    assert not hit.any()  # out of reach of every link
+
+
+@pytest.mark.parametrize("n, delta, gamma", [(300, 0.0, 0.0), (300, 0.3, 1.0), (25, 0.0, 0.0), (25, 0.5, 1.0)])
+def test_kl_step_from_the_normals_of_ask_equals_the_gaussian_kl(n, delta, gamma):
+    """tell's O(n d) kl_step (and log q) from ask's normals equal Gaussian.kl and logpdf (ok and jitter updates)."""
+    d = 30
+    rng = np.random.default_rng(n)
+    pd = Gaussian(np.zeros(d), np.eye(d))
+    opt = REPS(Gaussian(np.full(d, 0.1), _spd(rng, d, 10.0)), 0.5, target=pd, gamma=gamma, delta=delta)
+    for _ in range(3):
+        x = opt.ask(n, rng)
+        z = opt._normals_of(x)
+        assert z is not None
+        np.testing.assert_allclose(opt.log_ratio(x, z), opt.log_ratio(x), rtol=1e-10, atol=1e-9)
+        old = opt.policy
+        info = opt.tell(x, -np.sum((x - 1) ** 2, axis=1))
+        assert info["update"] == ("jitter" if n < d and delta == 0 else "ok")
+        # after a jitter, old has condition ~1e12 and the Gaussian KL (triangular solves on the rounded factor
+        # of the new covariance) is itself only good to ~1e-6; the normals avoid that factor
+        assert info["kl_step"] == pytest.approx(opt.policy.kl(old), rel=1e-9 if n > d else 1e-5)
+
+
+def test_samples_changed_after_ask_use_the_general_kl():
+    """Samples edited in place after ask are noticed (the normals are not used) and the numbers stay right."""
+    d = 8
+    rng = np.random.default_rng(1)
+    opt = REPS(Gaussian(np.zeros(d), np.eye(d)), 0.5)
+    x = opt.ask(50, rng)
+    x[:, 0] += 1.0
+    assert opt._normals_of(x) is None
+    old = opt.policy
+    info = opt.tell(x, -np.sum(x ** 2, axis=1))
+    assert info["kl_step"] == pytest.approx(opt.policy.kl(old), rel=1e-12)
+    y = opt.ask(50, rng)
+    assert opt._normals_of(y.copy()) is None  # a copy is not the asked array: general path
