@@ -124,13 +124,15 @@ def factor_or_repair(cov, min_rcond=1e-12):  # noqa: D417
     -------
     cov : array, shape (d, d)
     chol : array, shape (d, d)
-    prec : array, shape (d, d) or None
+    prec : None
+        (The inverse is computed later, only if a KL needs it: :meth:`Gaussian._precision`.)
     repair : PSDRepair
     """
-    chol = factor_if_well_conditioned(cov, min_rcond)
+    chol, needs_repair = _factor_check(cov, min_rcond)
     if chol is not None:
         return cov, chol, None, PSDRepair("none")
-    if _clearly_well_conditioned(cov, min_rcond):  # the estimate was not conclusive; a shifted Cholesky is
+    # the estimate was not conclusive: a shifted Cholesky may still prove the matrix fine
+    if not needs_repair and _clearly_well_conditioned(cov, min_rcond):
         chol, _ = lapack.dpotrf(cov, lower=1, clean=1)
         return cov, chol, None, PSDRepair("none")
     jitter = _eigen_jitter(cov, min_rcond)
@@ -164,17 +166,22 @@ def factor_if_well_conditioned(cov, min_rcond=1e-12, margin=1e3):
     chol : array, shape (d, d) or None
         Lower triangular with ``chol chol^T = cov`` (the factor :class:`Gaussian` would compute).
     """
+    return _factor_check(cov, min_rcond, margin)[0]
+
+
+def _factor_check(cov, min_rcond, margin=1e3):
+    """(:func:`factor_if_well_conditioned`'s answer, whether a repair is proven necessary)."""
     chol, info = lapack.dpotrf(cov, lower=1, clean=1)
     if info != 0:
-        return None
+        return None, True  # not positive definite
     # L_ii^2 >= eig_min and max(diag) <= eig_max: a tiny pivot proves that a repair is needed
     if float(np.min(np.diag(chol))) ** 2 < min_rcond * float(np.max(np.diag(cov))):
-        return None
+        return None, True
     anorm = float(np.max(np.sum(np.abs(cov), axis=0)))
     rcond, info = lapack.dpocon(chol, anorm, uplo="L")
     if info != 0 or not rcond >= margin * min_rcond:
-        return None
-    return chol
+        return None, False
+    return chol, False
 
 
 def _precision_from_chol(chol):
