@@ -44,6 +44,7 @@ eta_a)`` and how it was solved, :meth:`mpadapt.adapter.Adapter._solve`) and
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -179,12 +180,12 @@ def _slope_and_curvature(x, fs, fs2, log_n, epsilon, gamma):
     -------
     slope, curvature : float
     """
-    tau = gamma + np.exp(x)
+    tau = gamma + math.exp(x)
     e = np.exp(fs * (1.0 / tau))
     total = float(e.sum())
     m1 = float(e @ fs) / total
     m2 = float(e @ fs2) / total
-    slope = epsilon + np.log(total) - log_n - m1 / tau  # eq. A.26
+    slope = epsilon + math.log(total) - log_n - m1 / tau  # eq. A.26
     return slope, max(m2 - m1 * m1, 0.0) / tau ** 3
 
 
@@ -475,7 +476,8 @@ class REPS:
         v = np.cos(np.arange(pol.dim))  # any fixed direction
         lhs = (samples - pol.mean) @ v
         rhs = z @ (pol._chol.T @ v)
-        if not np.allclose(lhs, rhs, rtol=1e-9, atol=1e-9 * (1.0 + float(np.max(np.abs(rhs), initial=0.0)))):
+        scale = 1.0 + float(np.max(np.abs(rhs), initial=0.0))
+        if not float(np.max(np.abs(lhs - rhs), initial=0.0)) <= 1e-9 * scale:  # also False for NaN
             return None
         return z
 
