@@ -180,7 +180,7 @@ def _slope_and_curvature(x, fs, fs2, log_n, epsilon, gamma):
     -------
     slope, curvature : float
     """
-    tau = gamma + math.exp(x)
+    tau = gamma + float(np.exp(x))  # inf rather than OverflowError for huge spreads
     e = np.exp(fs * (1.0 / tau))
     total = float(e.sum())
     m1 = float(e @ fs) / total
