@@ -186,7 +186,7 @@ def _slope_and_curvature(x, fs, fs2, log_n, epsilon, gamma):
     m1 = float(e @ fs) / total
     m2 = float(e @ fs2) / total
     slope = epsilon + math.log(total) - log_n - m1 / tau  # eq. A.26
-    return slope, max(m2 - m1 * m1, 0.0) / tau ** 3
+    return slope, max(m2 - m1 * m1, 0.0) / tau / tau / tau  # stepwise: no overflow of tau^3
 
 
 def _newton_log_eta(fs, epsilon, gamma, lo, hi, max_iter=60):
@@ -201,6 +201,8 @@ def _newton_log_eta(fs, epsilon, gamma, lo, hi, max_iter=60):
     slope is zero to rounding.
     """
     n = fs.shape[0]
+    if not float(np.min(fs)) > -1e150:  # fs^2 would overflow: leave it to Brent's method
+        return None
     log_n = np.log(n)
     fs2 = fs * fs
     std = float(np.std(fs))
