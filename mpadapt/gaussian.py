@@ -113,7 +113,7 @@ def _clearly_well_conditioned(block, min_rcond):
     return info == 0
 
 
-def factor_or_repair(cov, min_rcond=1e-12):  # noqa: D417
+def factor_or_repair(cov, min_rcond=1e-12):
     """What :func:`repair_covariance` does to an exactly symmetric, finite, full-support matrix, with its factor.
 
     The fast path of :func:`mpadapt.reps.weighted_update`: :func:`factor_if_well_conditioned` first;
