@@ -326,7 +326,10 @@ class _Scene:
             # can touch the solid; they are gathered and tested exactly (no per-sample Python)
             below1 = y1 < 0
             cand = below1 if below0 is None else below1 | below0
-            if cand.any():
+            count = int(np.count_nonzero(cand))
+            if count > cand.size // 4:  # dense: the exact test on all segments is cheaper than gathering
+                hit |= _ground_hits(0.0 if x0 is None else x0, 0.0 if y0 is None else y0, x1, y1, dy, hx, hw, hd)
+            elif count:
                 i = np.flatnonzero(cand)
                 hit[i] |= _ground_hits(_take(x0, i), _take(y0, i), x1[i], y1[i], dy[i], hx, hw, hd)
             # --- obstacle (segment_hits_box): |x1 - c| <= e + l_k is necessary (|x1 - x0| <= l_k);
@@ -334,7 +337,11 @@ class _Scene:
             if k in self.box_links:
                 cand = np.abs(x1 - self.cx) <= self.ex + lk
                 cand &= np.abs(y1 - self.cy) <= self.ey + lk
-                if cand.any():
+                count = int(np.count_nonzero(cand))
+                if count > cand.size // 4:
+                    hit |= _box_hits(0.0 if x0 is None else x0, 0.0 if y0 is None else y0, dx, dy, self.cx,
+                                     self.cy, self.ex, self.ey)
+                elif count:
                     i = np.flatnonzero(cand)
                     hit[i] |= _box_hits(_take(x0, i), _take(y0, i), dx[i], dy[i], self.cx, self.cy, self.ex,
                                         self.ey)
