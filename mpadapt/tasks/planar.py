@@ -47,8 +47,9 @@ __all__ = [
     "DEFAULT_CHUNK",
 ]
 
-#: Samples per chunk in :func:`step_collisions`; 256 x 200 steps x float32 is 200 kB per array.
-DEFAULT_CHUNK = 256
+#: Samples per chunk in :func:`step_collisions`; 128 x 200 steps x float32 is 100 kB per array, and the
+#: cosines and sines of all links of a chunk (1 MB) stay in L2 (128 measured fastest of 32-512).
+DEFAULT_CHUNK = 128
 
 
 # ------------------------------------------------------------------ kinematics
