@@ -315,7 +315,30 @@ def table_wipe_rows(ctx):
     if "table_wipe" not in tasks.names():
         raise Skip("task 'table_wipe' is not registered yet (mpadapt.tasks.names()); the row appears when it is")
     n = 50 if ctx.quick else 500
-    return [_evaluate_row(ctx, "table_wipe", n, "table_wipe evaluate")]
+    return [_evaluate_row(ctx, "table_wipe", n, "table_wipe evaluate"), _table_wipe_iteration_row(ctx, n)]
+
+
+def _table_wipe_iteration_row(ctx, n):
+    """One fig4_5 iteration: the Adapter's ask (350 weights + 50 activations), the evaluation of the combined
+    samples (FK at every step, contact and collision checks) and the tell, as ``mpadapt run`` makes it."""
+    from mpadapt import tasks
+    from mpadapt.runner import _step, build_optimizer, make_rng
+
+    task = tasks.make("table_wipe")
+    optimizer = build_optimizer(task, {"name": "adapter"}, 1e-3, EPSILON, EPSILON, 0.0)
+    rng = make_rng(ctx.seed, 0)
+    parts = {}
+
+    def step():
+        _, _, evaluate_s, update_s = _step(task, optimizer, n, rng)
+        parts.setdefault("evaluate", []).append(evaluate_s)
+        parts.setdefault("update", []).append(update_s)
+
+    wall, cpu, _ = _median_times(step, max(3, ctx.iterations // 3))
+    note = (f"of which sampling + evaluate {np.median(parts['evaluate']) * 1e3:.0f} ms, "
+            f"tell {np.median(parts['update']) * 1e3:.0f} ms (wall)")
+    return Row("table_wipe", "table_wipe iteration (Adapter, gamma=1e-3)", f"400x{n}", cpu, wall,
+               baseline_note=note)
 
 
 @case("scaling", "iteration time (Adapter ask + hole-reaching evaluate + tell) against samples, steps and dims")
