@@ -1,16 +1,20 @@
-"""``mpadapt report``: draw every registered figure/table whose runs exist into <results>/report/."""
+"""``mpadapt report``: draw every registered figure/table whose runs exist, and index.html, into <results>/report/.
+
+Reads only the store (:mod:`mpadapt.experiments.report` does the work).  ``--run-missing`` first runs the
+``mpadapt run -m +experiment=NAME`` sweeps whose runs are missing or incomplete, at the sizes of their
+experiment files, through the same code as ``mpadapt run``; then it reports.
+"""
 
 from __future__ import annotations
 
 import argparse
-import io
 import sys
+import time
 
 import matplotlib
 
 matplotlib.use("Agg")
 
-from mpadapt.experiments.tables import markdown  # noqa: E402
 from mpadapt.store import StoreError  # noqa: E402
 
 from .common import add_results_dir, open_store, pop_results_dir, split_results_dir, warn_damaged  # noqa: E402
@@ -19,28 +23,65 @@ from .errors import CliError  # noqa: E402
 
 def write_entry(entry, result, store):
     """Write the drawn ``result`` of one entry through the store; return the paths (StoreError if it cannot)."""
-    paths = []
-    if entry.kind == "figure":
-        for ext in ("png", "pdf"):
-            buf = io.BytesIO()
-            result.savefig(buf, format=ext, dpi=110)
-            paths.append(store.write_report_file(f"{entry.name}.{ext}", buf.getvalue()))
-    else:
-        for ext, text in (("csv", result.to_csv(index=False)), ("md", markdown(result, digits=4))):
-            paths.append(store.write_report_file(f"{entry.name}.{ext}", text))
-    return paths
+    from mpadapt.experiments.report import _render
+
+    return [store.write_report_file(name, data) for name, data in _render(entry, result).items()]
+
+
+def missing_experiments(store, entries, names):
+    """list of (experiment, have, want): the sweeps behind ``names`` whose runs are missing or incomplete."""
+    from mpadapt.experiments.report import incomplete
+
+    out, seen = [], set()
+    for name in names:
+        exp = entries[name].experiment
+        if not exp or exp in seen:
+            continue
+        seen.add(exp)
+        have, want = incomplete(store, entries[name])
+        if have < want:
+            out.append((exp, have, want))
+    return out
+
+
+def run_experiments(todo, root):
+    """Run ``mpadapt run -m +experiment=NAME results_dir=ROOT`` for each (in this process, with its progress)."""
+    from hydra.core.global_hydra import GlobalHydra
+
+    from .run import main as run_main
+
+    start = time.perf_counter()
+    for i, (exp, have, want) in enumerate(todo, 1):
+        print(f"mpadapt report: [{i}/{len(todo)}] mpadapt run -m +experiment={exp} ({have} of {want} runs in the "
+              f"store; {time.perf_counter() - start:.0f} s so far)", file=sys.stderr, flush=True)
+        GlobalHydra.instance().clear()
+        argv = sys.argv
+        try:
+            run_main(["-m", f"+experiment={exp}", f"results_dir={root}"])
+        finally:
+            sys.argv = argv
+            GlobalHydra.instance().clear()
+    if todo:
+        print(f"mpadapt report: ran {len(todo)} sweeps in {time.perf_counter() - start:.0f} s", file=sys.stderr)
 
 
 def main(argv):
-    from mpadapt.experiments import MissingRuns, registry
+    from mpadapt.experiments import registry
+    from mpadapt.experiments.report import build
 
     entries = registry()
     parser = argparse.ArgumentParser(prog="mpadapt report",
-                                     description="Regenerate the thesis figures and tables from the result store.")
+                                     description="Regenerate the thesis figures and tables from the result store: "
+                                                 "PNG + PDF per figure, CSV + Markdown per table, and index.html.")
     add_results_dir(parser)
     parser.add_argument("--only", nargs="*", default=None, metavar="NAME",
                         help=f"draw only these (known: {', '.join(entries)})")
-    parser.epilog = "results_dir=PATH is the same as --results-dir PATH (as in mpadapt run)."
+    parser.add_argument("--out", default=None, metavar="DIR", help="write here (default: <results>/report)")
+    parser.add_argument("--force", action="store_true", help="redraw everything, even what is unchanged")
+    parser.add_argument("--run-missing", action="store_true",
+                        help="first run the sweeps whose runs are missing (at the experiment files' sizes)")
+    parser.epilog = ("results_dir=PATH is the same as --results-dir PATH (as in mpadapt run). An entry is redrawn "
+                     "only when its runs, its experiment file or its code changed. Exit code 1 if any entry failed.")
     argv, given = pop_results_dir(argv)
     args = parser.parse_args(argv)
     root, _ = split_results_dir(args, [f"results_dir={given}"] if given else [])
@@ -48,24 +89,31 @@ def main(argv):
     unknown = [n for n in names if n not in entries]
     if unknown:
         raise CliError(f"figure {unknown[0]!r} is unknown; known: {', '.join(entries)}")
+    if args.run_missing:
+        from mpadapt.store import Store
+
+        store = Store(root)
+        try:
+            store.check_writable()
+        except StoreError as exc:
+            raise CliError(str(exc), code=1) from None
+        run_experiments(missing_experiments(store, entries, names), root)
     store = open_store(root)
     store.sound_run_ids()  # finds the damaged runs once; every entry skips them
     warn_damaged(store)
-    missing = []
-    for name in names:
-        entry = entries[name]
-        try:
-            result = entry.func(store)
-        except MissingRuns:
-            missing.append(entry)
-            continue
-        except StoreError as exc:
-            raise CliError(str(exc)) from None
-        try:
-            paths = write_entry(entry, result, store)
-        except StoreError as exc:
-            raise CliError(str(exc), code=1) from None
-        print(f"{name}: " + ", ".join(str(p) for p in paths))
-    for entry in missing:
-        print(f"{entry.name}: no runs yet; make them with: {entry.command}", file=sys.stderr)
-
+    start = time.perf_counter()
+    try:
+        outcomes = build(store, out=args.out, names=names, force=args.force, progress=print)
+    except StoreError as exc:
+        raise CliError(str(exc), code=1) from None
+    counts = {s: sum(o.status == s for o in outcomes) for s in ("drawn", "cached", "missing", "failed")}
+    folder = args.out or f"{root}/report"
+    print(f"report: {counts['drawn']} drawn, {counts['cached']} unchanged, {counts['missing']} missing, "
+          f"{counts['failed']} failed in {time.perf_counter() - start:.0f} s; open {folder}/index.html")
+    for o in outcomes:
+        if o.status == "missing":
+            print(f"{o.name}: no runs yet; make them with: {entries[o.name].command}", file=sys.stderr)
+    failed = [o for o in outcomes if o.status == "failed"]
+    if failed:
+        raise CliError(f"{len(failed)} of {len(outcomes)} entries failed: "
+                       + "; ".join(f"{o.name} ({o.error})" for o in failed), code=1)

@@ -21,6 +21,7 @@ _MODULES = (
     "mpadapt.experiments.fig3_4",
     "mpadapt.experiments.fig4_1",
     "mpadapt.experiments.fig4_2",
+    "mpadapt.experiments.fig_activations",
 )
 
 
@@ -42,6 +43,10 @@ class Entry:
     command : str
         The ``mpadapt run`` command that makes its runs.
     caption : str
+        What the entry shows (the report prints it under the figure).
+    thesis_figure : str
+        The thesis figure it reproduces (``"3.3"``; empty for our own additions, then read from the name
+        ``figX_Y`` / ``tableX_Y`` if it has that form).
     """
 
     name: str
@@ -49,26 +54,49 @@ class Entry:
     func: Callable
     command: str
     caption: str = ""
+    thesis_figure: str = ""
+
+    @property
+    def experiment(self):
+        """str: the experiment file named by ``command`` (``+experiment=NAME``), or ``""``."""
+        for word in self.command.split():
+            if word.startswith("+experiment="):
+                return word.split("=", 1)[1]
+        return ""
+
+    @property
+    def thesis(self):
+        """str: the thesis figure number (``"4.1"``), from ``thesis_figure`` or the name, or ``""``."""
+        if self.thesis_figure:
+            return self.thesis_figure
+        import re
+
+        found = re.fullmatch(r"(?:fig|table)(\d+)_(\d+)", self.name)
+        return f"{found[1]}.{found[2]}" if found else ""
 
 
 _REGISTRY: dict = {}
 
 
-def _register(kind, name, command, caption):
+def _register(kind, name, command, caption, thesis_figure):
     def deco(func):
-        _REGISTRY[name] = Entry(name, kind, func, command, caption)
+        _REGISTRY[name] = Entry(name, kind, func, command, caption, str(thesis_figure or ""))
         return func
     return deco
 
 
-def figure(name, command, caption=""):
-    """Decorator: register a figure function under ``name``."""
-    return _register("figure", name, command, caption)
+def figure(name, command, caption="", thesis_figure=""):
+    """Decorator: register a figure function under ``name``.
+
+    ``thesis_figure`` (e.g. ``"4.1"``) names the thesis figure it reproduces; by default it is read from a
+    name of the form ``figX_Y``.
+    """
+    return _register("figure", name, command, caption, thesis_figure)
 
 
-def table(name, command, caption=""):
-    """Decorator: register a table function under ``name``."""
-    return _register("table", name, command, caption)
+def table(name, command, caption="", thesis_figure=""):
+    """Decorator: register a table function under ``name`` (``thesis_figure`` as for :func:`figure`)."""
+    return _register("table", name, command, caption, thesis_figure)
 
 
 def registry():

@@ -7,14 +7,20 @@ $MPADAPT_CONF pointing at the copy for their duration.
 """
 
 import os
-import shutil
 
-import pytest
-import yaml
+# One BLAS thread: the tiny problems are 2-30 dimensional, and OpenBLAS's thread pool on 2 shared cores made
+# each triangular solve ~5x slower (measured: fig3_2's tiny sweep 26 s -> 5 s).  Set before numpy loads.
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
 
-from mpadapt.experiment import normalise, run_one
-from mpadapt.experiments.sweeps import CONF, load_sweep, sweep_configs
-from mpadapt.store import Store
+import shutil  # noqa: E402
+
+import pytest  # noqa: E402
+import yaml  # noqa: E402
+
+from mpadapt.experiment import normalise, run_one  # noqa: E402
+from mpadapt.experiments.sweeps import CONF, load_sweep, sweep_configs  # noqa: E402
+from mpadapt.store import Store  # noqa: E402
 
 #: per experiment file: keys to replace (``params`` replaces swept values)
 TINY = {
@@ -27,7 +33,7 @@ TINY = {
     "fig4_1_gamma": {"n_iterations": 3, "n_samples": 30, "repeats": 2, "eval_samples": 60,
                      "params": {"gamma": "0,0.01,0.3"}},
     "fig4_1_estimators": {"n_iterations": 3, "n_samples": 30, "repeats": 2, "eval_samples": 60},
-    "fig4_2": {"n_iterations": 3, "n_samples": 60, "repeats": 1, "eval_samples": 60,
+    "fig4_2": {"n_iterations": 2, "n_samples": 30, "repeats": 1, "eval_samples": 60,
                "report": {"ours_rule": "lowest_kl_reaching_goal", "goal_distance": 10.0, "start_deviation": 10.0}},
 }
 

@@ -1,0 +1,430 @@
+"""Build the report: every registered figure (PNG + PDF) and table (CSV + Markdown), and ``index.html``.
+
+Reads only the store.  An entry is redrawn only when its inputs changed: the key hashes the ids of the
+runs its sweep selects, each run's manifest (which holds every table's SHA-256), the experiment file, the
+entry's module source and the shared helper modules.  The keys live in ``<out>/report-cache.json``.
+One entry failing does not stop the others.
+
+``index.html`` is self-contained (images alongside, relative links, no scripts or web fonts): each figure
+with its thesis caption and ours, the runs it used (ids, seeds, repeats) and the sweep's settings, each
+table inline, our numbers beside the thesis's (:mod:`experiments.thesis_numbers`) and the thesis's claims
+measured.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import html
+import inspect
+import io
+import json
+import os
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pandas as pd
+
+from . import MissingRuns, registry
+from .tables import markdown
+from .thesis_numbers import CAPTIONS, claims, comparisons
+
+__all__ = ["Outcome", "build", "entry_key", "incomplete", "write_index", "CACHE", "DPI"]
+
+CACHE = "report-cache.json"
+DPI = 100
+#: modules whose source is part of every entry's key (shared drawing, selection and statistics)
+_SHARED = ("hole_reach_plots", "hole_reach_store", "selection", "stats", "sweeps", "tables")
+_HERE = Path(__file__).resolve().parent
+
+
+@dataclass
+class Outcome:
+    """What happened to one entry: status in {drawn, cached, missing, failed}."""
+
+    name: str
+    status: str
+    files: list = field(default_factory=list)
+    runs: list = field(default_factory=list)
+    seconds: float = 0.0
+    error: str = ""
+
+
+class _Frozen:
+    """A Store whose ``runs_frame`` is read once (the store does not change while the report is built)."""
+
+    def __init__(self, store):
+        self._store = store
+        self._frame = None
+
+    def __getattr__(self, name):
+        return getattr(self._store, name)
+
+    def runs_frame(self):
+        if self._frame is None:
+            self._frame = self._store.runs_frame()
+        return self._frame.copy()
+
+
+class _Recorder:
+    """A Store that remembers which runs were read (the runs a figure actually used)."""
+
+    def __init__(self, store):
+        self._store = store
+        self.used = set()
+
+    def __getattr__(self, name):
+        return getattr(self._store, name)
+
+    def runs_frame(self):
+        return self._store.runs_frame()
+
+    def read_table(self, name, run_ids=None):
+        self.used.update(self._store.sound_run_ids() if run_ids is None else run_ids)
+        return self._store.read_table(name, run_ids)
+
+    def policies(self, run_id):
+        self.used.add(run_id)
+        return self._store.policies(run_id)
+
+    def manifest(self, run_id):
+        self.used.add(run_id)
+        return self._store.manifest(run_id)
+
+
+def _sha(data):
+    return hashlib.sha256(data if isinstance(data, bytes) else data.encode()).hexdigest()
+
+
+def _selected(store, entry):
+    """Run ids the entry's sweep selects (MissingRuns if none)."""
+    from .sweeps import load_sweep, select_sweep
+
+    if not entry.experiment:
+        return sorted(store.sound_run_ids())
+    return sorted(select_sweep(store, load_sweep(entry.experiment))["run_id"])
+
+
+def entry_key(store, entry, run_ids):
+    """str: hash of the entry's inputs (run ids + manifests, experiment file, module and helper sources)."""
+    from .sweeps import conf_dir
+
+    h = hashlib.sha256()
+    h.update(f"{entry.name}\n{entry.kind}\n{DPI}\n".encode())
+    module = sys.modules[entry.func.__module__]
+    h.update(inspect.getsource(module).encode())
+    for name in _SHARED:
+        h.update((_HERE / f"{name}.py").read_bytes())
+    if entry.experiment:
+        path = conf_dir() / "experiment" / f"{entry.experiment}.yaml"
+        h.update(path.read_bytes() if path.exists() else b"")
+    for rid in run_ids:
+        try:
+            man = (store.runs / rid / "manifest.json").read_bytes()
+        except OSError:
+            man = b""
+        h.update(f"{rid}:{_sha(man)}\n".encode())
+    return h.hexdigest()
+
+
+def incomplete(store, entry):
+    """(have, want): runs of the entry's sweep in the store and runs the sweep makes (repeats x jobs)."""
+    from .sweeps import load_sweep, sweep_configs
+
+    if not entry.experiment:
+        return 0, 0
+    sweep = load_sweep(entry.experiment)
+    want = len(sweep_configs(entry.experiment)) * sweep.repeats
+    try:
+        have = len(_selected(store, entry))
+    except MissingRuns:
+        have = 0
+    return have, want
+
+
+def _render(entry, result):
+    """dict of file name -> bytes/str for a drawn result."""
+    if entry.kind == "figure":
+        out = {}
+        for ext in ("png", "pdf"):
+            buf = io.BytesIO()
+            result.savefig(buf, format=ext, dpi=DPI)
+            out[f"{entry.name}.{ext}"] = buf.getvalue()
+        return out
+    return {f"{entry.name}.csv": result.to_csv(index=False), f"{entry.name}.md": markdown(result, digits=4)}
+
+
+def _writer(store, out):
+    """``(write(name, data) -> Path, folder)``: the store's own report folder, else atomically in ``out``."""
+    if out is None:
+        return store.write_report_file, store.root / "report"
+    out = Path(out)
+
+    def write(name, data):
+        from mpadapt.store import StoreError
+
+        tmp = out / f".{name}.tmp-{os.getpid()}"
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+            tmp.write_bytes(data.encode() if isinstance(data, str) else data)
+            os.replace(tmp, out / name)
+        except OSError as exc:
+            tmp.unlink(missing_ok=True)
+            raise StoreError(f"cannot write {out / name}: {exc.strerror or exc}") from None
+        return out / name
+    return write, out
+
+
+def _runs_summary(store, ids):
+    """list of dict (run_id, seed, repeat, gamma, algorithm, n_samples, n_iterations) of ``ids``."""
+    frame = store.runs_frame()
+    if frame.empty or not ids:
+        return []
+    frame = frame[frame["run_id"].isin(ids)]
+    cols = [c for c in ("run_id", "algorithm.name", "gamma", "n_samples", "n_iterations", "seed", "repeat")
+            if c in frame.columns]
+    frame = frame[cols].sort_values([c for c in cols if c != "run_id"] + ["run_id"])
+    return json.loads(frame.to_json(orient="records"))
+
+
+def build(store, out=None, names=None, force=False, progress=None):
+    """Draw the entries into ``out`` (default ``<store>/report``) and write index.html.
+
+    Parameters
+    ----------
+    store : Store
+    out : path-like, optional
+    names : list of str, optional
+        Only these entries (default: all registered).
+    force : bool
+        Redraw even when the inputs are unchanged.
+    progress : callable, optional
+        Called with one line per entry.
+
+    Returns
+    -------
+    list of Outcome
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    say = progress or (lambda line: None)
+    store = store if isinstance(store, _Frozen) else _Frozen(store)
+    entries = registry()
+    names = list(entries) if names is None else list(names)
+    write, folder = _writer(store, out)
+    cache_path = folder / CACHE
+    try:
+        cache = json.loads(cache_path.read_text())
+    except (OSError, ValueError):
+        cache = {}
+    outcomes = []
+    for i, name in enumerate(names, 1):
+        entry = entries[name]
+        start = time.perf_counter()
+        head = f"[{i}/{len(names)}] {name}"
+        try:
+            try:
+                ids = _selected(store, entry)
+            except MissingRuns:
+                outcomes.append(Outcome(name, "missing"))
+                say(f"{head}: missing runs; make them with: {entry.command}")
+                cache.pop(name, None)
+                continue
+            key = entry_key(store, entry, ids)
+            old = cache.get(name, {})
+            if (not force and old.get("key") == key
+                    and all((folder / f).is_file() for f in old.get("files", [])) and old.get("files")):
+                outcomes.append(Outcome(name, "cached", old["files"], old.get("runs", [])))
+                say(f"{head}: unchanged, kept ({', '.join(old['files'])})")
+                continue
+            rec = _Recorder(store)
+            try:
+                result = entry.func(rec)
+            except MissingRuns:
+                outcomes.append(Outcome(name, "missing"))
+                say(f"{head}: missing runs; make them with: {entry.command}")
+                cache.pop(name, None)
+                continue
+            files = _render(entry, result)
+            if entry.kind == "figure":
+                import matplotlib.pyplot as plt
+
+                plt.close(result)
+            for fname, data in files.items():
+                write(fname, data)
+            runs = _runs_summary(store, sorted(rec.used))
+            took = time.perf_counter() - start
+            cache[name] = {"key": key, "files": list(files), "runs": runs}
+            outcomes.append(Outcome(name, "drawn", list(files), runs, took))
+            say(f"{head}: drawn from {len(runs)} runs in {took:.1f} s -> {', '.join(files)}")
+        except Exception as exc:  # one entry failing does not stop the others
+            first = str(exc).splitlines()[0] if str(exc) else ""
+            outcomes.append(Outcome(name, "failed", error=f"{type(exc).__name__}: {first}"))
+            cache.pop(name, None)
+            say(f"{head}: FAILED: {type(exc).__name__}: {first}")
+    for name in [n for n in cache if n not in entries]:
+        cache.pop(name)
+    done = {o.name for o in outcomes}
+    index_outcomes = outcomes + [Outcome(n, "cached", c.get("files", []), c.get("runs", []))
+                                 for n, c in cache.items() if n not in done]
+    write(CACHE, json.dumps(cache, indent=1, sort_keys=True))
+    write("index.html", index_html(store, folder, entries, index_outcomes))
+    return outcomes
+
+
+def _tables_in(folder, entries):
+    """dict name -> DataFrame of every table CSV in ``folder``."""
+    out = {}
+    for name, entry in entries.items():
+        path = folder / f"{name}.csv"
+        if entry.kind == "table" and path.is_file():
+            try:
+                out[name] = pd.read_csv(path)
+            except (OSError, ValueError, pd.errors.ParserError):
+                pass
+    return out
+
+
+def _fmt(v, digits=4):
+    if isinstance(v, float):
+        return "" if v != v else f"{v:.{digits}g}"
+    return html.escape(str(v))
+
+
+def _sweep_settings(entry):
+    from .sweeps import load_sweep
+
+    if not entry.experiment:
+        return ""
+    try:
+        sweep = load_sweep(entry.experiment)
+    except FileNotFoundError:
+        return ""
+    fixed = ", ".join(f"{k}={v}" for k, v in sweep.criteria.items() if not k.startswith("algorithm."))
+    swept = ", ".join(f"{k} in {{{', '.join(map(str, v))}}}" for k, v in sweep.params.items())
+    return (f"<p class=small><b>Sweep</b> <code>conf/experiment/{entry.experiment}.yaml</code> "
+            f"(task {sweep.task}, algorithm {sweep.algorithm}, {sweep.repeats} repeats per setting). "
+            f"Fixed: {html.escape(fixed)}. Swept: {html.escape(swept) or 'nothing'}.</p>")
+
+
+def _runs_html(runs):
+    if not runs:
+        return ""
+    frame = pd.DataFrame(runs)
+    groups = [c for c in ("algorithm.name", "gamma", "n_samples", "n_iterations") if c in frame.columns]
+    seeds = sorted(set(frame["seed"])) if "seed" in frame.columns else []
+    lines = []
+    if groups:
+        for key, grp in frame.groupby(groups, sort=True, dropna=False):
+            key = key if isinstance(key, tuple) else (key,)
+            label = ", ".join(f"{g.split('.')[0]}={_fmt(v)}" for g, v in zip(groups, key, strict=True))
+            reps = sorted(set(grp["repeat"])) if "repeat" in grp.columns else []
+            lines.append(f"<li>{label}: {len(grp)} runs (repeats {_span(reps)})</li>")
+    ids = " ".join(f"<code>{html.escape(r['run_id'])}</code>" for r in runs)
+    return (f"<details><summary>{len(runs)} runs used (seeds {_span(seeds)})</summary><ul>{''.join(lines)}</ul>"
+            f"<p class=small>run ids: {ids}</p></details>")
+
+
+def _span(values):
+    values = list(values)
+    if not values:
+        return "-"
+    if all(isinstance(v, int) for v in values) and values == list(range(values[0], values[0] + len(values))):
+        return f"{values[0]}" if len(values) == 1 else f"{values[0]}-{values[-1]}"
+    return ", ".join(map(str, values))
+
+
+def _df_html(df):
+    head = "".join(f"<th>{html.escape(str(c))}</th>" for c in df.columns)
+    rows = "".join("<tr>" + "".join(f"<td>{_fmt(v)}</td>" for v in row) + "</tr>" for row in df.itertuples(index=False))
+    return f"<div class=scroll><table><tr>{head}</tr>{rows}</table></div>"
+
+
+_CSS = """body{font-family:sans-serif;max-width:1100px;margin:auto;padding:1em;line-height:1.4}
+img{max-width:100%;border:1px solid #ccc}table{border-collapse:collapse;font-size:0.85em}
+td,th{border:1px solid #bbb;padding:2px 6px;text-align:right}th{background:#eee}.small{font-size:0.85em;color:#333}
+.scroll{overflow-x:auto}.ok{color:#176a17}.bad{color:#a11}blockquote{margin:0.3em 1em;color:#444;font-style:italic}
+section{border-top:2px solid #ddd;margin-top:1.5em}"""
+
+
+def index_html(store, folder, entries, outcomes):
+    """str: the report page (see the module docstring)."""
+    by = {o.name: o for o in outcomes}
+    tables = _tables_in(folder, entries)
+    parts = [f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>mpadapt report</title><style>{_CSS}"
+             "</style></head><body><h1>Context-driven Movement Primitive Adaptation: the thesis reproduced</h1>",
+             f"<p class=small>Store: <code>{html.escape(str(store.root))}</code>; written "
+             f"{time.strftime('%Y-%m-%d %H:%M:%S UTC', time.gmtime())}. Every number below is read from the "
+             "store's runs; nothing is recomputed.</p>"]
+    bad = [o for o in outcomes if o.status in ("missing", "failed")]
+    if bad:
+        parts.append("<h2>Missing or failed</h2><ul>")
+        for o in bad:
+            e = entries[o.name]
+            what = (f"missing runs; make them with <code>{html.escape(e.command)}</code>" if o.status == "missing"
+                    else f"<span class=bad>failed: {html.escape(o.error)}</span>")
+            parts.append(f"<li><b>{o.name}</b>: {what}</li>")
+        parts.append("</ul>")
+    rows = comparisons(tables)
+    parts.append("<h2>Our numbers beside the thesis's</h2><table><tr><th>quantity</th><th>thesis</th><th>ours</th>"
+                 "<th>difference (ours - thesis)</th><th>unit</th><th>table</th><th>source</th></tr>")
+    for r in rows:
+        parts.append(f"<tr><td style='text-align:left'>{html.escape(r['quantity'])}</td><td>{_fmt(r['thesis'])}</td>"
+                     f"<td>{_fmt(r['ours']) or 'missing'}</td><td>{_fmt(r['difference'])}</td><td>{r['unit']}</td>"
+                     f"<td><a href='#{r['table']}'>{r['table']}</a></td>"
+                     f"<td style='text-align:left' class=small>{html.escape(r['source'])}</td></tr>")
+    parts.append("</table>")
+    measured = claims(tables)
+    parts.append("<h2>The thesis's claims, measured</h2><table><tr><th>figure</th><th>claim</th><th>measured</th>"
+                 "<th>holds</th></tr>")
+    for c in measured:
+        mark = {True: "<span class=ok>yes</span>", False: "<span class=bad>no</span>", None: "-"}[c["holds"]]
+        parts.append(f"<tr><td>{c['figure']}</td><td style='text-align:left'>{html.escape(c['claim'])}</td>"
+                     f"<td style='text-align:left'>{html.escape(c['measured'])} (<a href='#{c['table']}'>"
+                     f"{c['table']}</a>)</td><td>{mark}</td></tr>")
+    parts.append("</table>")
+    order = sorted(entries.values(), key=lambda e: (e.thesis or "9", e.kind != "figure", e.name))
+    parts.append("<h2>Contents</h2><ul>" + "".join(
+        f"<li><a href='#{e.name}'>{e.name}</a> ({e.kind}{', thesis Fig. ' + e.thesis if e.thesis else ''}): "
+        f"{by[e.name].status if e.name in by else 'not built'}</li>" for e in order) + "</ul>")
+    for e in order:
+        o = by.get(e.name)
+        files = [f for f in (o.files if o else []) if (folder / f).is_file()]
+        if not files:
+            for ext in (("png", "pdf") if e.kind == "figure" else ("csv", "md")):
+                if (folder / f"{e.name}.{ext}").is_file():
+                    files.append(f"{e.name}.{ext}")
+        title = f"{e.name}" + (f" &mdash; thesis Figure {e.thesis}" if e.thesis else " &mdash; not in the thesis")
+        parts.append(f"<section id='{e.name}'><h2>{title}</h2>")
+        if e.thesis in CAPTIONS:
+            parts.append(f"<p class=small><b>Thesis caption (Fig. {e.thesis}):</b></p>"
+                         f"<blockquote>{html.escape(CAPTIONS[e.thesis])}</blockquote>")
+        parts.append(f"<p><b>Ours:</b> {html.escape(e.caption)}</p>")
+        if e.kind == "figure" and f"{e.name}.png" in files:
+            parts.append(f"<a href='{e.name}.pdf'><img src='{e.name}.png' alt='{e.name}'></a>")
+        elif e.kind == "table" and e.name in tables:
+            parts.append(_df_html(tables[e.name]))
+        if files:
+            parts.append("<p class=small>Files: " + ", ".join(f"<a href='{f}'>{f}</a>" for f in files) + "</p>")
+        else:
+            parts.append(f"<p class=bad>Not drawn ({o.status if o else 'not built'}). "
+                         f"Make its runs with <code>{html.escape(e.command)}</code>.</p>")
+        parts.append(_sweep_settings(e))
+        parts.append(_runs_html(o.runs if o else []))
+        parts.append("</section>")
+    parts.append("</body></html>")
+    return "\n".join(parts)
+
+
+def write_index(store, out=None):
+    """Rewrite index.html alone from what ``out`` holds (no drawing); return its Path."""
+    write, folder = _writer(store, out)
+    entries = registry()
+    try:
+        cache = json.loads((folder / CACHE).read_text())
+    except (OSError, ValueError):
+        cache = {}
+    outcomes = [Outcome(n, "cached", c.get("files", []), c.get("runs", [])) for n, c in cache.items() if n in entries]
+    return write("index.html", index_html(store, folder, entries, outcomes))
