@@ -44,6 +44,19 @@ def missing_experiments(store, entries, names):
     return out
 
 
+def _restart_workers():
+    """Shut joblib's reusable worker pool down, so the next sweep's workers start with its environment.
+
+    ``mpadapt run -m`` hands its sweep's run ids to the launcher's workers through the environment
+    (:class:`cli.progress.SweepProgress`); reused workers would keep the first sweep's and print its counts.
+    """
+    try:
+        from joblib.externals.loky import get_reusable_executor
+    except ImportError:  # pragma: no cover - joblib always vendors loky
+        return
+    get_reusable_executor().shutdown(wait=True)
+
+
 def run_experiments(todo, root):
     """Run ``mpadapt run -m +experiment=NAME results_dir=ROOT`` for each (in this process, with its progress)."""
     from hydra.core.global_hydra import GlobalHydra
@@ -61,6 +74,7 @@ def run_experiments(todo, root):
         finally:
             sys.argv = argv
             GlobalHydra.instance().clear()
+            _restart_workers()
     if todo:
         print(f"mpadapt report: ran {len(todo)} sweeps in {time.perf_counter() - start:.0f} s", file=sys.stderr)
 

@@ -29,8 +29,9 @@ def ellipse_xy(mean, cov, mass=0.9, n=200):
     return np.asarray(mean)[:2] + r * (circle * np.sqrt(np.maximum(vals, 0))) @ vecs.T
 
 
-@figure("fig3_3", COMMAND, "Effect of gamma on the toy problem: 90 % ellipses of pi* after 20 iterations (red), "
-        "pi_d (black); g) KL(pi||pi_d) per iteration.")
+@figure("fig3_3", COMMAND, "Effect of gamma on the toy problem: a-f) 90 % ellipses of pi* after the sweep's "
+        "iterations (red, every run of that gamma), pi_d (black), the reward as background (colour bar); g) "
+        "KL(pi || pi_d) per iteration, mean over the runs of each gamma (band: min-max when there are several).")
 def fig3_3(store):
     runs = select_sweep(store, load_sweep(NAME))
     gammas = sorted(runs["gamma"].astype(float).unique())
@@ -42,8 +43,10 @@ def fig3_3(store):
     g = np.linspace(-4, 4, 161)
     xx, yy = np.meshgrid(g, g)
     reward = task.evaluate(np.stack([xx.ravel(), yy.ravel()], 1))["reward"].reshape(xx.shape)
+    mesh = None
+    counts = runs.groupby(runs["gamma"].astype(float)).size()
     for ax, gamma, letter in zip(panels, gammas, "abcdef", strict=False):
-        ax.contourf(xx, yy, reward, levels=30, cmap="viridis")
+        mesh = ax.contourf(xx, yy, reward, levels=30, cmap="viridis")
         demo = task.demo_policy
         e = ellipse_xy(demo.mean, demo.cov)
         ax.plot(e[:, 0], e[:, 1], "k", lw=2)
@@ -52,7 +55,9 @@ def fig3_3(store):
             e = ellipse_xy(pol.mean, pol.cov)
             ax.plot(e[:, 0], e[:, 1], "r", lw=1.5)
             ax.plot(*pol.mean[:2], "r+", ms=8)  # visible even when the ellipse has collapsed
-        ax.set_title(f"{letter}) gamma = {gamma:g}")
+        ax.set_title(f"{letter}) gamma = {gamma:g} ({counts[gamma]} run{'s' if counts[gamma] > 1 else ''})")
+        ax.set_xlabel("w1")
+        ax.set_ylabel("w2")
         ax.set_aspect("equal")
         ax.set_xlim(-4, 4)
         ax.set_ylim(-4, 4)
@@ -60,12 +65,18 @@ def fig3_3(store):
     colors = matplotlib.colormaps["plasma"](np.linspace(0, 0.9, len(gammas)))
     for gamma, color in zip(gammas, colors, strict=False):
         ids = runs[np.isclose(runs["gamma"].astype(float), gamma)]["run_id"]
-        m = metrics[metrics["run_id"].isin(ids)].groupby("iteration")["kl_target"].mean()
-        ax.semilogy(m.index, m.values, color=color, label=f"gamma = {gamma:g}")
+        per_it = metrics[metrics["run_id"].isin(ids)].groupby("iteration")["kl_target"]
+        m = per_it.mean()
+        if len(ids) > 1:
+            ax.fill_between(m.index, per_it.min(), per_it.max(), color=color, alpha=0.2, lw=0)
+        runs_label = f"{len(ids)} run{'s' if len(ids) > 1 else ''}"
+        ax.semilogy(m.index, m.values, color=color, label=f"gamma = {gamma:g} ({runs_label})")
     ax.set_xlabel("iteration")
-    ax.set_ylabel("KL(pi || pi_d)")
+    ax.set_ylabel("KL(pi || pi_d) (nats)")
     ax.set_title("g) KL to the target")
-    ax.legend()
+    ax.legend(fontsize=8)
+    if mesh is not None:
+        fig.colorbar(mesh, ax=panels, label="reward R(w)", shrink=0.8, location="bottom", aspect=40)
     fig.suptitle("Figure 3.3: solutions of pi(w) for six gamma values (red: pi* 90 %, black: pi_d 90 %)")
     return fig
 

@@ -19,7 +19,7 @@ import pandas as pd
 from matplotlib.figure import Figure
 
 from . import MissingRuns, figure, table
-from .hole_reach_plots import draw_arm, draw_scene
+from .hole_reach_plots import arm_legend_handles, draw_arm, draw_scene, draw_tip_paths
 from .hole_reach_store import joint_mean_and_std, task_of
 from .stats import mean_std, paired_difference
 from .sweeps import load_sweep, select_sweep
@@ -143,28 +143,40 @@ def _median_run(store, ids):
     return ev["run_id"].iloc[len(ev) // 2]
 
 
-@figure(FIG, load_sweep(FIG).command, "Obstacle avoidance in the hole-reaching task: mean trajectories of pi_d "
-        "and of pi+ for gamma = 0 and ours (the median repeat by success rate).")
+@figure(FIG, load_sweep(FIG).command, "Obstacle avoidance in the hole-reaching task: a) pi_d's mean replayed, "
+        "b) pi+ for gamma = 0, c) pi+ for ours. The arm is drawn along the mean trajectory of one representative "
+        "repeat (the median by success rate, named in the title), the thin lines are the tip paths of every repeat's "
+        "mean; the rates in the titles are table4_1's (mean +- std over all repeats).")
 def fig4_1(store):
     runs, gamma = _fig4_1_runs(store)
-    fig = Figure(figsize=(15, 6.2), layout="constrained")
+    frame = per_run(store, runs)
+    fig = Figure(figsize=(15, 7.4), layout="constrained")
     axes = fig.subplots(1, 3)
-    first = runs["run_id"].iloc[0]
+    first = runs.sort_values(["seed", "repeat"])["run_id"].iloc[0]
     task = task_of(store, first)
-    panels = [("a) demonstrations: mean of pi_d", first, "demo_replay", "0.2")]
+    demo = frame.assign(collision_free=frame["demo_collision_free"], success=frame["demo_success"])
+    panels = [("a) demonstrations: mean of pi_d (the same in every run)", first, "demo_replay", "0.2", demo, [])]
     for g, label, color in ((0.0, "b) gamma = 0: mean of pi+", "C0"),
                             (gamma, f"c) ours, gamma = {gamma:g}: mean of pi+", "C3")):
-        ids = runs[np.isclose(runs["gamma"], g)]["run_id"]
-        panels.append((label, _median_run(store, ids), "combined", color))
-    for ax, (title, rid, policy, color) in zip(axes, panels, strict=True):
+        sel = frame[np.isclose(frame["gamma"], g)]
+        rep = _median_run(store, sel["run_id"])
+        row = sel.set_index("run_id").loc[rep]
+        panels.append((f"{label}\narm: repeat {int(row['repeat'])} (seed {int(row['seed'])}), the median of "
+                       f"{len(sel)} by success", rep, "combined", color, sel, list(sel["run_id"])))
+    n = int(store.read_table("eval", [first]).set_index("policy").loc["combined", "n_samples"])
+    for ax, (title, rid, policy, color, sel, ids) in zip(axes, panels, strict=True):
         draw_scene(ax, task)
+        if ids:
+            draw_tip_paths(ax, [joint_mean_and_std(store, r, policy)[0] for r in ids], task.link_lengths, color=color)
         mean, _ = joint_mean_and_std(store, rid, policy)
         draw_arm(ax, mean, task.link_lengths, every=12, color=color)
-        ev = store.read_table("eval", [rid]).set_index("policy")
-        n = int(ev.loc[policy, "n_samples"])
-        ax.set_title(f"{title}\n{100 * ev.loc[policy, 'collision_free_rate']:.1f} % of {n} samples collision free, "
-                     f"{100 * ev.loc[policy, 'success_rate']:.1f} % successful")
-    fig.suptitle("Figure 4.1: reaching into the hole without touching the obstacle or the ground")
+        cf, cf_s = mean_std(sel["collision_free"])
+        su, su_s = mean_std(sel["success"])
+        ax.set_title(f"{title}\ncollision free {cf:.1f} +- {cf_s:.1f} %, successful {su:.1f} +- {su_s:.1f} %\n"
+                     f"(mean +- std over {len(sel)} runs of {n} samples each)", fontsize=9.5)
+        handles, labels = arm_legend_handles(color, len(ids), "mean" if policy == "combined" else "pi_d mean")
+        ax.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncols=2, fontsize=7.5)
+    fig.suptitle("Figure 4.1: reaching into the hole without touching the obstacle (red) or the ground (grey)")
     return fig
 
 

@@ -14,7 +14,7 @@ import pandas as pd
 from matplotlib.figure import Figure
 
 from . import MissingRuns, figure, table
-from .hole_reach_plots import draw_arm, draw_scene
+from .hole_reach_plots import arm_legend_handles, draw_arm, draw_scene, draw_tip_paths
 from .hole_reach_store import joint_mean_and_std, task_of
 from .stats import mean_std
 from .sweeps import load_sweep, select_sweep
@@ -106,51 +106,79 @@ def table4_2(store):
     return out.round(4)
 
 
+def _median_by_goal(frame, ids):
+    """The run of ``ids`` with the median goal distance (a representative repeat, not the best one)."""
+    sel = frame[frame["run_id"].isin(ids)].sort_values(["goal_distance", "run_id"])
+    return sel["run_id"].iloc[(len(sel) - 1) // 2]
+
+
 @figure("fig4_2", COMMAND, "Broken last joint: the arm along the mean trajectory of a) pi_d (working arm), "
-        "b) ours pi+ (learned activations, the rule's gamma), c) REPS pi* (gamma = 0); first repeat of each.")
+        "b) ours pi+ (learned activations, the rule's gamma), c) REPS pi* (gamma = 0). The arm is one representative "
+        "repeat (the median by goal distance, named in the title); thin lines are the tip paths of every repeat's "
+        "mean; the numbers are table4_2's (mean +- std over the repeats).")
 def fig4_2(store):
     gamma, ours_ids, reps_ids = _pair(store)
-    ours, reps = ours_ids[0], reps_ids[0]
+    _, frame = per_run(store)
+    ours, reps = _median_by_goal(frame, ours_ids), _median_by_goal(frame, reps_ids)
     task = task_of(store, ours)
-    fig = Figure(figsize=(15, 6.4), layout="constrained")
+    fig = Figure(figsize=(15, 7.4), layout="constrained")
     axes = fig.subplots(1, 3)
-    panels = (("a) demonstrations (all joints working): pi_d", ours, "demo_replay", "0.25"),
-              (f"b) ours: pi+ (gamma = {gamma:g}, activations)", ours, "combined", "C3"),
-              ("c) REPS: pi* (gamma = 0, no activations)", reps, "optimized", "C0"))
-    for ax, (title, rid, policy, color) in zip(axes, panels, strict=True):
+    by = frame.set_index("run_id")
+    panels = (("a) demonstrations (all joints working): pi_d", ours, "demo_replay", "0.25", []),
+              (f"b) ours: pi+ (gamma = {gamma:g}, activations)", ours, "combined", "C3", ours_ids),
+              ("c) REPS: pi* (gamma = 0, no activations)", reps, "optimized", "C0", reps_ids))
+    for ax, (title, rid, policy, color, ids) in zip(axes, panels, strict=True):
         draw_scene(ax, task)
+        if ids:
+            draw_tip_paths(ax, [joint_mean_and_std(store, r, policy)[0] for r in ids], task.link_lengths, color=color)
         mean, _ = joint_mean_and_std(store, rid, policy)
         draw_arm(ax, mean, task.link_lengths, every=12, color=color)
-        if policy != "demo_replay":
-            ev = _eval(store, rid, policy)
-            title += (f"\ngoal distance {ev['goal_distance_at_mean']:.3f} m, start deviation "
-                      f"{ev['start_deviation_at_mean']:.3f} rad")
-        ax.set_title(title, fontsize=10)
+        if ids:
+            sel = frame[frame["run_id"].isin(ids)]
+            g, g_s = mean_std(sel["goal_distance"])
+            d, d_s = mean_std(sel["start_deviation"])
+            title += (f"\narm: repeat {int(by.loc[rid, 'repeat'])}, the median of {len(ids)} by goal distance"
+                      f"\ngoal distance {g:.3f} +- {g_s:.3f} m, start deviation {d:.3f} +- {d_s:.3f} rad")
+        ax.set_title(title, fontsize=9.5)
+        handles, labels = arm_legend_handles(color, len(ids), "mean" if ids else "pi_d mean")
+        ax.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncols=2, fontsize=7.5)
     fig.suptitle("Figure 4.2: broken joint scenario (joint 5 stuck at 0)")
     return fig
 
 
-@figure("fig4_3", COMMAND, "The five joint trajectories (mean +- 2 sigma) of pi_d, ours (pi+) and REPS (pi*) "
-        "with the 5th joint broken.")
+@figure("fig4_3", COMMAND, "The five joint trajectories of pi_d, ours (pi+) and REPS (pi*) with the 5th joint broken: "
+        "thin lines are every repeat's mean, the thick line their mean, the band the mean over the repeats of "
+        "mean +- 2 sigma.")
 def fig4_3(store):
     gamma, ours_ids, reps_ids = _pair(store)
-    ours, reps = ours_ids[0], reps_ids[0]
-    curves = (("pi_d (demonstrations)", ours, "demo_replay", "0.3"),
-              (f"ours: pi+, gamma = {gamma:g}", ours, "combined", "C3"),
-              ("REPS: pi*, gamma = 0", reps, "optimized", "C0"))
-    stats = [(label, *joint_mean_and_std(store, rid, pol), color) for label, rid, pol, color in curves]
-    n_steps, n_dofs = stats[0][1].shape
+    curves = (("pi_d (demonstrations)", ours_ids[:1], "demo_replay", "k", "--", 2.4),
+              (f"ours: pi+, gamma = {gamma:g}", ours_ids, "combined", "C3", "-", 2.6),
+              ("REPS: pi*, gamma = 0", reps_ids, "optimized", "C0", "-.", 1.8))
+    stats = []
+    for label, ids, pol, color, ls, lw in curves:
+        moments = [joint_mean_and_std(store, rid, pol) for rid in ids]
+        means = np.stack([m for m, _ in moments])
+        stds = np.stack([s for _, s in moments])
+        stats.append((label, means, stds, color, ls, lw, len(ids)))
+    n_steps, n_dofs = stats[0][1].shape[1:]
     t = np.linspace(0, 1, n_steps)
-    fig = Figure(figsize=(13, 8), layout="constrained")
+    fig = Figure(figsize=(13, 9), layout="constrained")
     axes = fig.subplots(n_dofs, 1, sharex=True)
     for j, ax in enumerate(axes):
-        for label, mean, std, color in stats:
-            ax.fill_between(t, mean[:, j] - 2 * std[:, j], mean[:, j] + 2 * std[:, j], color=color, alpha=0.2, lw=0)
-            ax.plot(t, mean[:, j], color=color, lw=2, label=label)
-        ax.set_ylabel(f"q{j + 1} [rad]" + (" (broken)" if j == n_dofs - 1 else ""))
-    axes[0].legend(loc="upper right", fontsize=8, ncols=3)
-    axes[-1].set_xlabel("phase")
-    fig.suptitle("Figure 4.3: joint trajectories, mean +- 2 sigma; the working joints compensate for the broken one")
+        for label, means, stds, color, ls, lw, n in stats:
+            m, s = means[:, :, j].mean(0), stds[:, :, j].mean(0)
+            ax.fill_between(t, m - 2 * s, m + 2 * s, color=color, alpha=0.12 if color == "k" else 0.2, lw=0)
+            if n > 1:
+                ax.plot(t, means[:, :, j].T, color=color, lw=0.6, alpha=0.5)
+            runs = "" if color == "k" else f" ({n} repeat{'s' if n > 1 else ''})"
+            ax.plot(t, m, color=color, ls=ls, lw=lw, label=label + runs, zorder=3 if color == "k" else 2)
+        ax.set_ylabel(f"q{j + 1} [rad]" + ("\n(broken: ours\nand REPS at 0)" if j == n_dofs - 1 else ""))
+        ax.grid(alpha=0.3)
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncols=3, fontsize=9)
+    axes[-1].set_xlabel("phase (0 = start, 1 = end)")
+    fig.suptitle("Figure 4.3: joint trajectories (band: mean +- 2 sigma); the working joints compensate for the "
+                 "broken one")
     return fig
 
 
@@ -162,12 +190,12 @@ def fig4_4(store):
     fig = Figure(figsize=(12, 4.6), layout="constrained")
     axes = fig.subplots(1, 2)
     for ax, col, ylabel in ((axes[0], "kl_target", "KL(pi* || pi_d), weights"),
-                            (axes[1], "kl_traj", "KL(pi* || pi_d), trajectories (per-step mean)")):
+                            (axes[1], "kl_traj", "KL(pi* || pi_d), trajectories (nats, per-step mean)")):
         for ids, label, color in ((ours_ids, f"ours (gamma = {gamma:g}, activations)", "C3"),
                                   (reps_ids, "REPS (gamma = 0)", "C0")):
             per_it = m[m["run_id"].isin(ids)].groupby("iteration")[col]
             mean, std = per_it.mean(), per_it.std().fillna(0.0)
-            ax.semilogy(mean.index, mean, color=color, lw=2, label=f"{label}, {len(ids)} runs")
+            ax.semilogy(mean.index, mean, color=color, lw=2, label=f"{label}, mean +- std of {len(ids)} runs")
             ax.fill_between(mean.index, np.maximum(mean - std, 1e-3), mean + std, color=color, alpha=0.2, lw=0)
         ax.set_xlabel("iteration")
         ax.set_ylabel(ylabel)

@@ -14,7 +14,7 @@ from matplotlib.patches import Polygon, Rectangle
 
 from mpadapt.tasks.planar import forward_kinematics
 
-__all__ = ["draw_scene", "draw_arm", "demo_figure"]
+__all__ = ["draw_scene", "draw_arm", "draw_tip_paths", "arm_legend_handles", "demo_figure"]
 
 GROUND_COLOR = "0.75"
 OBSTACLE_COLOR = "#c0392b"
@@ -94,6 +94,43 @@ def draw_arm(ax, joint_angles, link_lengths, every=10, color="C0", alpha_range=(
     return artists
 
 
+def draw_tip_paths(ax, trajectories, link_lengths, color="C0", lw=0.8, alpha=0.5):
+    """Draw the end-effector path of each joint trajectory (e.g. every repeat's mean) as a thin line.
+
+    Parameters
+    ----------
+    trajectories : list of array, shape (n_steps, n_dofs)
+
+    Returns
+    -------
+    list of matplotlib artists
+    """
+    out = []
+    for q in trajectories:
+        tip = forward_kinematics(np.asarray(q, float), link_lengths)[:, -1]
+        out.append(ax.plot(tip[:, 0], tip[:, 1], "-", color=color, lw=lw, alpha=alpha, zorder=2)[0])
+    return out
+
+
+def arm_legend_handles(color, n_other=0, what="mean"):
+    """Legend handles explaining :func:`draw_arm`'s fading and tip path (and :func:`draw_tip_paths`).
+
+    Returns
+    -------
+    (handles, labels)
+    """
+    from matplotlib.lines import Line2D
+
+    handles = [Line2D([], [], color=to_rgba(color, 0.15), marker="o", ms=2.5, lw=1.5),
+               Line2D([], [], color=to_rgba(color, 0.9), marker="o", ms=2.5, lw=1.5),
+               Line2D([], [], color=color, ls=":", lw=1.0)]
+    labels = ["arm at the start (faint)", "arm at the end (strong; fading = time)", f"tip path of the drawn {what}"]
+    if n_other:
+        handles.append(Line2D([], [], color=color, lw=0.8, alpha=0.5))
+        labels.append(f"tip paths of all {n_other} repeats' means")
+    return handles, labels
+
+
 def demo_figure(task, n_arm=2, every=12):
     """The demonstrations in task space and joint space with the learned ``pi_d``.
 
@@ -123,9 +160,16 @@ def demo_figure(task, n_arm=2, every=12):
     tips = forward_kinematics(demos, task.link_lengths)[:, :, -1]
     for i in range(n_demos):
         ax.plot(tips[i, :, 0], tips[i, :, 1], color="0.35", lw=0.8, alpha=0.7, zorder=2)
+    from matplotlib.lines import Line2D
+
+    handles = [Line2D([], [], color="0.35", lw=0.8)]
+    labels = [f"tip paths of all {n_demos} demonstrations"]
     for i in range(min(int(n_arm), n_demos)):
         draw_arm(ax, demos[i], task.link_lengths, every=every, color=f"C{i}", show_tip_path=False)
-    ax.set_title(f"{n_demos} demonstrations (tip paths grey)")
+        handles.append(Line2D([], [], color=f"C{i}", marker="o", ms=2.5, lw=1.5))
+        labels.append(f"demonstration {i + 1}: arm every {every} steps (faint = start, strong = end)")
+    ax.legend(handles, labels, loc="upper right", fontsize=8)
+    ax.set_title(f"a) {n_demos} synthesised demonstrations in task space")
 
     mean, std = task.basis.trajectory_distribution(task.demo_policy, n_dofs)
     t = task.basis.t
@@ -134,10 +178,12 @@ def demo_figure(task, n_arm=2, every=12):
         a.fill_between(t, mean[:, j] - 2 * std[:, j], mean[:, j] + 2 * std[:, j], color="C0", alpha=0.25,
                        lw=0, label=r"$\pi_d$ $\pm 2\sigma$")
         a.plot(t, demos[:, :, j].T, color="0.3", lw=0.6, alpha=0.6)
+        a.plot([], [], color="0.3", lw=0.6, label="demonstrations")
         a.plot(t, mean[:, j], color="C0", lw=2.0, label=r"$\pi_d$ mean")
         a.set_ylabel(f"$q_{j + 1}$ [rad]")
         if j == 0:
-            a.legend(loc="upper right", fontsize=8)
+            a.legend(loc="upper right", fontsize=8, ncols=3)
+            a.set_title(r"b) joint angles: demonstrations and the learned $\pi_d$")
         if j < n_dofs - 1:
             a.tick_params(labelbottom=False)
         else:
