@@ -19,6 +19,7 @@ import pytest  # noqa: E402
 import yaml  # noqa: E402
 
 from mpadapt.experiment import normalise, run_one  # noqa: E402
+from mpadapt.experiments.report import _Frozen  # noqa: E402
 from mpadapt.experiments.sweeps import CONF, load_sweep, sweep_configs  # noqa: E402
 from mpadapt.store import Store  # noqa: E402
 
@@ -52,7 +53,7 @@ def shrink(conf, name, sizes):
 
 @pytest.fixture(scope="session")
 def tiny_env(tmp_path_factory):
-    """(Store, conf folder): every sweep of TINY run into one store."""
+    """(Store, conf folder): every sweep of TINY run into one store (its runs_frame read once, as the report does)."""
     conf = tmp_path_factory.mktemp("conf") / "conf"
     shutil.copytree(CONF, conf)
     for name, sizes in TINY.items():
@@ -72,7 +73,26 @@ def tiny_env(tmp_path_factory):
             os.environ.pop("MPADAPT_CONF", None)
         else:
             os.environ["MPADAPT_CONF"] = old
-    return Store(root), conf
+    return _Frozen(Store(root)), conf
+
+
+@pytest.fixture(scope="session")
+def drawn(tiny_env):
+    """name -> what every registered entry returns on the tiny store, drawn once per session.
+
+    Figures are matplotlib Figures, tables DataFrames; tests read them (a test that changes one must copy it).
+    """
+    from mpadapt.experiments import registry
+
+    old = os.environ.get("MPADAPT_CONF")
+    os.environ["MPADAPT_CONF"] = str(tiny_env[1])
+    try:
+        return {name: entry.func(tiny_env[0]) for name, entry in registry().items()}
+    finally:
+        if old is None:
+            os.environ.pop("MPADAPT_CONF", None)
+        else:
+            os.environ["MPADAPT_CONF"] = old
 
 
 @pytest.fixture

@@ -37,11 +37,10 @@ def test_sweep_files_state_their_settings():
     assert sorted(s34.params["gamma"]) == s34.params["gamma"]
 
 
-def test_figures_draw_every_panel(small):
+def test_figures_draw_every_panel(small, drawn):
     """Two panels for fig2_1, one per gamma plus the KL panel for fig3_4; neither image is blank."""
-    reg = registry()
-    f21 = reg["fig2_1"].func(small)
-    f34 = reg["fig3_4"].func(small)
+    f21 = drawn["fig2_1"]
+    f34 = drawn["fig3_4"]
     assert len(f21.get_axes()) == 2
     n_gamma = len(load_sweep("fig3_4").params["gamma"])
     visible = [ax for ax in f34.get_axes() if ax.get_visible()]
@@ -55,9 +54,9 @@ def test_figures_draw_every_panel(small):
     assert "2 repeats" in f21.get_axes()[0].get_title()  # the repeats drawn, counted
 
 
-def test_table2_1_pins_the_ends_and_holds_the_stored_rates(small):
+def test_table2_1_pins_the_ends_and_holds_the_stored_rates(small, drawn):
     """pi+'s mean equals pi_d's at the first and last step (to rounding); pi* does not; rates are the stored ones."""
-    table = registry()["table2_1"].func(small).set_index("policy")
+    table = drawn["table2_1"].set_index("policy")
     assert list(table.index) == ["pi_d", "pi*", "pi+"]
     assert (table["runs"] == 2).all()
     assert table.loc["pi+", "start_deviation_max_m"] < 1e-9 and table.loc["pi+", "end_deviation_max_m"] < 1e-9
@@ -74,9 +73,9 @@ def test_table2_1_pins_the_ends_and_holds_the_stored_rates(small):
     assert table.loc["pi+", "kl_traj_mean"] == pytest.approx(m["kl_traj_combined"].mean())
 
 
-def test_table3_4_has_every_gamma_and_the_stored_kls(small):
+def test_table3_4_has_every_gamma_and_the_stored_kls(small, drawn):
     """One row per gamma with both repeats; KLs are the last iteration's; kl_w_falls compares neighbours."""
-    table = registry()["table3_4"].func(small)
+    table = drawn["table3_4"]
     np.testing.assert_allclose(table["gamma"], load_sweep("fig3_4").params["gamma"])
     assert (table["runs"] == 2).all()
     runs = small.runs_frame()

@@ -41,9 +41,9 @@ def test_fig3_2_sweep_has_what_the_thesis_compares():
     assert len(sweep.params["n_iterations"]) == 2
 
 
-def test_table3_2_numbers_are_those_of_the_stored_policies(small):
+def test_table3_2_numbers_are_those_of_the_stored_policies(small, drawn):
     """Shares and distances recomputed from the stored pi* means: target (-2, 2), std 0.6."""
-    table = registry()["table3_2"].func(small)
+    table = drawn["table3_2"]
     assert list(zip(table["method"], table["n_iterations"], table["n_samples"], strict=True)) == [
         ("REPS", 10, 10), ("REPS", 10, 100), ("REPS", 20, 10), ("REPS", 20, 100),
         ("ours", 10, 10), ("ours", 10, 100), ("ours", 20, 10), ("ours", 20, 100)]
@@ -63,16 +63,16 @@ def test_table3_2_numbers_are_those_of_the_stored_policies(small):
         assert row.nearer_than_reps == pytest.approx(nearer.mean())
 
 
-def test_ours_ends_nearer_the_target_than_reps(small):
+def test_ours_ends_nearer_the_target_than_reps(small, drawn):
     """The thesis's claim at I = 20 iterations and 4 repeats: ours' mean distance to pi_d's mean is less than
     half of REPS's for both sample counts (seeded; at full size it is 1.4 vs 3.5 and 1.0 vs 3.2)."""
-    table = registry()["table3_2"].func(small).set_index(["method", "n_samples", "n_iterations"])
+    table = drawn["table3_2"].set_index(["method", "n_samples", "n_iterations"])
     for n in (10, 100):
         assert table.loc[("ours", n, 20), "distance_mean"] < 0.5 * table.loc[("REPS", n, 20), "distance_mean"]
 
 
-def test_fig3_2_draws_one_ellipse_per_run_in_each_panel(small):
-    fig = registry()["fig3_2"].func(small)
+def test_fig3_2_draws_one_ellipse_per_run_in_each_panel(small, drawn):
+    fig = drawn["fig3_2"]
     panels = [ax for ax in fig.get_axes() if ax.get_xlabel() == "w1"]
     # 2 methods x (N_i = 10, 100 at I = 10 and N_i = 100 at I = 20) + colour bar
     assert len(panels) == 6 and len(fig.get_axes()) == 7
@@ -110,8 +110,8 @@ def test_combination_task_primitives_move_up_and_right():
     np.testing.assert_allclose(out["reward"], -out["corner_distance"])
 
 
-def test_table3_1_combination_reaches_the_corner_and_blending_misses_it(small):
-    table = registry()["table3_1"].func(small).set_index("name")
+def test_table3_1_combination_reaches_the_corner_and_blending_misses_it(small, drawn):
+    table = drawn["table3_1"].set_index("name")
     assert table.loc["combine a=1", "corner_distance_end"] < 0.02
     # a = 0.5 is the average: (0.5 * 0.991, 0.5 * 0.991), sqrt(2) * (1 - 0.4956) from the corner
     np.testing.assert_allclose(table.loc["combine a=0.5", ["end_x", "end_y"]].astype(float), 0.4956, atol=1e-3)
@@ -124,10 +124,10 @@ def test_table3_1_combination_reaches_the_corner_and_blending_misses_it(small):
     assert table.loc["e)", "end_x"] < 0.1 and table.loc["e)", "end_y"] > 0.95  # the detour ends on "up"
 
 
-def test_blend_equals_the_precision_weighted_mean_per_dimension(small):
+def test_blend_equals_the_precision_weighted_mean_per_dimension(small, drawn):
     """A.10-A.11 at the last step, recomputed by hand: the blocks of x and y are independent, so each
     coordinate is the precision-weighted mean of the two primitives' coordinates."""
-    table = registry()["table3_1"].func(small).set_index("name")
+    table = drawn["table3_1"].set_index("name")
     task = PrimitiveCombination()
     phi = task.basis.phi[-1]
     n = task.basis.n_basis
@@ -144,8 +144,8 @@ def test_blend_equals_the_precision_weighted_mean_per_dimension(small):
         np.testing.assert_allclose(table.loc[f"blend a={a:g}", ["end_x", "end_y"]].astype(float), end, rtol=1e-9)
 
 
-def test_fig3_1_draws_its_panels(small):
-    fig = registry()["fig3_1"].func(small)
+def test_fig3_1_draws_its_panels(small, drawn):
+    fig = drawn["fig3_1"]
     axes = fig.get_axes()
     assert len(axes) == 9  # a, b, f, c-e and the three activation plots
     assert sum(ax.get_xlabel() == "x (reach units)" for ax in axes) == 6

@@ -20,15 +20,72 @@ from mpadapt.experiments.sweeps import CONF, load_sweep  # noqa: E402
 from mpadapt.store import Store  # noqa: E402
 
 
-def test_every_entry_draws_from_the_tiny_store(tiny):
-    """Each registered figure returns a Figure with axes, each table a non-empty DataFrame."""
-    store, _ = tiny
-    for name, entry in registry().items():
-        out = entry.func(store)
-        if entry.kind == "figure":
+def _image(fig, dpi=25):
+    """RGB array of a figure rendered by Agg at a low resolution (enough to tell blank from drawn)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    old = fig.get_dpi()
+    fig.set_dpi(dpi)
+    try:
+        canvas = FigureCanvasAgg(fig)
+        canvas.draw()
+        return np.asarray(canvas.buffer_rgba())[..., :3].astype(float)
+    finally:
+        fig.set_dpi(old)
+
+
+def test_every_entry_draws_from_the_tiny_store(drawn):
+    """Each figure is a non-blank image (pixel std) whose data axes are labelled, each table a non-empty
+    DataFrame; every registered entry is among them."""
+    assert set(drawn) == set(registry())
+    for name, out in drawn.items():
+        if registry()[name].kind == "figure":
             assert out.get_axes(), name
+            assert _image(out).std() > 20, name  # not blank: white is 255 everywhere
+            for ax in out.get_axes():
+                if ax.get_visible() and ax.has_data() and ax.get_label() != "<colorbar>":
+                    assert ax.get_xlabel() or ax.get_ylabel(), (name, ax.get_title())
         else:
             assert len(out) > 0, name
+
+
+def test_multi_repeat_figures_say_how_many_runs(drawn):
+    """A figure drawn from several repeats names their number somewhere in its text (titles, legends)."""
+    for name in ("fig2_1", "fig3_3", "fig3_4", "fig4_1", "fig4_1_activations", "fig4_2", "fig4_2_activations",
+                 "fig4_3", "fig4_4", "fig4_1_tradeoff"):
+        fig = drawn[name]
+        texts = [fig.get_suptitle()] + [t.get_text() for ax in fig.get_axes() for t in
+                                         [ax.title, *(ax.get_legend().get_texts() if ax.get_legend() else [])]]
+        texts += [t.get_text() for leg in fig.legends for t in leg.get_texts()]
+        assert any(w in " ".join(texts) for w in ("repeat", "runs", " run")), name
+
+
+def test_fig4_1_titles_hold_the_table_numbers(drawn):
+    """The representative panel says which repeat it draws; its rates are table4_1's (mean over repeats)."""
+    fig, table = drawn["fig4_1"], drawn["table4_1"].set_index("policy")
+    title = fig.get_axes()[2].get_title()
+    assert "median of" in title and "repeat" in title
+    assert f"successful {table.loc['ours', 'success_%_mean']:.1f} +-" in title
+    legend = [t.get_text() for t in fig.get_axes()[1].get_legend().get_texts()]
+    assert any("fading" in t for t in legend) and any("tip path" in t for t in legend)
+
+
+def test_activation_figures_show_every_repeat_and_the_used_values(tiny, drawn):
+    """fig4_1_activations: per gamma one thin line per repeat in a) and b), values in b) in [0, 1] (binarised:
+    0 or 1 per repeat, pinned ends 0 = pi_d)."""
+    from mpadapt.experiments.fig_activations import activations
+
+    store, _ = tiny
+    runs = store.runs_frame()
+    ids = list(runs[(runs["task.name"] == "hole_reach") & (runs["n_samples"] == 30) & (runs["gamma"] == 0)
+                    & (runs["repeat"] < 3) & (runs["algorithm.reward_estimator"] == "joint")
+                    & runs["algorithm.expectation_term"].astype(bool)]["run_id"])
+    raw, _, used, centers, _ = activations(store, ids)
+    assert raw.shape == used.shape == (3, len(centers))
+    assert set(np.unique(used)) <= {0.0, 1.0} and (used[:, 0] == 0).all() and (used[:, -1] == 0).all()
+    np.testing.assert_array_equal(used[:, 1:-1], (np.clip(raw[:, 1:-1], 0, 1) >= 0.5).astype(float))
+    a, b = drawn["fig4_1_activations"].get_axes()
+    assert len(a.get_lines()) >= 2 * 3 + 2 and len(b.get_lines()) >= 2 * 3 + 2
 
 
 def test_sweeps_are_read_from_the_conf_in_force(tiny):
@@ -44,10 +101,10 @@ def test_sweeps_are_read_from_the_conf_in_force(tiny):
         os.environ["MPADAPT_CONF"] = saved
 
 
-def test_table4_1_rates_and_paired_differences_are_the_stored_ones(tiny):
+def test_table4_1_rates_and_paired_differences_are_the_stored_ones(tiny, drawn):
     """Means are of the stored eval rates; the paired difference is the mean of the per-repeat differences."""
     store, _ = tiny
-    table = registry()["table4_1"].func(store).set_index("policy")
+    table = drawn["table4_1"].set_index("policy")
     gamma = table.loc["ours", "gamma"]
     runs = store.runs_frame()
     runs = runs[(runs["task.name"] == "hole_reach") & (runs["n_samples"] == 30)]
@@ -68,10 +125,10 @@ def test_table4_1_rates_and_paired_differences_are_the_stored_ones(tiny):
     assert table.loc["pi_d", "collision_free_%_mean"] <= 1.0  # the obstacle blocks the replayed pi_d
 
 
-def test_gamma_table_marks_the_rule_pick(tiny):
+def test_gamma_table_marks_the_rule_pick(tiny, drawn):
     """table4_1_gamma holds the three tiny gammas; at most one is ours and it obeys the stated rule."""
     store, _ = tiny
-    table = registry()["table4_1_gamma"].func(store)
+    table = drawn["table4_1_gamma"]
     np.testing.assert_allclose(table["gamma"], [0.0, 0.01, 0.3])
     assert table["ours"].sum() <= 1
     if table["ours"].any():
@@ -80,9 +137,9 @@ def test_gamma_table_marks_the_rule_pick(tiny):
         assert pick["kl_w_mean"] == near["kl_w_mean"].min()
 
 
-def test_estimator_table_has_the_four_combinations(tiny):
+def test_estimator_table_has_the_four_combinations(tiny, drawn):
     store, _ = tiny
-    est = registry()["table4_1_estimators"].func(store)
+    est = drawn["table4_1_estimators"]
     assert sorted(zip(est["reward_estimator"], est["expectation_term"], strict=True)) == [
         ("joint", False), ("joint", True), ("mean", False), ("mean", True)]
     assert (est["runs"] == 2).all()
@@ -90,22 +147,22 @@ def test_estimator_table_has_the_four_combinations(tiny):
     np.testing.assert_allclose(off["kl_step_sample_mean"], off["epsilon_w"], rtol=1e-6)  # bounds met exactly
 
 
-def test_broken_joint_table_has_every_algorithm_and_gamma(tiny):
+def test_broken_joint_table_has_every_algorithm_and_gamma(tiny, drawn):
     store, _ = tiny
-    table = registry()["table4_2"].func(store)
+    table = drawn["table4_2"]
     sweep = load_sweep("fig4_2")
     assert len(table) == len(sweep.params["algorithm"]) * len(sweep.params["gamma"])
     assert table["ours"].sum() == 1
-    f4 = registry()["fig4_4"].func(store)
+    f4 = drawn["fig4_4"]
     assert len(f4.get_axes()) == 2
 
 
-def test_report_tables_print_blanks_for_nan(tiny):
+def test_report_tables_print_blanks_for_nan(tiny, drawn):
     """table4_1.md has no 'nan' (pi_d has no gamma)."""
     from mpadapt.experiments.tables import markdown
 
     store, _ = tiny
-    text = markdown(registry()["table4_1"].func(store), digits=4)
+    text = markdown(drawn["table4_1"], digits=4)
     assert "nan" not in text.lower() and "| pi_d |  |" in text
 
 
@@ -125,10 +182,10 @@ def test_conf_copy_is_complete(tiny):
         p.name for p in (Path(CONF) / "experiment").iterdir())
 
 
-def test_table3_3_holds_the_stored_final_kls(tiny):
+def test_table3_3_holds_the_stored_final_kls(tiny, drawn):
     """table3_3: one row per swept gamma, its KL the last iteration's kl_target of that gamma's run."""
     store, _ = tiny
-    table = registry()["table3_3"].func(store)
+    table = drawn["table3_3"]
     np.testing.assert_allclose(table["gamma"], sorted(float(g) for g in load_sweep("fig3_3").params["gamma"]))
     runs = store.runs_frame()
     runs = runs[runs["task.name"] == "toy_gamma"]

@@ -1,0 +1,122 @@
+"""Building the report on the tiny store: files, index.html, the redraw cache, missing and failing entries.
+
+The builds use a few cheap entries (``NAMES``) so the cache's behaviour is tested without drawing everything.
+"""
+
+import re
+
+import matplotlib
+import pytest
+
+matplotlib.use("Agg")
+
+from mpadapt.experiments import _REGISTRY, Entry, registry  # noqa: E402
+from mpadapt.experiments.report import CACHE, build  # noqa: E402
+from mpadapt.experiments.thesis_numbers import NUMBERS, claims, comparisons  # noqa: E402
+from mpadapt.store import Store  # noqa: E402
+
+NAMES = ["table3_3", "table3_1", "table2_1", "fig4_4"]
+
+
+def _links(index):
+    return set(re.findall(r"(?:href|src)='([^'#:]+)'", index.read_text()))
+
+
+def test_report_files_index_and_cache(tiny, tmp_path):
+    """PNG+PDF per figure, CSV+MD per table, an index linking every file that exists; a second build redraws
+    nothing; an edited experiment file redraws the entries of that sweep only; --force redraws all."""
+    store, conf = tiny
+    out = tmp_path / "report"
+    first = build(store, out=out, names=NAMES)
+    assert [o.status for o in first] == ["drawn"] * 4
+    made = {p.name for p in out.iterdir()}
+    assert {"table3_3.csv", "table3_3.md", "fig4_4.png", "fig4_4.pdf", "index.html", CACHE} <= made
+    files = {n for n in made if n.rsplit(".", 1)[-1] in ("png", "pdf", "csv", "md")}
+    links = _links(out / "index.html")
+    assert files <= links  # every figure and table file that exists is linked
+    assert {link for link in links if not link.startswith("http")} <= made  # and every link exists
+    html = (out / "index.html").read_text()
+    assert "pi+ equals pi_d at the beginning and the end" in html  # Fig 2.1's claim, measured
+    runs = next(o for o in first if o.name == "table3_3").runs
+    assert len(runs) == 6 and {"run_id", "seed", "repeat", "gamma"} <= set(runs[0])
+
+    second = build(store, out=out, names=NAMES)
+    assert [o.status for o in second] == ["cached"] * 4
+
+    path = conf / "experiment" / "fig3_3.yaml"
+    text = path.read_text()
+    try:
+        path.write_text(text + "# touched\n")
+        third = {o.name: o.status for o in build(store, out=out, names=NAMES)}
+    finally:
+        path.write_text(text)
+    assert third == {"table3_3": "drawn", "table3_1": "cached", "table2_1": "cached", "fig4_4": "cached"}
+    (out / "fig4_4.png").unlink()  # an output that went missing is redrawn
+    assert {o.name: o.status for o in build(store, out=out, names=NAMES)}["fig4_4"] == "drawn"
+    assert [o.status for o in build(store, out=out, names=NAMES, force=True)] == ["drawn"] * 4
+
+
+def test_a_failing_entry_does_not_stop_the_others_and_sets_the_exit_code(tiny, tmp_path, capsys):
+    from mpadapt.cli.errors import CliError
+    from mpadapt.cli.report import main
+
+    store, _ = tiny
+
+    def broken(store):
+        raise RuntimeError("drawing went wrong")
+
+    _REGISTRY["zz_broken"] = Entry("zz_broken", "figure", broken, "mpadapt run -m +experiment=fig3_3", "broken")
+    try:
+        outcomes = build(store, out=tmp_path / "a", names=["zz_broken", "table3_3"])
+        assert [(o.name, o.status) for o in outcomes] == [("zz_broken", "failed"), ("table3_3", "drawn")]
+        assert "drawing went wrong" in outcomes[0].error
+        with pytest.raises(CliError) as err:
+            main(["--results-dir", str(store.root), "--out", str(tmp_path / "b"), "--only", "zz_broken", "table3_3"])
+        assert err.value.code == 1 and "zz_broken" in str(err.value)
+        assert (tmp_path / "b" / "table3_3.csv").is_file()
+        assert "[1/2] zz_broken: FAILED: RuntimeError: drawing went wrong" in capsys.readouterr().out
+    finally:
+        _REGISTRY.pop("zz_broken")
+
+
+def test_missing_runs_are_listed_with_their_command(tmp_path, capsys):
+    """On an empty store every entry is missing; the index and stderr name each one's mpadapt run command."""
+    from mpadapt.cli.report import main
+
+    root = tmp_path / "empty"
+    root.mkdir()
+    outcomes = build(Store(root), out=tmp_path / "r")
+    assert {o.status for o in outcomes} == {"missing"}
+    html = (tmp_path / "r" / "index.html").read_text()
+    for entry in registry().values():
+        assert f"<b>{entry.name}</b>: missing runs; make them with <code>{entry.command}</code>" in html
+    main(["--results-dir", str(root), "--out", str(tmp_path / "r2"), "--only", "fig3_3", "fig4_2"])
+    err = capsys.readouterr().err
+    assert "fig3_3: no runs yet; make them with: mpadapt run -m +experiment=fig3_3" in err
+    assert "fig4_2: no runs yet; make them with: mpadapt run -m +experiment=fig4_2" in err
+
+
+def test_run_missing_lists_the_incomplete_sweeps(tiny):
+    """--run-missing runs a sweep when the store has fewer of its runs than jobs x repeats."""
+    from mpadapt.cli.report import missing_experiments
+
+    store, _ = tiny
+    entries = registry()
+    assert missing_experiments(store, entries, ["fig3_3", "table3_3", "fig2_1"]) == []
+    empty = Store(store.root / "nothing-here")
+    assert missing_experiments(empty, entries, ["fig3_3", "table3_3", "fig2_1"]) == [("fig3_3", 0, 6), ("fig2_1", 0, 2)]
+
+
+def test_numbers_and_claims_read_the_tables(drawn):
+    """Each thesis number has a source and our value from its table; the claims are measured on the tiny tables."""
+    rows = comparisons(drawn)
+    assert len(rows) == len(NUMBERS)
+    for row in rows:
+        assert row["source"] and row["ours"] == row["ours"], row  # not NaN: the table has the row
+        assert row["difference"] == pytest.approx(row["ours"] - row["thesis"])
+    ours = next(r for r in rows if r["quantity"].startswith("4.1.1 ours: collision"))
+    assert ours["ours"] == pytest.approx(drawn["table4_1"].set_index("policy").loc["ours", "collision_free_%_mean"])
+    measured = {(c["figure"], c["claim"][:20]): c["holds"] for c in claims(drawn)}
+    assert {"2.1", "3.1", "3.2", "3.3", "3.4"} <= {f for f, _ in measured}
+    assert measured[("2.1", "pi+ equals pi_d at t")] is True  # pinned ends hold at any size
+    assert measured[("3.1", "blending misses the ")] is True
