@@ -8,6 +8,7 @@ the others.  Functions never recompute results; they only read the store.
 from __future__ import annotations
 
 import importlib
+import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -76,6 +77,19 @@ class Entry:
 
 
 _REGISTRY: dict = {}
+#: module name -> SHA-256 of its file when it was imported (the code that draws, even if the file changes later)
+SOURCES: dict = {}
+
+
+def _remember_source(module):
+    if module.__name__ not in SOURCES:
+        import hashlib
+        from pathlib import Path
+
+        try:
+            SOURCES[module.__name__] = hashlib.sha256(Path(module.__file__).read_bytes()).hexdigest()
+        except (OSError, TypeError):
+            SOURCES[module.__name__] = ""
 
 
 def _register(kind, name, command, caption, thesis_figure):
@@ -103,8 +117,12 @@ def registry():
     """dict of name -> Entry, importing the figure modules that exist."""
     for mod in _MODULES:
         try:
-            importlib.import_module(mod)
+            _remember_source(importlib.import_module(mod))
         except ModuleNotFoundError as exc:
             if exc.name != mod:
                 raise
+    for entry in _REGISTRY.values():  # modules registered from elsewhere (e.g. a test)
+        module = sys.modules.get(entry.func.__module__)
+        if module is not None:
+            _remember_source(module)
     return dict(sorted(_REGISTRY.items()))

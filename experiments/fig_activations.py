@@ -47,8 +47,8 @@ def activations(store, run_ids):
 
 def _draw(fig, groups, title):
     """groups: list of (label, colour, run_ids, store)."""
-    axes = fig.subplots(1, 2, sharex=True)
-    settings = ""
+    axes = fig.subplots(1, 2, width_ratios=(1.25, 1.0))
+    settings, rows, names, bounds = "", [], [], []
     for label, color, ids, store in groups:
         raw, _, used, centers, task = activations(store, ids)
         n = len(ids)
@@ -58,28 +58,32 @@ def _draw(fig, groups, title):
         s = raw.std(0, ddof=1) if n > 1 else np.zeros_like(m)
         axes[0].fill_between(centers, m - s, m + s, color=color, alpha=0.2, lw=0)
         axes[0].plot(centers, m, color=color, lw=2.2, marker="o", ms=4, label=f"{label}: mean +- std of {n} repeats")
-        jitter = 0.012 * (groups.index((label, color, ids, store)) - 0.5 * (len(groups) - 1))
-        for row in used:
-            axes[1].step(centers, row + jitter, where="mid", color=color, lw=0.7, alpha=0.45)
-        axes[1].plot(centers, used.mean(0), color=color, lw=2.2, marker="s", ms=4,
-                     label=f"{label}: share of the {n} repeats (mean)")
+        bounds.append((len(rows), len(rows) + n, label))
+        rows.extend(used)
+        names.extend(f"{label.split(':')[0]}, repeat {k}" for k in range(n))
         act = task.activation
-        settings = (f"binarised at 0.5: {'yes' if act.binarize else 'no'}, clipped to [0, 1], pinned to pi_d: "
+        settings = (f"clipped to [0, 1]; binarised at 0.5: {'yes' if act.binarize else 'no'}; ends pinned to pi_d: "
                     f"{' and '.join(act.pinned_ends) or 'none'}")
     axes[0].axhline(0.5, color="0.4", ls="--", lw=1)
     axes[0].set_title("a) learned mean of lambda(a) per basis function (thin: each repeat)", fontsize=10)
     axes[0].set_ylabel("activation parameter a (1 = adapted pi*, 0 = pi_d)")
-    axes[1].set_title(f"b) activation pi+ uses (thin: each repeat)\n{settings}", fontsize=10)
-    axes[1].set_ylabel("activation used in pi+")
-    axes[1].set_ylim(-0.08, 1.08)
-    for ax in axes:
-        ax.set_xlabel("phase of the basis function's centre (0 = start, 1 = end)")
-        ax.grid(alpha=0.3)
+    axes[0].set_xlabel("phase of the basis function's centre (0 = start, 1 = end)")
+    axes[0].grid(alpha=0.3)
     handles, labels = axes[0].get_legend_handles_labels()
     handles.append(Line2D([], [], color="0.4", ls="--"))
     labels.append("0.5: the binarisation threshold")
     axes[0].legend(handles, labels, fontsize=8, loc="best")
-    axes[1].legend(fontsize=8, loc="best")
+    image = axes[1].imshow(np.array(rows), aspect="auto", cmap="Greys", vmin=0.0, vmax=1.0, interpolation="nearest")
+    for lo, hi, label in bounds:
+        if lo:
+            axes[1].axhline(lo - 0.5, color="C3", lw=2)
+        axes[1].text(len(centers) - 0.4, 0.5 * (lo + hi) - 0.5, label, rotation=-90, va="center", ha="left",
+                     fontsize=8)
+    axes[1].set_xticks(range(len(centers)), [f"{c:.2f}" for c in centers], rotation=90, fontsize=8)
+    axes[1].set_yticks(range(len(rows)), names, fontsize=7 if len(rows) > 12 else 8)
+    axes[1].set_xlabel("phase of the basis function's centre")
+    axes[1].set_title(f"b) activation pi+ uses, every repeat (black = pi*, white = pi_d)\n{settings}", fontsize=10)
+    fig.colorbar(image, ax=axes[1], label="activation used in pi+", shrink=0.8, pad=0.08)
     fig.suptitle(title)
     return fig
 
@@ -94,7 +98,7 @@ def fig4_1_activations(store):
     runs = runs.sort_values(["seed", "repeat"])
     groups = [("gamma = 0", "C0", list(runs[np.isclose(runs["gamma"], 0.0)]["run_id"]), store),
               (f"ours, gamma = {gamma:g}", "C3", list(runs[np.isclose(runs["gamma"], gamma)]["run_id"]), store)]
-    fig = Figure(figsize=(13, 5), layout="constrained")
+    fig = Figure(figsize=(14, 6), layout="constrained")
     return _draw(fig, groups, "Obstacle study: where pi+ switches from pi_d (0) to the adapted pi* (1)")
 
 

@@ -26,7 +26,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from . import MissingRuns, registry
+from . import SOURCES, MissingRuns, registry
 from .tables import markdown
 from .thesis_numbers import CAPTIONS, claims, comparisons
 
@@ -37,6 +37,8 @@ DPI = 100
 #: modules whose source is part of every entry's key (shared drawing, selection and statistics)
 _SHARED = ("hole_reach_plots", "hole_reach_store", "selection", "stats", "sweeps", "tables")
 _HERE = Path(__file__).resolve().parent
+#: the shared modules' sources as imported (hashed once, when this module loads)
+_SHARED_SOURCES = b"".join(hashlib.sha256((_HERE / f"{name}.py").read_bytes()).digest() for name in _SHARED)
 
 
 @dataclass
@@ -112,10 +114,9 @@ def entry_key(store, entry, run_ids):
 
     h = hashlib.sha256()
     h.update(f"{entry.name}\n{entry.kind}\n{DPI}\n".encode())
-    module = sys.modules[entry.func.__module__]
-    h.update(inspect.getsource(module).encode())
-    for name in _SHARED:
-        h.update((_HERE / f"{name}.py").read_bytes())
+    module = entry.func.__module__
+    h.update((SOURCES.get(module) or _sha(inspect.getsource(sys.modules[module]))).encode())
+    h.update(_SHARED_SOURCES)
     if entry.experiment:
         path = conf_dir() / "experiment" / f"{entry.experiment}.yaml"
         h.update(path.read_bytes() if path.exists() else b"")
@@ -293,13 +294,15 @@ def _fmt(v, digits=4):
     return html.escape(str(v))
 
 
-def _sweep_settings(entry):
+def _sweep_settings(entry, memo):
     from .sweeps import load_sweep
 
     if not entry.experiment:
         return ""
     try:
-        sweep = load_sweep(entry.experiment)
+        if entry.experiment not in memo:
+            memo[entry.experiment] = load_sweep(entry.experiment)
+        sweep = memo[entry.experiment]
     except FileNotFoundError:
         return ""
     fixed = ", ".join(f"{k}={v}" for k, v in sweep.criteria.items() if not k.startswith("algorithm."))
@@ -349,6 +352,15 @@ td,th{border:1px solid #bbb;padding:2px 6px;text-align:right}th{background:#eee}
 section{border-top:2px solid #ddd;margin-top:1.5em}"""
 
 
+def _order(entry):
+    """Sort key: thesis figure, then our additions to it (``fig4_1_tradeoff`` after 4.1), figures before tables."""
+    import re
+
+    found = re.match(r"(?:fig|table)(\d+)_(\d+)", entry.name)
+    place = entry.thesis or (f"{found[1]}.{found[2]}~" if found else "9")
+    return (place, entry.kind != "figure", entry.name)
+
+
 def index_html(store, folder, entries, outcomes):
     """str: the report page (see the module docstring)."""
     by = {o.name: o for o in outcomes}
@@ -385,7 +397,8 @@ def index_html(store, folder, entries, outcomes):
                      f"<td style='text-align:left'>{html.escape(c['measured'])} (<a href='#{c['table']}'>"
                      f"{c['table']}</a>)</td><td>{mark}</td></tr>")
     parts.append("</table>")
-    order = sorted(entries.values(), key=lambda e: (e.thesis or "9", e.kind != "figure", e.name))
+    order = sorted(entries.values(), key=_order)
+    memo = {}
     parts.append("<h2>Contents</h2><ul>" + "".join(
         f"<li><a href='#{e.name}'>{e.name}</a> ({e.kind}{', thesis Fig. ' + e.thesis if e.thesis else ''}): "
         f"{by[e.name].status if e.name in by else 'not built'}</li>" for e in order) + "</ul>")
@@ -411,7 +424,7 @@ def index_html(store, folder, entries, outcomes):
         else:
             parts.append(f"<p class=bad>Not drawn ({o.status if o else 'not built'}). "
                          f"Make its runs with <code>{html.escape(e.command)}</code>.</p>")
-        parts.append(_sweep_settings(e))
+        parts.append(_sweep_settings(e, memo))
         parts.append(_runs_html(o.runs if o else []))
         parts.append("</section>")
     parts.append("</body></html>")

@@ -72,20 +72,21 @@ def test_fig4_1_titles_hold_the_table_numbers(drawn):
 
 def test_activation_figures_show_every_repeat_and_the_used_values(tiny, drawn):
     """fig4_1_activations: per gamma one thin line per repeat in a) and b), values in b) in [0, 1] (binarised:
-    0 or 1 per repeat, pinned ends 0 = pi_d)."""
+    0 or 1 per repeat, pinned ends 0 = pi_d), one image row per repeat in b)."""
     from mpadapt.experiments.fig_activations import activations
 
     store, _ = tiny
     runs = store.runs_frame()
     ids = list(runs[(runs["task.name"] == "hole_reach") & (runs["n_samples"] == 30) & (runs["gamma"] == 0)
                     & (runs["repeat"] < 3) & (runs["algorithm.reward_estimator"] == "joint")
-                    & runs["algorithm.expectation_term"].astype(bool)]["run_id"])
+                    & runs["algorithm.expectation_term"].astype(bool)].sort_values("repeat")["run_id"])
     raw, _, used, centers, _ = activations(store, ids)
     assert raw.shape == used.shape == (3, len(centers))
     assert set(np.unique(used)) <= {0.0, 1.0} and (used[:, 0] == 0).all() and (used[:, -1] == 0).all()
     np.testing.assert_array_equal(used[:, 1:-1], (np.clip(raw[:, 1:-1], 0, 1) >= 0.5).astype(float))
-    a, b = drawn["fig4_1_activations"].get_axes()
-    assert len(a.get_lines()) >= 2 * 3 + 2 and len(b.get_lines()) >= 2 * 3 + 2
+    a, b = drawn["fig4_1_activations"].get_axes()[:2]
+    assert len(a.get_lines()) >= 2 * 3 + 2  # every repeat, the two means and the threshold
+    np.testing.assert_array_equal(b.get_images()[0].get_array()[:3], used)  # gamma = 0's repeats, one row each
 
 
 def test_sweeps_are_read_from_the_conf_in_force(tiny):
