@@ -18,8 +18,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from . import MissingRuns, figure
-from .selection import task_of
-from .sweeps import load_sweep
+from .selection import load_sweep, task_of
 
 
 def activations(store, run_ids):

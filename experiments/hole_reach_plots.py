@@ -168,7 +168,7 @@ def demo_figure(task, n_arm=2, every=12):
         draw_arm(ax, demos[i], task.link_lengths, every=every, color=f"C{i}", show_tip_path=False)
         handles.append(Line2D([], [], color=f"C{i}", marker="o", ms=2.5, lw=1.5))
         labels.append(f"demonstration {i + 1}: arm every {every} steps (faint = start, strong = end)")
-    ax.legend(handles, labels, loc="upper right", fontsize=8)
+    ax.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, -0.1), fontsize=8)
     ax.set_title(f"a) {n_demos} synthesised demonstrations in task space")
 
     mean, std = task.basis.trajectory_distribution(task.demo_policy, n_dofs)

@@ -101,19 +101,20 @@ def _sha(data):
 
 def _selected(store, entry):
     """Run ids the entry's sweep selects (MissingRuns if none)."""
-    from .sweeps import load_sweep, select_sweep
+    from .selection import load_sweep
+    from .sweeps import select_sweep
 
     if not entry.experiment:
         return sorted(store.sound_run_ids())
     return sorted(select_sweep(store, load_sweep(entry.experiment))["run_id"])
 
 
-def entry_key(store, entry, run_ids):
+def entry_key(store, entry, run_ids, dpi=DPI):
     """str: hash of the entry's inputs (run ids + manifests, experiment file, module and helper sources)."""
     from .sweeps import conf_dir
 
     h = hashlib.sha256()
-    h.update(f"{entry.name}\n{entry.kind}\n{DPI}\n".encode())
+    h.update(f"{entry.name}\n{entry.kind}\n{dpi}\n".encode())
     module = entry.func.__module__
     h.update((SOURCES.get(module) or _sha(inspect.getsource(sys.modules[module]))).encode())
     h.update(_SHARED_SOURCES)
@@ -131,7 +132,8 @@ def entry_key(store, entry, run_ids):
 
 def incomplete(store, entry):
     """(have, want): runs of the entry's sweep in the store and runs the sweep makes (repeats x jobs)."""
-    from .sweeps import load_sweep, sweep_configs
+    from .selection import load_sweep
+    from .sweeps import sweep_configs
 
     if not entry.experiment:
         return 0, 0
@@ -144,13 +146,13 @@ def incomplete(store, entry):
     return have, want
 
 
-def _render(entry, result):
+def _render(entry, result, dpi=DPI):
     """dict of file name -> bytes/str for a drawn result."""
     if entry.kind == "figure":
         out = {}
         for ext in ("png", "pdf"):
             buf = io.BytesIO()
-            result.savefig(buf, format=ext, dpi=DPI)
+            result.savefig(buf, format=ext, dpi=dpi)
             out[f"{entry.name}.{ext}"] = buf.getvalue()
         return out
     return {f"{entry.name}.csv": result.to_csv(index=False), f"{entry.name}.md": markdown(result, digits=4)}
@@ -189,7 +191,7 @@ def _runs_summary(store, ids):
     return json.loads(frame.to_json(orient="records"))
 
 
-def build(store, out=None, names=None, force=False, progress=None):
+def build(store, out=None, names=None, force=False, progress=None, dpi=DPI):
     """Draw the entries into ``out`` (default ``<store>/report``) and write index.html.
 
     Parameters
@@ -202,6 +204,8 @@ def build(store, out=None, names=None, force=False, progress=None):
         Redraw even when the inputs are unchanged.
     progress : callable, optional
         Called with one line per entry.
+    dpi : int
+        Resolution of the PNGs (part of the cache key).
 
     Returns
     -------
@@ -233,7 +237,7 @@ def build(store, out=None, names=None, force=False, progress=None):
                 say(f"{head}: missing runs; make them with: {entry.command}")
                 cache.pop(name, None)
                 continue
-            key = entry_key(store, entry, ids)
+            key = entry_key(store, entry, ids, dpi)
             old = cache.get(name, {})
             if (not force and old.get("key") == key
                     and all((folder / f).is_file() for f in old.get("files", [])) and old.get("files")):
@@ -248,7 +252,7 @@ def build(store, out=None, names=None, force=False, progress=None):
                 say(f"{head}: missing runs; make them with: {entry.command}")
                 cache.pop(name, None)
                 continue
-            files = _render(entry, result)
+            files = _render(entry, result, dpi)
             if entry.kind == "figure":
                 import matplotlib.pyplot as plt
 
@@ -295,7 +299,7 @@ def _fmt(v, digits=4):
 
 
 def _sweep_settings(entry, memo):
-    from .sweeps import load_sweep
+    from .selection import load_sweep
 
     if not entry.experiment:
         return ""

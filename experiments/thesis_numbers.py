@@ -148,9 +148,12 @@ def claims(tables):
         out.append(_claim("3.2", "ours ends nearer the target than REPS in most runs (same seed)", "table3_2",
                           "; ".join(parts), bool(len(share)) and bool(np.all(share > 0.5))))
         w1 = {m: t[t["method"] == m]["within_1sigma"].mean() for m in ("ours", "REPS")}
+        w2 = {m: t[t["method"] == m]["within_2sigma"].mean() for m in ("ours", "REPS")}
         out.append(_claim("3.2", "ours stays near the target; REPS picks an option at random", "table3_2",
-                          f"within 1 sigma of the target: ours {100 * w1['ours']:.0f} %, REPS {100 * w1['REPS']:.0f} %"
-                          " (mean over panels)", w1["ours"] > w1["REPS"]))
+                          f"final mean within 2 sigma of the target: ours {100 * w2['ours']:.0f} %, REPS "
+                          f"{100 * w2['REPS']:.0f} %; within 1 sigma (the removed optimum): ours "
+                          f"{100 * w1['ours']:.0f} %, REPS {100 * w1['REPS']:.0f} % (means over the panels)",
+                          w2["ours"] > w2["REPS"]))
     t = tables.get("table3_1")
     if t is not None:
         comb = t[t["method"] == "combine"]["corner_distance_min"]

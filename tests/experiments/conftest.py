@@ -13,11 +13,13 @@ import os
 for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
+import functools  # noqa: E402
 import shutil  # noqa: E402
 
 import pytest  # noqa: E402
 import yaml  # noqa: E402
 
+from mpadapt import experiment  # noqa: E402
 from mpadapt.experiment import normalise, run_one  # noqa: E402
 from mpadapt.experiments.report import _Frozen  # noqa: E402
 from mpadapt.experiments.sweeps import CONF, load_sweep, sweep_configs  # noqa: E402
@@ -61,6 +63,10 @@ def tiny_env(tmp_path_factory):
     root = tmp_path_factory.mktemp("store")
     old = os.environ.get("MPADAPT_CONF")
     os.environ["MPADAPT_CONF"] = str(conf)
+    # A throw-away store: no fsync (durability is tests/test_store_faults.py's), package versions looked up once
+    # (importlib.metadata per run); together about 40 % of the build.
+    saved = os.fsync, experiment.package_versions
+    os.fsync, experiment.package_versions = (lambda fd: None), functools.cache(experiment.package_versions)
     try:
         for name in TINY:
             sweep = load_sweep(name)
@@ -69,6 +75,7 @@ def tiny_env(tmp_path_factory):
                 for rep in range(sweep.repeats):
                     run_one(cfg, rep)
     finally:
+        os.fsync, experiment.package_versions = saved
         if old is None:
             os.environ.pop("MPADAPT_CONF", None)
         else:

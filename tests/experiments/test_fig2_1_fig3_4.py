@@ -22,10 +22,17 @@ from mpadapt.store import Store  # noqa: E402
 
 
 def _image(fig):
-    """RGB array of a drawn figure (Agg canvas, as the report saves it)."""
-    canvas = FigureCanvasAgg(fig)
-    canvas.draw()
-    return np.asarray(canvas.buffer_rgba())[..., :3]
+    """RGB array of a drawn figure (Agg, low resolution, no layout engine: enough to tell blank from drawn)."""
+    old, engine = fig.get_dpi(), fig.get_layout_engine()
+    fig.set_dpi(25)
+    fig.set_layout_engine("none")
+    try:
+        canvas = FigureCanvasAgg(fig)
+        canvas.draw()
+        return np.asarray(canvas.buffer_rgba())[..., :3].astype(float)
+    finally:
+        fig.set_dpi(old)
+        fig.set_layout_engine(engine)
 
 
 def test_sweep_files_state_their_settings():

@@ -21,9 +21,17 @@ from mpadapt.tasks.combination_task import PrimitiveCombination, min_jerk  # noq
 
 
 def _pixels(fig):
-    canvas = FigureCanvasAgg(fig)
-    canvas.draw()
-    return np.asarray(canvas.buffer_rgba())[..., :3].astype(float)
+    """RGB array of a drawn figure (Agg, low resolution, no layout engine: enough to tell blank from drawn)."""
+    old, engine = fig.get_dpi(), fig.get_layout_engine()
+    fig.set_dpi(25)
+    fig.set_layout_engine("none")
+    try:
+        canvas = FigureCanvasAgg(fig)
+        canvas.draw()
+        return np.asarray(canvas.buffer_rgba())[..., :3].astype(float)
+    finally:
+        fig.set_dpi(old)
+        fig.set_layout_engine(engine)
 
 
 def _final_means(store, gamma, n_samples, n_iterations):

@@ -27,7 +27,7 @@ def test_report_files_index_and_cache(tiny, tmp_path):
     nothing; an edited experiment file redraws the entries of that sweep only; --force redraws all."""
     store, conf = tiny
     out = tmp_path / "report"
-    first = build(store, out=out, names=NAMES)
+    first = build(store, out=out, dpi=30, names=NAMES)
     assert [o.status for o in first] == ["drawn"] * 4
     made = {p.name for p in out.iterdir()}
     assert {"table3_3.csv", "table3_3.md", "fig4_4.png", "fig4_4.pdf", "index.html", CACHE} <= made
@@ -40,20 +40,20 @@ def test_report_files_index_and_cache(tiny, tmp_path):
     runs = next(o for o in first if o.name == "table3_3").runs
     assert len(runs) == 6 and {"run_id", "seed", "repeat", "gamma"} <= set(runs[0])
 
-    second = build(store, out=out, names=NAMES)
+    second = build(store, out=out, dpi=30, names=NAMES)
     assert [o.status for o in second] == ["cached"] * 4
 
     path = conf / "experiment" / "fig3_3.yaml"
     text = path.read_text()
     try:
         path.write_text(text + "# touched\n")
-        third = {o.name: o.status for o in build(store, out=out, names=NAMES)}
+        third = {o.name: o.status for o in build(store, out=out, dpi=30, names=NAMES)}
     finally:
         path.write_text(text)
     assert third == {"table3_3": "drawn", "table3_1": "cached", "table2_1": "cached", "fig4_4": "cached"}
     (out / "fig4_4.png").unlink()  # an output that went missing is redrawn
-    assert {o.name: o.status for o in build(store, out=out, names=NAMES)}["fig4_4"] == "drawn"
-    assert [o.status for o in build(store, out=out, names=NAMES, force=True)] == ["drawn"] * 4
+    assert {o.name: o.status for o in build(store, out=out, dpi=30, names=NAMES)}["fig4_4"] == "drawn"
+    assert [o.status for o in build(store, out=out, dpi=30, names=NAMES, force=True)] == ["drawn"] * 4
 
 
 def test_a_failing_entry_does_not_stop_the_others_and_sets_the_exit_code(tiny, tmp_path, capsys):
