@@ -132,13 +132,15 @@ def entry_key(store, entry, run_ids, dpi=DPI):
 
 def incomplete(store, entry):
     """(have, want): runs of the entry's sweep in the store and runs the sweep makes (repeats x jobs)."""
+    import math
+
     from .selection import load_sweep
-    from .sweeps import sweep_configs
 
     if not entry.experiment:
         return 0, 0
     sweep = load_sweep(entry.experiment)
-    want = len(sweep_configs(entry.experiment)) * sweep.repeats
+    # the jobs are the cartesian product of the swept values (sweeps.sweep_configs), each run `repeats` times
+    want = math.prod(len(v) for v in sweep.params.values()) * sweep.repeats
     try:
         have = len(_selected(store, entry))
     except MissingRuns:

@@ -63,8 +63,11 @@ def select_runs(store, command, task, default_task=True, **criteria):
     if default_task:
         from .sweeps import conf_dir
 
-        defaults = OmegaConf.to_container(OmegaConf.load(conf_dir() / "task" / f"{task}.yaml"))
-        wanted.update({f"task.{k}": v for k, v in defaults.items() if k != "name"})
+        path = conf_dir() / "task" / f"{task}.yaml"
+        key = (str(path), _stamp(path))
+        if key not in _TASK_DEFAULTS:
+            _TASK_DEFAULTS[key] = OmegaConf.to_container(OmegaConf.load(path))
+        wanted.update({f"task.{k}": v for k, v in _TASK_DEFAULTS[key].items() if k != "name"})
     wanted.update(given)  # an experiment file's own task keys win over the task's defaults
     for col, value in wanted.items():
         if runs.empty:
@@ -80,6 +83,8 @@ def select_runs(store, command, task, default_task=True, **criteria):
 
 
 _SWEEPS: dict = {}
+#: (path, stamp) -> a task file's defaults, read again when the file changes
+_TASK_DEFAULTS: dict = {}
 
 
 def _stamp(path):

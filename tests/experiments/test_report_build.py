@@ -51,8 +51,8 @@ def test_report_files_index_and_cache(tiny, tmp_path):
     finally:
         path.write_text(text)
     assert third == {"table3_3": "drawn", "table3_1": "cached", "table2_1": "cached", "fig4_4": "cached"}
-    (out / "fig4_4.png").unlink()  # an output that went missing is redrawn
-    assert {o.name: o.status for o in build(store, out=out, dpi=30, names=NAMES)}["fig4_4"] == "drawn"
+    (out / "table3_1.md").unlink()  # an output that went missing is redrawn
+    assert {o.name: o.status for o in build(store, out=out, dpi=30, names=NAMES)}["table3_1"] == "drawn"
     assert [o.status for o in build(store, out=out, dpi=30, names=NAMES, force=True)] == ["drawn"] * 4
 
 
