@@ -246,8 +246,11 @@ def fig4_1_tradeoff(store):
     axes[0].set_ylabel("rate of 500 samples of pi+ (%)")
     axes[0].legend(loc="lower right", fontsize=8)
     n = int(frame.groupby("gamma").size().min())
+    same = bool(np.allclose(summary["success_%_mean"], summary["collision_free_%_mean"]))
     fig.suptitle(f"Obstacle study: the higher gamma, the closer pi* stays to pi_d -- and the fewer samples succeed "
-                 f"(labels: gamma; {n}+ repeats each)")
+                 f"(labels: gamma; {n}+ repeats each)"
+                 + ("\nsuccess and collision-free rates are equal at every gamma here (the squares hide behind the "
+                    "dots): every collision-free sample reaches the hole" if same else ""))
     return fig
 
 

@@ -190,7 +190,7 @@ def fig4_4(store):
     m = store.read_table("metrics", ours_ids + reps_ids)
     fig = Figure(figsize=(12, 4.6), layout="constrained")
     axes = fig.subplots(1, 2)
-    for ax, col, ylabel in ((axes[0], "kl_target", "KL(pi* || pi_d), weights"),
+    for ax, col, ylabel in ((axes[0], "kl_target", "KL(pi* || pi_d), weights (nats)"),
                             (axes[1], "kl_traj", "KL(pi* || pi_d), trajectories (nats, per-step mean)")):
         for ids, label, color in ((ours_ids, f"ours (gamma = {gamma:g}, activations)", "C3"),
                                   (reps_ids, "REPS (gamma = 0)", "C0")):
@@ -201,6 +201,6 @@ def fig4_4(store):
         ax.set_xlabel("iteration")
         ax.set_ylabel(ylabel)
         ax.grid(alpha=0.3, which="both")
-    axes[0].legend()
+    axes[0].legend(loc="center right", fontsize=9)
     fig.suptitle("Figure 4.4: KL to the demonstrations during optimisation (broken joint)")
     return fig
