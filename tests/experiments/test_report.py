@@ -49,7 +49,8 @@ def test_fig4_1_draws_three_scenes_with_the_stored_rates(hole_store):
     assert len(axes) == 3
     ev = hole_store.read_table("eval")
     demo_rate = ev[ev["policy"] == "demo_replay"]["collision_free_rate"].iloc[0]
-    assert f"{100 * demo_rate:.1f} % of 500 samples collision free" in axes[0].get_title()
+    assert f"collision free {100 * demo_rate:.1f} +- 0.0 %" in axes[0].get_title()  # one repeat: std 0
+    assert "runs of 500 samples each" in axes[0].get_title()
     assert all(len(ax.lines) > 10 and len(ax.patches) >= 2 for ax in axes)  # arm poses, ground and obstacle
 
 
