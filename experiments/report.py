@@ -26,6 +26,8 @@ from pathlib import Path
 
 import pandas as pd
 
+from mpadapt.store import StoreError
+
 from . import SOURCES, MissingRuns, registry
 from .tables import markdown
 from .thesis_numbers import CAPTIONS, claims, comparisons
@@ -167,8 +169,6 @@ def _writer(store, out):
     out = Path(out)
 
     def write(name, data):
-        from mpadapt.store import StoreError
-
         tmp = out / f".{name}.tmp-{os.getpid()}"
         try:
             out.mkdir(parents=True, exist_ok=True)
@@ -244,7 +244,7 @@ def build(store, out=None, names=None, force=False, progress=None, dpi=DPI):
             if (not force and old.get("key") == key
                     and all((folder / f).is_file() for f in old.get("files", [])) and old.get("files")):
                 outcomes.append(Outcome(name, "cached", old["files"], old.get("runs", [])))
-                say(f"{head}: unchanged, kept ({', '.join(old['files'])})")
+                say(f"{head}: unchanged, kept {', '.join(str(folder / f) for f in old['files'])}")
                 continue
             rec = _Recorder(store)
             try:
@@ -259,13 +259,14 @@ def build(store, out=None, names=None, force=False, progress=None, dpi=DPI):
                 import matplotlib.pyplot as plt
 
                 plt.close(result)
-            for fname, data in files.items():
-                write(fname, data)
+            paths = [write(fname, data) for fname, data in files.items()]
             runs = _runs_summary(store, sorted(rec.used))
             took = time.perf_counter() - start
             cache[name] = {"key": key, "files": list(files), "runs": runs}
             outcomes.append(Outcome(name, "drawn", list(files), runs, took))
-            say(f"{head}: drawn from {len(runs)} runs in {took:.1f} s -> {', '.join(files)}")
+            say(f"{head}: drawn from {len(runs)} runs in {took:.1f} s -> {', '.join(str(p) for p in paths)}")
+        except StoreError:  # the report folder cannot be written: nothing else can be either
+            raise
         except Exception as exc:  # one entry failing does not stop the others
             first = str(exc).splitlines()[0] if str(exc) else ""
             outcomes.append(Outcome(name, "failed", error=f"{type(exc).__name__}: {first}"))
