@@ -32,7 +32,7 @@ from . import SOURCES, MissingRuns, registry
 from .tables import markdown
 from .thesis_numbers import CAPTIONS, claims, comparisons
 
-__all__ = ["Outcome", "build", "entry_key", "incomplete", "write_index", "CACHE", "DPI"]
+__all__ = ["Outcome", "build", "entry_key", "incomplete", "index_html", "CACHE", "DPI"]
 
 CACHE = "report-cache.json"
 DPI = 100
@@ -436,15 +436,3 @@ def index_html(store, folder, entries, outcomes):
         parts.append("</section>")
     parts.append("</body></html>")
     return "\n".join(parts)
-
-
-def write_index(store, out=None):
-    """Rewrite index.html alone from what ``out`` holds (no drawing); return its Path."""
-    write, folder = _writer(store, out)
-    entries = registry()
-    try:
-        cache = json.loads((folder / CACHE).read_text())
-    except (OSError, ValueError):
-        cache = {}
-    outcomes = [Outcome(n, "cached", c.get("files", []), c.get("runs", [])) for n, c in cache.items() if n in entries]
-    return write("index.html", index_html(store, folder, entries, outcomes))
