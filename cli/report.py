@@ -57,14 +57,24 @@ def _restart_workers():
     get_reusable_executor().shutdown(wait=True)
 
 
-def run_experiments(todo, root):
-    """Run ``mpadapt run -m +experiment=NAME results_dir=ROOT`` for each (in this process, with its progress)."""
+def run_experiments(todo, root, recount=None):
+    """Run ``mpadapt run -m +experiment=NAME results_dir=ROOT`` for each (in this process, with its progress).
+
+    ``recount(name) -> (have, want)`` counts again just before each sweep (an earlier sweep may have made
+    some of its runs); a sweep that is complete by then is skipped.
+    """
     from hydra.core.global_hydra import GlobalHydra
 
     from .run import main as run_main
 
     start = time.perf_counter()
     for i, (exp, have, want) in enumerate(todo, 1):
+        if recount is not None:
+            have, want = recount(exp)
+        if have >= want:
+            print(f"mpadapt report: [{i}/{len(todo)}] +experiment={exp}: all {want} runs in the store now",
+                  file=sys.stderr, flush=True)
+            continue
         print(f"mpadapt report: [{i}/{len(todo)}] mpadapt run -m +experiment={exp} ({have} of {want} runs in the "
               f"store; {time.perf_counter() - start:.0f} s so far)", file=sys.stderr, flush=True)
         GlobalHydra.instance().clear()
@@ -111,7 +121,11 @@ def main(argv):
             store.check_writable()
         except StoreError as exc:
             raise CliError(str(exc), code=1) from None
-        run_experiments(missing_experiments(store, entries, names), root)
+        from mpadapt.experiments.report import incomplete
+
+        by_experiment = {entries[n].experiment: entries[n] for n in reversed(names) if entries[n].experiment}
+        run_experiments(missing_experiments(store, entries, names), root,
+                        recount=lambda exp: incomplete(Store(root), by_experiment[exp]))
     store = open_store(root)
     store.sound_run_ids()  # finds the damaged runs once; every entry skips them
     warn_damaged(store)
