@@ -53,16 +53,8 @@ def shrink(conf, name, sizes):
     path.write_text(head + "\n" + yaml.safe_dump(data, sort_keys=False))
 
 
-@pytest.fixture(scope="session")
-def tiny_env(tmp_path_factory):
-    """(Store, conf folder): every sweep of TINY run into one store (its runs_frame read once, as the report does)."""
-    conf = tmp_path_factory.mktemp("conf") / "conf"
-    shutil.copytree(CONF, conf)
-    for name, sizes in TINY.items():
-        shrink(conf, name, sizes)
-    root = tmp_path_factory.mktemp("store")
-    old = os.environ.get("MPADAPT_CONF")
-    os.environ["MPADAPT_CONF"] = str(conf)
+def _build(root):
+    """Run every sweep of TINY (with $MPADAPT_CONF at the shrunk copy) into ``root``."""
     # A throw-away store: no fsync (durability is tests/test_store_faults.py's), package versions looked up once
     # (importlib.metadata per run); together about 40 % of the build.
     saved = os.fsync, experiment.package_versions
@@ -76,6 +68,61 @@ def tiny_env(tmp_path_factory):
                     run_one(cfg, rep)
     finally:
         os.fsync, experiment.package_versions = saved
+
+
+def _inputs_key():
+    """str: hash of what the tiny store depends on (mpadapt's sources, conf/, this file, the numeric packages)."""
+    import hashlib
+    from importlib import metadata
+    from pathlib import Path
+
+    package = Path(experiment.__file__).resolve().parent
+    h = hashlib.sha256()
+    for folder, pattern in ((package, "*.py"), (Path(CONF), "*.yaml")):
+        for path in sorted(folder.rglob(pattern)):
+            if "experiments" in path.relative_to(folder).parts[:1]:
+                continue  # the figure modules only read the store
+            h.update(str(path.relative_to(folder)).encode() + path.read_bytes())
+    h.update(Path(__file__).read_bytes())
+    for name in ("numpy", "scipy", "pandas", "pyarrow"):
+        h.update(f"{name}={metadata.version(name)}".encode())
+    return h.hexdigest()[:16]
+
+
+@pytest.fixture(scope="session")
+def tiny_env(tmp_path_factory, request):
+    """(Store, conf folder): every sweep of TINY run into one store (its runs_frame read once, as the report does).
+
+    The store is kept in pytest's cache folder under a hash of everything it depends on (:func:`_inputs_key`),
+    so a second session copies it instead of making it again; MPADAPT_TEST_FRESH=1 (or ``-p no:cacheprovider``)
+    makes it afresh.
+    """
+    conf = tmp_path_factory.mktemp("conf") / "conf"
+    shutil.copytree(CONF, conf)
+    for name, sizes in TINY.items():
+        shrink(conf, name, sizes)
+    root = tmp_path_factory.mktemp("store") / "store"
+    old = os.environ.get("MPADAPT_CONF")
+    os.environ["MPADAPT_CONF"] = str(conf)
+    cache = getattr(request.config, "cache", None)
+    kept = None
+    if cache is not None and not os.environ.get("MPADAPT_TEST_FRESH"):
+        kept = cache.mkdir("mpadapt_tiny_store") / _inputs_key()
+    try:
+        if kept is not None and (kept / "complete").is_file():
+            shutil.copytree(kept / "store", root)
+        else:
+            _build(root)
+            if kept is not None:  # keep a copy; a concurrent session may have kept one first
+                tmp = kept.with_name(f".{kept.name}.{os.getpid()}")
+                shutil.rmtree(tmp, ignore_errors=True)
+                shutil.copytree(root, tmp / "store")
+                (tmp / "complete").write_text("")
+                try:
+                    os.replace(tmp, kept) if not kept.exists() else shutil.rmtree(tmp)
+                except OSError:
+                    shutil.rmtree(tmp, ignore_errors=True)
+    finally:
         if old is None:
             os.environ.pop("MPADAPT_CONF", None)
         else:
