@@ -333,7 +333,8 @@ def _runs_html(runs):
             reps = sorted(set(grp["repeat"])) if "repeat" in grp.columns else []
             lines.append(f"<li>{label}: {len(grp)} runs (repeats {_span(reps)})</li>")
     ids = " ".join(f"<code>{html.escape(r['run_id'])}</code>" for r in runs)
-    return (f"<details><summary>{len(runs)} runs used (seeds {_span(seeds)})</summary><ul>{''.join(lines)}</ul>"
+    return (f"<details><summary>{len(runs)} runs read (seeds {_span(seeds)}; the caption says which are drawn)"
+            f"</summary><ul>{''.join(lines)}</ul>"
             f"<p class=small>run ids: {ids}</p></details>")
 
 
