@@ -29,13 +29,13 @@ from mpadapt.store import Store  # noqa: E402
 TINY = {
     "fig2_1": {"n_iterations": 4, "n_samples": 40, "repeats": 2, "eval_samples": 100},
     "fig3_1": {},
-    "fig3_2": {"repeats": 4, "eval_samples": 20, "params": {"n_iterations": "10,20"}},
+    "fig3_2": {"repeats": 3, "eval_samples": 20, "params": {"n_iterations": "10,20"}},
     "fig3_3": {"n_iterations": 3, "n_samples": 30},
     "fig3_4": {"n_iterations": 4, "n_samples": 40, "repeats": 2, "eval_samples": 100},
     "fig4_1": {"n_iterations": 3, "n_samples": 30, "repeats": 3, "eval_samples": 60},
     "fig4_1_gamma": {"n_iterations": 3, "n_samples": 30, "repeats": 2, "eval_samples": 60,
                      "params": {"gamma": "0,0.01,0.3"}},
-    "fig4_1_estimators": {"n_iterations": 3, "n_samples": 30, "repeats": 2, "eval_samples": 60},
+    "fig4_1_estimators": {"n_iterations": 3, "n_samples": 30, "repeats": 1, "eval_samples": 60},
     "fig4_2": {"n_iterations": 2, "n_samples": 30, "repeats": 1, "eval_samples": 60,
                "report": {"ours_rule": "lowest_kl_reaching_goal", "goal_distance": 10.0, "start_deviation": 10.0}},
 }

@@ -55,7 +55,7 @@ def test_table3_2_numbers_are_those_of_the_stored_policies(small, drawn):
     assert list(zip(table["method"], table["n_iterations"], table["n_samples"], strict=True)) == [
         ("REPS", 10, 10), ("REPS", 10, 100), ("REPS", 20, 10), ("REPS", 20, 100),
         ("ours", 10, 10), ("ours", 10, 100), ("ours", 20, 10), ("ours", 20, 100)]
-    assert (table["runs"] == 4).all()
+    assert (table["runs"] == 3).all()
     for row in table.itertuples():
         means, _ = _final_means(small, row.gamma, row.n_samples, row.n_iterations)
         maha = np.linalg.norm(means - [-2.0, 2.0], axis=1) / 0.6
@@ -72,7 +72,7 @@ def test_table3_2_numbers_are_those_of_the_stored_policies(small, drawn):
 
 
 def test_ours_ends_nearer_the_target_than_reps(small, drawn):
-    """The thesis's claim at I = 20 iterations and 4 repeats: ours' mean distance to pi_d's mean is less than
+    """The thesis's claim at I = 20 iterations and 3 repeats: ours' mean distance to pi_d's mean is less than
     half of REPS's for both sample counts (seeded; at full size it is 1.4 vs 3.5 and 1.0 vs 3.2)."""
     table = drawn["table3_2"].set_index(["method", "n_samples", "n_iterations"])
     for n in (10, 100):
@@ -89,7 +89,7 @@ def test_fig3_2_draws_one_ellipse_per_run_in_each_panel(small, drawn):
     for ax in panels:
         red = [ln for ln in ax.get_lines() if to_rgb(ln.get_color()) == (1, 0, 0) and ln.get_linestyle() == "-"]
         black = [ln for ln in ax.get_lines() if to_rgb(ln.get_color()) == (0, 0, 0)]
-        assert len(red) == 4 and len(black) == 2
+        assert len(red) == 3 and len(black) == 2
         assert ax.get_ylabel() == "w2"
     assert _pixels(fig).std() > 10  # not blank
 

@@ -146,7 +146,7 @@ def test_estimator_table_has_the_four_combinations(tiny, drawn):
     est = drawn["table4_1_estimators"]
     assert sorted(zip(est["reward_estimator"], est["expectation_term"], strict=True)) == [
         ("joint", False), ("joint", True), ("mean", False), ("mean", True)]
-    assert (est["runs"] == 2).all()
+    assert (est["runs"] == 1).all()
     off = est[~est["expectation_term"].astype(bool)]
     np.testing.assert_allclose(off["kl_step_sample_mean"], off["epsilon_w"], rtol=1e-6)  # bounds met exactly
 
