@@ -120,3 +120,24 @@ def test_numbers_and_claims_read_the_tables(drawn):
     assert {"2.1", "3.1", "3.2", "3.3", "3.4"} <= {f for f, _ in measured}
     assert measured[("2.1", "pi+ equals pi_d at t")] is True  # pinned ends hold at any size
     assert measured[("3.1", "blending misses the ")] is True
+
+
+@pytest.mark.slow
+def test_run_missing_runs_the_sweep_at_thesis_scale_then_reports(tmp_path, capsys):
+    """`report --run-missing --only fig3_3 table3_3` on an empty store runs the fig3_3 sweep (6 runs, the
+    repository's experiment file) through mpadapt run's code, then draws both; a second call runs nothing."""
+    import os
+
+    from mpadapt.cli.report import main
+
+    if os.environ.get("MPADAPT_CONF"):
+        pytest.skip("needs the repository's conf/")
+    root = tmp_path / "results"
+    main(["--results-dir", str(root), "--run-missing", "--only", "fig3_3", "table3_3"])
+    out, err = capsys.readouterr()
+    assert "[1/1] mpadapt run -m +experiment=fig3_3 (0 of 6 runs in the store" in err
+    assert "report: 2 drawn, 0 unchanged, 0 missing, 0 failed" in out
+    assert len(Store(root).run_ids()) == 6 and (root / "report" / "fig3_3.png").is_file()
+    main(["--results-dir", str(root), "--run-missing", "--only", "fig3_3", "table3_3"])
+    out, err = capsys.readouterr()
+    assert "mpadapt run -m" not in err and "report: 0 drawn, 2 unchanged" in out
