@@ -66,6 +66,12 @@ NUMBERS = (
      "iterations and 250 samples per iteration'", "table4_1", {"policy": "ours"}, "runs"),
     ("3.2 runs per panel", 50, "runs", "Figure 3.2: 'Each image contains 50 red ellipses'", "table3_2",
      {"method": "ours"}, "runs"),
+    ("4.1.1 ours' gamma (the reward scales differ; ours is picked by the rule in fig4_1_gamma.yaml)", 1e-7, "",
+     "4.1.1: 'We compare the gamma=0 case with the best working gamma>=0 case (gamma=10^-7)'", "table4_1",
+     {"policy": "ours"}, "gamma"),
+    ("4.1.2 ours' gamma (the reward scales differ; ours is picked by the rule in fig4_2.yaml)", 50, "",
+     "Figure 4.4: 'The KL-Divergence of the bounded policy case gamma=50 is lower'", "table4_2",
+     {"ours": True}, "gamma"),
 )
 
 
