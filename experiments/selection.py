@@ -63,8 +63,11 @@ def select_runs(store, command, task, default_task=True, **criteria):
     if default_task:
         from .sweeps import conf_dir
 
-        defaults = OmegaConf.to_container(OmegaConf.load(conf_dir() / "task" / f"{task}.yaml"))
-        wanted.update({f"task.{k}": v for k, v in defaults.items() if k != "name"})
+        path = conf_dir() / "task" / f"{task}.yaml"
+        key = (str(path), _stamp(path))
+        if key not in _TASK_DEFAULTS:
+            _TASK_DEFAULTS[key] = OmegaConf.to_container(OmegaConf.load(path))
+        wanted.update({f"task.{k}": v for k, v in _TASK_DEFAULTS[key].items() if k != "name"})
     wanted.update(given)  # an experiment file's own task keys win over the task's defaults
     for col, value in wanted.items():
         if runs.empty:
@@ -77,6 +80,36 @@ def select_runs(store, command, task, default_task=True, **criteria):
     if runs.empty:
         raise MissingRuns(command)
     return runs
+
+
+_SWEEPS: dict = {}
+#: (path, stamp) -> a task file's defaults, read again when the file changes
+_TASK_DEFAULTS: dict = {}
+
+
+def _stamp(path):
+    try:
+        st = path.stat()
+        return st.st_mtime_ns, st.st_size
+    except OSError:
+        return None
+
+
+def load_sweep(name):
+    """:func:`experiments.sweeps.load_sweep`, read again only when a file it reads changed.
+
+    The key is the conf folder, the name and the modification time and size of the experiment file,
+    config.yaml and every algorithm file (OmegaConf's YAML loading was most of the figures' time in tests).
+    """
+    from .sweeps import conf_dir
+    from .sweeps import load_sweep as _load
+
+    conf = conf_dir()
+    key = (str(conf), name, _stamp(conf / "experiment" / f"{name}.yaml"), _stamp(conf / "config.yaml"),
+           tuple(sorted((p.name, _stamp(p)) for p in (conf / "algorithm").glob("*.yaml"))))
+    if key not in _SWEEPS:
+        _SWEEPS[key] = _load(name)
+    return _SWEEPS[key]
 
 
 def task_of(store, run_id):

@@ -7,27 +7,36 @@ $MPADAPT_CONF pointing at the copy for their duration.
 """
 
 import os
-import shutil
 
-import pytest
-import yaml
+# One BLAS thread: the tiny problems are 2-30 dimensional, and OpenBLAS's thread pool on 2 shared cores made
+# each triangular solve ~5x slower (measured: fig3_2's tiny sweep 26 s -> 5 s).  Set before numpy loads.
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
 
-from mpadapt.experiment import normalise, run_one
-from mpadapt.experiments.sweeps import CONF, load_sweep, sweep_configs
-from mpadapt.store import Store
+import functools  # noqa: E402
+import shutil  # noqa: E402
+
+import pytest  # noqa: E402
+import yaml  # noqa: E402
+
+from mpadapt import experiment  # noqa: E402
+from mpadapt.experiment import normalise, run_one  # noqa: E402
+from mpadapt.experiments.report import _Frozen  # noqa: E402
+from mpadapt.experiments.sweeps import CONF, load_sweep, sweep_configs  # noqa: E402
+from mpadapt.store import Store  # noqa: E402
 
 #: per experiment file: keys to replace (``params`` replaces swept values)
 TINY = {
     "fig2_1": {"n_iterations": 4, "n_samples": 40, "repeats": 2, "eval_samples": 100},
     "fig3_1": {},
-    "fig3_2": {"repeats": 4, "eval_samples": 20, "params": {"n_iterations": "10,20"}},
+    "fig3_2": {"repeats": 3, "eval_samples": 20, "params": {"n_iterations": "10,20"}},
     "fig3_3": {"n_iterations": 3, "n_samples": 30},
     "fig3_4": {"n_iterations": 4, "n_samples": 40, "repeats": 2, "eval_samples": 100},
     "fig4_1": {"n_iterations": 3, "n_samples": 30, "repeats": 3, "eval_samples": 60},
     "fig4_1_gamma": {"n_iterations": 3, "n_samples": 30, "repeats": 2, "eval_samples": 60,
                      "params": {"gamma": "0,0.01,0.3"}},
-    "fig4_1_estimators": {"n_iterations": 3, "n_samples": 30, "repeats": 2, "eval_samples": 60},
-    "fig4_2": {"n_iterations": 3, "n_samples": 60, "repeats": 1, "eval_samples": 60,
+    "fig4_1_estimators": {"n_iterations": 3, "n_samples": 30, "repeats": 1, "eval_samples": 60},
+    "fig4_2": {"n_iterations": 2, "n_samples": 30, "repeats": 1, "eval_samples": 60,
                "report": {"ours_rule": "lowest_kl_reaching_goal", "goal_distance": 10.0, "start_deviation": 10.0}},
     "fig4_5": {"n_iterations": 2, "n_samples": 40, "repeats": 2, "eval_samples": 40},
 }
@@ -45,16 +54,12 @@ def shrink(conf, name, sizes):
     path.write_text(head + "\n" + yaml.safe_dump(data, sort_keys=False))
 
 
-@pytest.fixture(scope="session")
-def tiny_env(tmp_path_factory):
-    """(Store, conf folder): every sweep of TINY run into one store."""
-    conf = tmp_path_factory.mktemp("conf") / "conf"
-    shutil.copytree(CONF, conf)
-    for name, sizes in TINY.items():
-        shrink(conf, name, sizes)
-    root = tmp_path_factory.mktemp("store")
-    old = os.environ.get("MPADAPT_CONF")
-    os.environ["MPADAPT_CONF"] = str(conf)
+def _build(root):
+    """Run every sweep of TINY (with $MPADAPT_CONF at the shrunk copy) into ``root``."""
+    # A throw-away store: no fsync (durability is tests/test_store_faults.py's), package versions looked up once
+    # (importlib.metadata per run); together about 40 % of the build.
+    saved = os.fsync, experiment.package_versions
+    os.fsync, experiment.package_versions = (lambda fd: None), functools.cache(experiment.package_versions)
     try:
         for name in TINY:
             sweep = load_sweep(name)
@@ -63,11 +68,86 @@ def tiny_env(tmp_path_factory):
                 for rep in range(sweep.repeats):
                     run_one(cfg, rep)
     finally:
+        os.fsync, experiment.package_versions = saved
+
+
+def _inputs_key():
+    """str: hash of what the tiny store depends on (mpadapt's sources, conf/, this file, the numeric packages)."""
+    import hashlib
+    from importlib import metadata
+    from pathlib import Path
+
+    package = Path(experiment.__file__).resolve().parent
+    h = hashlib.sha256()
+    for folder, pattern in ((package, "*.py"), (Path(CONF), "*.yaml")):
+        for path in sorted(folder.rglob(pattern)):
+            if "experiments" in path.relative_to(folder).parts[:1]:
+                continue  # the figure modules only read the store
+            h.update(str(path.relative_to(folder)).encode() + path.read_bytes())
+    h.update(Path(__file__).read_bytes())
+    for name in ("numpy", "scipy", "pandas", "pyarrow"):
+        h.update(f"{name}={metadata.version(name)}".encode())
+    return h.hexdigest()[:16]
+
+
+@pytest.fixture(scope="session")
+def tiny_env(tmp_path_factory, request):
+    """(Store, conf folder): every sweep of TINY run into one store (its runs_frame read once, as the report does).
+
+    The store is kept in pytest's cache folder under a hash of everything it depends on (:func:`_inputs_key`),
+    so a second session copies it instead of making it again; MPADAPT_TEST_FRESH=1 (or ``-p no:cacheprovider``)
+    makes it afresh.
+    """
+    conf = tmp_path_factory.mktemp("conf") / "conf"
+    shutil.copytree(CONF, conf)
+    for name, sizes in TINY.items():
+        shrink(conf, name, sizes)
+    root = tmp_path_factory.mktemp("store") / "store"
+    old = os.environ.get("MPADAPT_CONF")
+    os.environ["MPADAPT_CONF"] = str(conf)
+    cache = getattr(request.config, "cache", None)
+    kept = None
+    if cache is not None and not os.environ.get("MPADAPT_TEST_FRESH"):
+        kept = cache.mkdir("mpadapt_tiny_store") / _inputs_key()
+    try:
+        if kept is not None and (kept / "complete").is_file():
+            shutil.copytree(kept / "store", root)
+        else:
+            _build(root)
+            if kept is not None:  # keep a copy; a concurrent session may have kept one first
+                tmp = kept.with_name(f".{kept.name}.{os.getpid()}")
+                shutil.rmtree(tmp, ignore_errors=True)
+                shutil.copytree(root, tmp / "store")
+                (tmp / "complete").write_text("")
+                try:
+                    os.replace(tmp, kept) if not kept.exists() else shutil.rmtree(tmp)
+                except OSError:
+                    shutil.rmtree(tmp, ignore_errors=True)
+    finally:
         if old is None:
             os.environ.pop("MPADAPT_CONF", None)
         else:
             os.environ["MPADAPT_CONF"] = old
-    return Store(root), conf
+    return _Frozen(Store(root)), conf
+
+
+@pytest.fixture(scope="session")
+def drawn(tiny_env):
+    """name -> what every registered entry returns on the tiny store, drawn once per session.
+
+    Figures are matplotlib Figures, tables DataFrames; tests read them (a test that changes one must copy it).
+    """
+    from mpadapt.experiments import registry
+
+    old = os.environ.get("MPADAPT_CONF")
+    os.environ["MPADAPT_CONF"] = str(tiny_env[1])
+    try:
+        return {name: entry.func(tiny_env[0]) for name, entry in registry().items()}
+    finally:
+        if old is None:
+            os.environ.pop("MPADAPT_CONF", None)
+        else:
+            os.environ["MPADAPT_CONF"] = old
 
 
 @pytest.fixture

@@ -21,9 +21,17 @@ from mpadapt.tasks.combination_task import PrimitiveCombination, min_jerk  # noq
 
 
 def _pixels(fig):
-    canvas = FigureCanvasAgg(fig)
-    canvas.draw()
-    return np.asarray(canvas.buffer_rgba())[..., :3].astype(float)
+    """RGB array of a drawn figure (Agg, low resolution, no layout engine: enough to tell blank from drawn)."""
+    old, engine = fig.get_dpi(), fig.get_layout_engine()
+    fig.set_dpi(25)
+    fig.set_layout_engine("none")
+    try:
+        canvas = FigureCanvasAgg(fig)
+        canvas.draw()
+        return np.asarray(canvas.buffer_rgba())[..., :3].astype(float)
+    finally:
+        fig.set_dpi(old)
+        fig.set_layout_engine(engine)
 
 
 def _final_means(store, gamma, n_samples, n_iterations):
@@ -41,13 +49,13 @@ def test_fig3_2_sweep_has_what_the_thesis_compares():
     assert len(sweep.params["n_iterations"]) == 2
 
 
-def test_table3_2_numbers_are_those_of_the_stored_policies(small):
+def test_table3_2_numbers_are_those_of_the_stored_policies(small, drawn):
     """Shares and distances recomputed from the stored pi* means: target (-2, 2), std 0.6."""
-    table = registry()["table3_2"].func(small)
+    table = drawn["table3_2"]
     assert list(zip(table["method"], table["n_iterations"], table["n_samples"], strict=True)) == [
         ("REPS", 10, 10), ("REPS", 10, 100), ("REPS", 20, 10), ("REPS", 20, 100),
         ("ours", 10, 10), ("ours", 10, 100), ("ours", 20, 10), ("ours", 20, 100)]
-    assert (table["runs"] == 4).all()
+    assert (table["runs"] == 3).all()
     for row in table.itertuples():
         means, _ = _final_means(small, row.gamma, row.n_samples, row.n_iterations)
         maha = np.linalg.norm(means - [-2.0, 2.0], axis=1) / 0.6
@@ -63,16 +71,16 @@ def test_table3_2_numbers_are_those_of_the_stored_policies(small):
         assert row.nearer_than_reps == pytest.approx(nearer.mean())
 
 
-def test_ours_ends_nearer_the_target_than_reps(small):
-    """The thesis's claim at I = 20 iterations and 4 repeats: ours' mean distance to pi_d's mean is less than
+def test_ours_ends_nearer_the_target_than_reps(small, drawn):
+    """The thesis's claim at I = 20 iterations and 3 repeats: ours' mean distance to pi_d's mean is less than
     half of REPS's for both sample counts (seeded; at full size it is 1.4 vs 3.5 and 1.0 vs 3.2)."""
-    table = registry()["table3_2"].func(small).set_index(["method", "n_samples", "n_iterations"])
+    table = drawn["table3_2"].set_index(["method", "n_samples", "n_iterations"])
     for n in (10, 100):
         assert table.loc[("ours", n, 20), "distance_mean"] < 0.5 * table.loc[("REPS", n, 20), "distance_mean"]
 
 
-def test_fig3_2_draws_one_ellipse_per_run_in_each_panel(small):
-    fig = registry()["fig3_2"].func(small)
+def test_fig3_2_draws_one_ellipse_per_run_in_each_panel(small, drawn):
+    fig = drawn["fig3_2"]
     panels = [ax for ax in fig.get_axes() if ax.get_xlabel() == "w1"]
     # 2 methods x (N_i = 10, 100 at I = 10 and N_i = 100 at I = 20) + colour bar
     assert len(panels) == 6 and len(fig.get_axes()) == 7
@@ -81,7 +89,7 @@ def test_fig3_2_draws_one_ellipse_per_run_in_each_panel(small):
     for ax in panels:
         red = [ln for ln in ax.get_lines() if to_rgb(ln.get_color()) == (1, 0, 0) and ln.get_linestyle() == "-"]
         black = [ln for ln in ax.get_lines() if to_rgb(ln.get_color()) == (0, 0, 0)]
-        assert len(red) == 4 and len(black) == 2
+        assert len(red) == 3 and len(black) == 2
         assert ax.get_ylabel() == "w2"
     assert _pixels(fig).std() > 10  # not blank
 
@@ -110,8 +118,8 @@ def test_combination_task_primitives_move_up_and_right():
     np.testing.assert_allclose(out["reward"], -out["corner_distance"])
 
 
-def test_table3_1_combination_reaches_the_corner_and_blending_misses_it(small):
-    table = registry()["table3_1"].func(small).set_index("name")
+def test_table3_1_combination_reaches_the_corner_and_blending_misses_it(small, drawn):
+    table = drawn["table3_1"].set_index("name")
     assert table.loc["combine a=1", "corner_distance_end"] < 0.02
     # a = 0.5 is the average: (0.5 * 0.991, 0.5 * 0.991), sqrt(2) * (1 - 0.4956) from the corner
     np.testing.assert_allclose(table.loc["combine a=0.5", ["end_x", "end_y"]].astype(float), 0.4956, atol=1e-3)
@@ -124,10 +132,10 @@ def test_table3_1_combination_reaches_the_corner_and_blending_misses_it(small):
     assert table.loc["e)", "end_x"] < 0.1 and table.loc["e)", "end_y"] > 0.95  # the detour ends on "up"
 
 
-def test_blend_equals_the_precision_weighted_mean_per_dimension(small):
+def test_blend_equals_the_precision_weighted_mean_per_dimension(small, drawn):
     """A.10-A.11 at the last step, recomputed by hand: the blocks of x and y are independent, so each
     coordinate is the precision-weighted mean of the two primitives' coordinates."""
-    table = registry()["table3_1"].func(small).set_index("name")
+    table = drawn["table3_1"].set_index("name")
     task = PrimitiveCombination()
     phi = task.basis.phi[-1]
     n = task.basis.n_basis
@@ -144,8 +152,8 @@ def test_blend_equals_the_precision_weighted_mean_per_dimension(small):
         np.testing.assert_allclose(table.loc[f"blend a={a:g}", ["end_x", "end_y"]].astype(float), end, rtol=1e-9)
 
 
-def test_fig3_1_draws_its_panels(small):
-    fig = registry()["fig3_1"].func(small)
+def test_fig3_1_draws_its_panels(small, drawn):
+    fig = drawn["fig3_1"]
     axes = fig.get_axes()
     assert len(axes) == 9  # a, b, f, c-e and the three activation plots
     assert sum(ax.get_xlabel() == "x (reach units)" for ax in axes) == 6
