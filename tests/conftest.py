@@ -9,3 +9,7 @@ import os
 
 for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
+
+# Headless MuJoCo rendering (fig4_5_render) whichever test loads mujoco first; where EGL is missing the figure
+# says "no render: ..." instead (tests/experiments/test_report_tiny.py accepts that).
+os.environ.setdefault("MUJOCO_GL", "egl")
