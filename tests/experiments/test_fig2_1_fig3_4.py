@@ -10,7 +10,6 @@ stored ones, and every gamma and repeat is there.
 import matplotlib
 import numpy as np
 import pytest
-from matplotlib.backends.backend_agg import FigureCanvasAgg
 
 matplotlib.use("Agg")
 
@@ -20,19 +19,7 @@ from mpadapt.experiments import MissingRuns, registry  # noqa: E402
 from mpadapt.experiments.sweeps import load_sweep  # noqa: E402
 from mpadapt.store import Store  # noqa: E402
 
-
-def _image(fig):
-    """RGB array of a drawn figure (Agg, low resolution, no layout engine: enough to tell blank from drawn)."""
-    old, engine = fig.get_dpi(), fig.get_layout_engine()
-    fig.set_dpi(25)
-    fig.set_layout_engine("none")
-    try:
-        canvas = FigureCanvasAgg(fig)
-        canvas.draw()
-        return np.asarray(canvas.buffer_rgba())[..., :3].astype(float)
-    finally:
-        fig.set_dpi(old)
-        fig.set_layout_engine(engine)
+from .pixels import pixels as _image  # noqa: E402
 
 
 def test_sweep_files_state_their_settings():

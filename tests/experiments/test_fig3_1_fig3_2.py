@@ -11,7 +11,6 @@ import pytest
 
 matplotlib.use("Agg")
 
-from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: E402
 from matplotlib.colors import to_rgb  # noqa: E402
 
 from mpadapt.experiments import MissingRuns, registry  # noqa: E402
@@ -19,19 +18,7 @@ from mpadapt.experiments.sweeps import load_sweep  # noqa: E402
 from mpadapt.store import Store  # noqa: E402
 from mpadapt.tasks.combination_task import PrimitiveCombination, min_jerk  # noqa: E402
 
-
-def _pixels(fig):
-    """RGB array of a drawn figure (Agg, low resolution, no layout engine: enough to tell blank from drawn)."""
-    old, engine = fig.get_dpi(), fig.get_layout_engine()
-    fig.set_dpi(25)
-    fig.set_layout_engine("none")
-    try:
-        canvas = FigureCanvasAgg(fig)
-        canvas.draw()
-        return np.asarray(canvas.buffer_rgba())[..., :3].astype(float)
-    finally:
-        fig.set_dpi(old)
-        fig.set_layout_engine(engine)
+from .pixels import pixels as _pixels  # noqa: E402
 
 
 def _final_means(store, gamma, n_samples, n_iterations):

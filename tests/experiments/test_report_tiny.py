@@ -19,22 +19,7 @@ from mpadapt.experiments.stats import paired_difference  # noqa: E402
 from mpadapt.experiments.sweeps import CONF, load_sweep  # noqa: E402
 from mpadapt.store import Store  # noqa: E402
 
-
-def _image(fig, dpi=25):
-    """RGB array of a figure rendered by Agg at a low resolution without its layout engine (enough to tell
-    blank from drawn; constrained layout was most of the rendering time)."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-
-    old, engine = fig.get_dpi(), fig.get_layout_engine()
-    fig.set_dpi(dpi)
-    fig.set_layout_engine("none")
-    try:
-        canvas = FigureCanvasAgg(fig)
-        canvas.draw()
-        return np.asarray(canvas.buffer_rgba())[..., :3].astype(float)
-    finally:
-        fig.set_dpi(old)
-        fig.set_layout_engine(engine)
+from .pixels import pixels as _image  # noqa: E402
 
 
 def test_every_entry_draws_from_the_tiny_store(drawn):
