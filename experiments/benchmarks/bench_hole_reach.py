@@ -15,49 +15,13 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUME
     os.environ[_var] = "1"
 
 import argparse  # noqa: E402
-import math  # noqa: E402
 import time  # noqa: E402
 
 import numpy as np  # noqa: E402
 
 from mpadapt import tasks  # noqa: E402
+from mpadapt.experiments.benchmarks.baselines import loop_hole_reach_collisions  # noqa: E402
 from mpadapt.experiments.benchmarks.timing import timed  # noqa: E402
-from mpadapt.tasks.planar import clip_segment_to_box  # noqa: E402
-
-
-def naive_evaluate(task, w):
-    """Per-sample, per-step Python reference of the collision part (plus the rollout), for timing."""
-    q_all = task.joint_trajectories(w)  # (n, T, 5): the matmul is not what the baseline is about
-    hx, hw, hd = task.hole_x, 0.5 * task.hole_width, task.hole_depth
-    box = task.obstacle
-    lengths = [float(v) for v in task.link_lengths]
-
-    def solid(x, y):
-        return y < 0 and not (abs(x - hx) < hw and y > -hd)
-
-    def seg_ground(x0, y0, x1, y1):
-        if solid(x0, y0) or solid(x1, y1):
-            return True
-        if (y0 >= 0) != (y1 >= 0):
-            xc = x0 + (x1 - x0) * y0 / (y0 - y1)
-            return abs(xc - hx) >= hw
-        return False
-
-    def seg_box(x0, y0, x1, y1):  # Liang-Barsky, the scalar reference
-        return clip_segment_to_box((x0, y0), (x1, y1), box)[0]
-
-    out = np.zeros(q_all.shape[:2], dtype=bool)
-    for i in range(q_all.shape[0]):
-        for t in range(q_all.shape[1]):
-            x0 = y0 = phi = 0.0
-            hit = False
-            for k in range(5):
-                phi += q_all[i, t, k]
-                x1, y1 = x0 + lengths[k] * math.cos(phi), y0 + lengths[k] * math.sin(phi)
-                hit = hit or seg_ground(x0, y0, x1, y1) or (box is not None and seg_box(x0, y0, x1, y1))
-                x0, y0 = x1, y1
-            out[i, t] = hit
-    return out
 
 
 def main(argv=None):
@@ -81,8 +45,8 @@ def main(argv=None):
     best_w, med_w, _ = timed(lambda: task.evaluate_weights(w), args.repeats)
 
     m = args.naive_samples
-    t_naive, _, _ = timed(lambda: naive_evaluate(task, w[:m]), 1)
-    ref = naive_evaluate(task, w[:m]).any(1)
+    t_naive, _, _ = timed(lambda: loop_hole_reach_collisions(task, w[:m]), 1)
+    ref = loop_hole_reach_collisions(task, w[:m]).any(1)
     agree = np.mean(ref == task.evaluate_weights(w[:m])["collision"])
 
     rate = n / best
