@@ -34,13 +34,13 @@ def missing_experiments(store, entries, names):
 
     out, seen = [], set()
     for name in names:
-        exp = entries[name].experiment
-        if not exp or exp in seen:
-            continue
-        seen.add(exp)
-        have, want = incomplete(store, entries[name])
-        if have < want:
-            out.append((exp, have, want))
+        for exp in entries[name].experiments:
+            if exp in seen:
+                continue
+            seen.add(exp)
+            have, want = incomplete(store, exp)
+            if have < want:
+                out.append((exp, have, want))
     return out
 
 
@@ -123,9 +123,8 @@ def main(argv):
             raise CliError(str(exc), code=1) from None
         from mpadapt.experiments.report import incomplete
 
-        by_experiment = {entries[n].experiment: entries[n] for n in reversed(names) if entries[n].experiment}
         run_experiments(missing_experiments(store, entries, names), root,
-                        recount=lambda exp: incomplete(Store(root), by_experiment[exp]))
+                        recount=lambda exp: incomplete(Store(root), exp))
     store = open_store(root)
     store.sound_run_ids()  # finds the damaged runs once; every entry skips them
     warn_damaged(store)

@@ -49,6 +49,9 @@ class Entry:
     thesis_figure : str
         The thesis figure it reproduces (``"3.3"``; empty for our own additions, then read from the name
         ``figX_Y`` / ``tableX_Y`` if it has that form).
+    also : tuple of str
+        Further experiment files whose runs the entry reads when they exist (e.g. table4_1's CMA-ES row from
+        ``fig4_1_cmaes``): ``--run-missing`` makes them too, and their runs are inputs of the redraw cache.
     """
 
     name: str
@@ -57,6 +60,12 @@ class Entry:
     command: str
     caption: str = ""
     thesis_figure: str = ""
+    also: tuple = ()
+
+    @property
+    def experiments(self):
+        """tuple of str: :attr:`experiment` (if any) and :attr:`also`."""
+        return ((self.experiment,) if self.experiment else ()) + tuple(self.also)
 
     @property
     def experiment(self):
@@ -93,25 +102,25 @@ def _remember_source(module):
             SOURCES[module.__name__] = ""
 
 
-def _register(kind, name, command, caption, thesis_figure):
+def _register(kind, name, command, caption, thesis_figure, also):
     def deco(func):
-        _REGISTRY[name] = Entry(name, kind, func, command, caption, str(thesis_figure or ""))
+        _REGISTRY[name] = Entry(name, kind, func, command, caption, str(thesis_figure or ""), tuple(also))
         return func
     return deco
 
 
-def figure(name, command, caption="", thesis_figure=""):
+def figure(name, command, caption="", thesis_figure="", also=()):
     """Decorator: register a figure function under ``name``.
 
     ``thesis_figure`` (e.g. ``"4.1"``) names the thesis figure it reproduces; by default it is read from a
-    name of the form ``figX_Y``.
+    name of the form ``figX_Y``.  ``also`` names further experiment files it reads (:class:`Entry`).
     """
-    return _register("figure", name, command, caption, thesis_figure)
+    return _register("figure", name, command, caption, thesis_figure, also)
 
 
-def table(name, command, caption="", thesis_figure=""):
-    """Decorator: register a table function under ``name`` (``thesis_figure`` as for :func:`figure`)."""
-    return _register("table", name, command, caption, thesis_figure)
+def table(name, command, caption="", thesis_figure="", also=()):
+    """Decorator: register a table function under ``name`` (``thesis_figure``, ``also`` as for :func:`figure`)."""
+    return _register("table", name, command, caption, thesis_figure, also)
 
 
 def registry():

@@ -191,7 +191,8 @@ def fig4_1(store):
     return fig
 
 
-@table("table4_1", load_sweep(FIG).command, "Obstacle study: pi_d replayed, gamma = 0 and ours -- collision-free "
+@table("table4_1", load_sweep(FIG).command, also=("fig4_1_cmaes",),
+       caption="Obstacle study: pi_d replayed, gamma = 0 and ours -- collision-free "
        "and success rates of 500 samples of pi+ (mean, std over repeats), final KL(pi* || pi_d) in weights (kl_w) "
        "and trajectories (kl_traj), and paired differences to gamma = 0 (same seeds) with 95 % t intervals.")
 def table4_1(store):
@@ -232,7 +233,8 @@ def table4_1_gamma(store):
     return summary.round(4)
 
 
-@figure("fig4_1_tradeoff", load_sweep(GAMMA_SWEEP).command, "The trade-off of the obstacle study: success and "
+@figure("fig4_1_tradeoff", load_sweep(GAMMA_SWEEP).command, also=("fig4_1_cmaes",),
+        caption="The trade-off of the obstacle study: success and "
         "collision-free rate of pi+ against the final KL(pi* || pi_d), in weights (a) and in trajectories (b), one "
         "point per gamma (mean +- std over repeats); the ring marks the gamma the sweep's rule picks as ours, the "
         "star CMA-ES (fig4_1_cmaes, same rollouts).")

@@ -108,7 +108,13 @@ def _selected(store, entry):
 
     if not entry.experiment:
         return sorted(store.sound_run_ids())
-    return sorted(select_sweep(store, load_sweep(entry.experiment))["run_id"])
+    ids = set(select_sweep(store, load_sweep(entry.experiment))["run_id"])
+    for name in entry.also:  # optional extra sweeps: read when they exist
+        try:
+            ids.update(select_sweep(store, load_sweep(name))["run_id"])
+        except MissingRuns:
+            pass
+    return sorted(ids)
 
 
 def entry_key(store, entry, run_ids, dpi=DPI):
@@ -120,8 +126,8 @@ def entry_key(store, entry, run_ids, dpi=DPI):
     module = entry.func.__module__
     h.update((SOURCES.get(module) or _sha(inspect.getsource(sys.modules[module]))).encode())
     h.update(_SHARED_SOURCES)
-    if entry.experiment:
-        path = conf_dir() / "experiment" / f"{entry.experiment}.yaml"
+    for name in entry.experiments:
+        path = conf_dir() / "experiment" / f"{name}.yaml"
         h.update(path.read_bytes() if path.exists() else b"")
     for rid in run_ids:
         try:
@@ -132,19 +138,19 @@ def entry_key(store, entry, run_ids, dpi=DPI):
     return h.hexdigest()
 
 
-def incomplete(store, entry):
-    """(have, want): runs of the entry's sweep in the store and runs the sweep makes (repeats x jobs)."""
+def incomplete(store, experiment):
+    """(have, want): runs of the sweep ``experiment`` (an experiment file's name) in the store, and the runs the
+    sweep makes (repeats x jobs)."""
     import math
 
     from .selection import load_sweep
+    from .sweeps import select_sweep
 
-    if not entry.experiment:
-        return 0, 0
-    sweep = load_sweep(entry.experiment)
+    sweep = load_sweep(experiment)
     # the jobs are the cartesian product of the swept values (sweeps.sweep_configs), each run `repeats` times
     want = math.prod(len(v) for v in sweep.params.values()) * sweep.repeats
     try:
-        have = len(_selected(store, entry))
+        have = len(select_sweep(store, sweep))
     except MissingRuns:
         have = 0
     return have, want

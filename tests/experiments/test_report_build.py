@@ -141,3 +141,23 @@ def test_run_missing_runs_the_sweep_at_thesis_scale_then_reports(tmp_path, capsy
     main(["--results-dir", str(root), "--run-missing", "--only", "fig3_3", "table3_3"])
     out, err = capsys.readouterr()
     assert "mpadapt run -m" not in err and "report: 0 drawn, 2 unchanged" in out
+
+
+def test_an_entry_reads_its_extra_sweeps_when_they_exist(tiny, tmp_path):
+    """``also``: table4_1 also reads fig4_1_cmaes (its CMA-ES row).  --run-missing lists that sweep after
+    fig4_1's, and the extra runs are inputs of the cache: a table drawn before them is drawn again after."""
+    from mpadapt.cli.report import missing_experiments
+    from mpadapt.experiments.report import entry_key
+    from mpadapt.experiments.report import _selected as selected
+
+    store, _ = tiny
+    entries = registry()
+    assert entries["table4_1"].experiments == ("fig4_1", "fig4_1_cmaes")
+    empty = Store(store.root / "nothing-here")
+    assert [e for e, _, _ in missing_experiments(empty, entries, ["table4_1"])] == ["fig4_1", "fig4_1_cmaes"]
+    probe = Entry("zz_probe", "table", lambda s: None, "mpadapt run -m +experiment=fig3_3")
+    with_extra = Entry("zz_probe", "table", lambda s: None, "mpadapt run -m +experiment=fig3_3",
+                       also=("fig2_1",))
+    runs, extra = selected(store, probe), selected(store, with_extra)
+    assert set(runs) < set(extra)  # the fig2_1 runs of the tiny store join
+    assert entry_key(store, probe, runs) != entry_key(store, with_extra, extra)
