@@ -147,8 +147,8 @@ def test_an_entry_reads_its_extra_sweeps_when_they_exist(tiny, tmp_path):
     """``also``: table4_1 also reads fig4_1_cmaes (its CMA-ES row).  --run-missing lists that sweep after
     fig4_1's, and the extra runs are inputs of the cache: a table drawn before them is drawn again after."""
     from mpadapt.cli.report import missing_experiments
-    from mpadapt.experiments.report import entry_key
     from mpadapt.experiments.report import _selected as selected
+    from mpadapt.experiments.report import entry_key
 
     store, _ = tiny
     entries = registry()
