@@ -202,4 +202,30 @@ def claims(tables):
             ko, kb = getattr(o, "kl_w_mean", math.nan), getattr(b, "kl_w_mean", math.nan)
             out.append(_claim("4.1", "ours stays closer to pi_d than gamma = 0 (KL-bounded)", "table4_1",
                               f"final KL(pi* || pi_d): ours {ko:.3g}, gamma = 0 {kb:.3g}", ko < kb))
+    out.extend(_table_wipe_claims(tables.get("table4_5")))
     return out
+
+
+def _table_wipe_claims(t):
+    """Figure 4.5's claims (and issue 11's bars) measured on table4_5: pi+ avoids the item where pi_d collides,
+    keeps contact, matches pi_d where possible, and switches pi* on only where avoidance is needed."""
+    if t is None or "ours" not in t.columns:
+        return []
+    ours = t[t["ours"].astype(str) == "True"]
+    demo = t[t["policy"].astype(str).str.startswith("pi_d")]
+    if not len(ours) or not len(demo):
+        return []
+    o, d = ours.iloc[0], demo.iloc[0]
+    return [
+        _claim("4.5", "a) pi+ locally avoids the item (issue 11: >= 90 % of pi+'s samples collision free, <= 10 % "
+                      "of pi_d's) and keeps contact (>= 90 %)", "table4_5",
+               f"collision free: pi+ {o['collision_free_mean']:.3g} % (+- {o['collision_free_std']:.2g} over "
+               f"{int(o['runs'])} repeats), pi_d {d['collision_free_mean']:.3g} %; contact: pi+ "
+               f"{o['contact_mean']:.3g} %", bool(o["collision_free_mean"] >= 90 and d["collision_free_mean"] <= 10
+                                                 and o["contact_mean"] >= 90)),
+        _claim("4.5", "b) pi* is activated for part of the motion only (thesis: only where obstacle avoidance is "
+                      "necessary)", "table4_5",
+               f"activations on for {o['activation_on_mean']:.3g} % of the basis functions; the mean path is "
+               f"within the match tolerance of pi_d's on {o['match_mean']:.3g} % of the steps",
+               bool(0 < o["activation_on_mean"] < 100)),
+    ]

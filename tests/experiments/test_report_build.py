@@ -117,7 +117,7 @@ def test_numbers_and_claims_read_the_tables(drawn):
     ours = next(r for r in rows if r["quantity"].startswith("4.1.1 ours: collision"))
     assert ours["ours"] == pytest.approx(drawn["table4_1"].set_index("policy").loc["ours", "collision_free_%_mean"])
     measured = {(c["figure"], c["claim"][:20]): c["holds"] for c in claims(drawn)}
-    assert {"2.1", "3.1", "3.2", "3.3", "3.4"} <= {f for f, _ in measured}
+    assert {"2.1", "3.1", "3.2", "3.3", "3.4", "4.5"} <= {f for f, _ in measured}
     assert measured[("2.1", "pi+ equals pi_d at t")] is True  # pinned ends hold at any size
     assert measured[("3.1", "blending misses the ")] is True
 
