@@ -390,14 +390,16 @@ def reproduction_rows(ctx):
     help_text = subprocess.run(exe + ["report", "--help"], capture_output=True, text=True, timeout=300).stdout
     if "--run-missing" not in help_text:
         raise Skip("`mpadapt report` has no --run-missing option yet; the row appears when it has")
+    only = ["--only", "fig3_3", "table3_3"] if ctx.quick else []  # --quick: one small sweep (6 runs), seconds
     with tempfile.TemporaryDirectory() as store:
         t0 = time.perf_counter()
-        proc = subprocess.run(exe + ["report", "--run-missing", "--results-dir", store], capture_output=True,
+        proc = subprocess.run(exe + ["report", "--run-missing", "--results-dir", store, *only], capture_output=True,
                               text=True)
         wall = time.perf_counter() - t0
     note = "" if proc.returncode == 0 else f"exit {proc.returncode}: {(proc.stderr.strip().splitlines() or [''])[-1]}"
-    return [Row("reproduction", "mpadapt report --run-missing (empty store)", "all figures", wall,
-                baseline_note=note or "target < 300 s on 2 cores", unit="reproduction")]
+    what = "fig3_3 and table3_3 only (--quick)" if ctx.quick else "all figures"
+    return [Row("reproduction", "mpadapt report --run-missing (empty store)", what, wall,
+                baseline_note=note or ("" if ctx.quick else "target < 300 s on 2 cores"), unit="reproduction")]
 
 
 # --------------------------------------------------------------- output

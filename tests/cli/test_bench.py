@@ -84,24 +84,15 @@ def test_bad_options_exit_2_with_one_line(tmp_path, pinned, capsys, args, messag
     assert message in err and "Traceback" not in err
 
 
-def test_reproduction_is_opt_in_and_skips_without_run_missing(tmp_path, results):
-    """The real CLI (fresh process, BLAS pinned by the bench itself): --case reproduction skips with a message."""
-    if "--run-missing" in run_cli(["report", "--help"], results).stdout:
-        pytest.skip("report --run-missing exists: the row runs the whole reproduction (test_reproduction_row)")
-    proc = run_cli(["bench", "--case", "reproduction", "--results-dir", str(tmp_path)], results)
-    assert proc.returncode == 0, proc.stderr
-    assert "reproduction: skipped: `mpadapt report` has no --run-missing option yet" in proc.stdout
-    assert "BLAS threads 1" in proc.stdout
-    assert "reproduction" not in main.__module__  # the default case list does not include it:
-    assert "reproduction" not in run_cli(["bench", "--help"], results).stdout.split("(default:")[1].split(";")[0]
-
-
 @pytest.mark.slow
-def test_reproduction_row(tmp_path, results):
-    """With report --run-missing, the row times the whole reproduction into a temporary store."""
-    if "--run-missing" not in run_cli(["report", "--help"], results).stdout:
-        pytest.skip("report has no --run-missing option yet")
-    proc = run_cli(["bench", "--case", "reproduction", "--results-dir", str(tmp_path)], results, timeout=3600)
+def test_reproduction_row_is_opt_in_and_times_report_run_missing(tmp_path, results):
+    """The real CLI (fresh processes): --case reproduction --quick times `report --run-missing --only fig3_3
+    table3_3` into an empty temporary store (the full case is the same command without --only, minutes); the
+    default case list does not include it."""
+    proc = run_cli(["bench", "--case", "reproduction", "--quick", "--no-plot", "--results-dir", str(tmp_path)],
+                   results)
     assert proc.returncode == 0, proc.stderr
-    frame = pd.read_csv(tmp_path / "bench" / "bench.csv")
-    assert frame.iloc[0]["case"] == "reproduction" and frame.iloc[0]["ours_s"] > 0
+    row = pd.read_csv(tmp_path / "bench" / "bench.csv").iloc[0]
+    assert row["case"] == "reproduction" and row["size"] == "fig3_3 and table3_3 only (--quick)"
+    assert row["ours_s"] > 0 and not isinstance(row["baseline_note"], str)  # no "exit N: ..." note: it succeeded
+    assert "reproduction" not in run_cli(["bench", "--help"], results).stdout.split("(default:")[1].split(";")[0]
