@@ -14,6 +14,7 @@ import tempfile
 import time
 
 from mpadapt.cli import progress as progress_module
+from mpadapt.cli.main import limit_blas_threads
 from mpadapt.cli.run import CONF_DIR, run_repeat
 from mpadapt.cli.sweep import prevalidate
 
@@ -40,6 +41,7 @@ def measure(overrides):
 
 
 def main(argv=None):
+    limit_blas_threads()  # as every mpadapt command does
     rows = measure(sys.argv[1:] if argv is None else argv)
     total = rows[-1][1]
     at_20 = next(r for r in rows if r[0] >= 0.2 * total)
