@@ -175,6 +175,7 @@ class CMAES:
             raise ValueError(f"CMA-ES has population size {self._popsize}; ask got n={n}")
         self._z = np.asarray(self._es.ask(), float)
         x = self._to_x(self._z)
+        self._asked_w = x[:, : self.dim_w].copy()  # tell checks that these come back unchanged
         if self.joint:
             return x[:, : self.dim_w], x[:, self.dim_w:]
         if self._fixed_a is not None:
@@ -195,6 +196,10 @@ class CMAES:
         rewards = args[-1]
         if self._z is None:
             raise ValueError("tell before ask")
+        w = np.asarray(args[0], dtype=float)
+        if w.shape != self._asked_w.shape or not np.array_equal(w, self._asked_w):
+            raise ValueError("CMA-ES: tell needs the samples of the last ask, unchanged and in the same order "
+                             f"(got shape {w.shape}, asked {self._asked_w.shape})")
         r = check_rewards(rewards, self._z.shape[0])
         old = self.policy_w
         self._es.tell(list(self._z), list(-r))

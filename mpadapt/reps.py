@@ -463,23 +463,23 @@ class REPS:
         if int(n) < 2:
             raise ValueError(f"n_samples={n!r} must be >= 2")
         x, z = self.policy._sample_normals(int(n), rng)
-        self._asked = (x, z, self.policy)  # tell reuses the normals of these samples (O(n d) KL, log q)
+        # tell reuses the normals of these samples (O(n d) KL, log q) if they come back unchanged: a copy
+        # to compare with (the caller may edit the returned array in place)
+        self._asked = (x, z, self.policy, x.copy())
         return x
 
     def _normals_of(self, samples):
         """The normals ``z`` of :meth:`ask` if ``samples`` are its unchanged, full-support output, else None.
 
-        A cheap check (one projection, O(n d)) guards against samples changed in place after ``ask``.
+        An exact comparison with a copy taken at :meth:`ask` (O(n d)) guards against samples changed in place.
         """
         asked = getattr(self, "_asked", None)
-        if asked is None or samples is not asked[0] or asked[2] is not self.policy or self._support is not None:
+        if asked is None or asked[2] is not self.policy or self._support is not None:
             return None
-        z, pol = asked[1], asked[2]
-        v = np.cos(np.arange(pol.dim))  # any fixed direction
-        lhs = (samples - pol.mean) @ v
-        rhs = z @ (pol._chol.T @ v)
-        scale = 1.0 + float(np.max(np.abs(rhs), initial=0.0))
-        if not float(np.max(np.abs(lhs - rhs), initial=0.0)) <= 1e-9 * scale:  # also False for NaN
+        x, z, _, pristine = asked
+        if samples is not x and not (isinstance(samples, np.ndarray) and samples.shape == x.shape):
+            return None
+        if not np.array_equal(samples, pristine):
             return None
         return z
 

@@ -187,3 +187,24 @@ def test_info_schema_is_shared_with_the_adapter():
         assert info["kl_step"] > 0 and info["kl_step_sample"] > 0
         assert np.isfinite(info["kl_target"])
     assert np.isnan(REPS(pd, 0.5).tell(x, _quadratic(x))["kl_target"])  # no target
+
+
+def test_samples_edited_in_place_after_ask_are_not_scored_with_their_old_normals():
+    """tell reuses ask's normals only for unchanged samples: an in-place edit (here orthogonal to any fixed
+    probe direction) gives the same update as telling an edited copy."""
+    def run(edit_in_place):
+        rng = np.random.default_rng(3)
+        target = Gaussian(np.zeros(3), np.eye(3))
+        opt = REPS(Gaussian(np.zeros(3), np.eye(3)), 0.5, target=target, gamma=1.0)
+        x = opt.ask(50, rng)
+        u = np.linalg.svd(np.cos(np.arange(3))[None, :])[2][1]  # orthogonal to cos(arange(d))
+        if edit_in_place:
+            x += 5 * u
+        else:
+            x = x + 5 * u
+        info = opt.tell(x, -np.sum((x - 1.0) ** 2, 1))
+        return opt.policy.mean, info["kl_step"]
+
+    (m_in, k_in), (m_copy, k_copy) = run(True), run(False)
+    np.testing.assert_allclose(m_in, m_copy, rtol=1e-12, atol=1e-12)
+    assert k_in == pytest.approx(k_copy, rel=1e-10)

@@ -258,4 +258,5 @@ def test_samples_changed_after_ask_use_the_general_kl():
     info = opt.tell(x, -np.sum(x ** 2, axis=1))
     assert info["kl_step"] == pytest.approx(opt.policy.kl(old), rel=1e-12)
     y = opt.ask(50, rng)
-    assert opt._normals_of(y.copy()) is None  # a copy is not the asked array: general path
+    assert opt._normals_of(y.copy()) is not None  # an unchanged copy: its normals still hold
+    assert opt._normals_of(y[:10]) is None  # a subset: general path

@@ -75,3 +75,15 @@ def test_cmaes_run_has_the_metrics_of_reps_including_the_kls():
     for key in ("kl_target", "kl_combined", "kl_traj", "kl_traj_combined"):
         assert math.isfinite(last[key]) and last[key] > 0
     assert "activation" in cma.policies  # searched jointly with w: pi+ is scored, as for ours
+
+
+def test_tell_refuses_samples_other_than_the_last_asks():
+    """CMA-ES credits rewards to its own points: reordered or other samples are a ValueError, not a silent misfit."""
+    opt = CMAES(Gaussian(np.zeros(3), np.eye(3)))
+    x = opt.ask(8, np.random.default_rng(0))
+    r = -np.sum(x ** 2, 1)
+    with pytest.raises(ValueError, match="tell needs the samples of the last ask, unchanged and in the same order"):
+        opt.tell(x[::-1].copy(), r)
+    with pytest.raises(ValueError, match=r"got shape \(3, 7\), asked \(8, 3\)"):
+        opt.tell(np.zeros((3, 7)), r)
+    assert opt.tell(x, r)["update"] == "ok"
