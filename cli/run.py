@@ -20,6 +20,7 @@ import hydra
 from omegaconf import DictConfig, OmegaConf
 
 from mpadapt.experiment import run_one
+from mpadapt.runner import TaskOutputError
 from mpadapt.store import Store, StoreError
 
 from .errors import CliError
@@ -40,6 +41,8 @@ def run_repeat(cfg, repeat, verbose=1, wait=False):
     try:
         return dict(run_one(cfg, repeat, progress=progress.iteration, wait=wait), repeat=repeat)
     except StoreError as exc:  # e.g. no space left on device: one line, exit 1; nothing partial is visible
+        raise CliError(str(exc), code=1) from None
+    except TaskOutputError as exc:  # a (user's) task broke its contract mid-run: one line, exit 1
         raise CliError(str(exc), code=1) from None
 
 

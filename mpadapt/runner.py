@@ -161,6 +161,24 @@ def _rate(out, key, task_has):
     return float(np.mean(out[key]))
 
 
+class TaskOutputError(ValueError):
+    """A task's ``evaluate`` returned rewards that do not fit its samples (wrong count, or not finite)."""
+
+
+def _check_rewards(task, out, n_rows):
+    """``out["reward"]`` as (n_rows,) finite floats, else :class:`TaskOutputError` naming the task."""
+    name = getattr(task, "name", None) or type(task).__name__
+    if "reward" not in out:
+        raise TaskOutputError(f"task {name}: evaluate returned no 'reward' (keys: {', '.join(out) or 'none'})")
+    r = np.asarray(out["reward"], dtype=float)
+    if r.shape != (n_rows,):
+        raise TaskOutputError(f"task {name}: evaluate returned rewards of shape {r.shape} for {n_rows} samples; "
+                              f"it must return one reward per sample, shape ({n_rows},)")
+    bad = int(np.count_nonzero(~np.isfinite(r)))
+    if bad:
+        raise TaskOutputError(f"task {name}: evaluate returned {bad} non-finite rewards of {n_rows}")
+
+
 def _step(task, optimizer, n_samples, rng):
     """One ask-evaluate-tell cycle; returns (info, evaluation of the pairs, seconds in ask + evaluate, seconds in tell).
 
@@ -170,12 +188,14 @@ def _step(task, optimizer, n_samples, rng):
     if _has_activations(optimizer):
         w, a = optimizer.ask(n_samples, rng)
         out = task.evaluate(w, a, rng)
+        _check_rewards(task, out, w.shape[0])
         sampled = time.perf_counter()
         info = optimizer.tell(w, a, out["reward"])
         out = {k: np.asarray(v)[:n_samples] for k, v in out.items()}  # the (w_i, a_i) pairs
     else:
         w = optimizer.ask(n_samples, rng)
         out = task.evaluate(w)
+        _check_rewards(task, out, w.shape[0])
         sampled = time.perf_counter()
         info = optimizer.tell(w, out["reward"])
     return info, out, sampled - start, time.perf_counter() - sampled

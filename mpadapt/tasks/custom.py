@@ -68,6 +68,8 @@ def custom(target: str | None = None, params: Mapping | None = None):
                                  f"known: {', '.join(known) or '(none)'}")
     try:
         task = make_it(**params)
-    except TypeError as exc:
-        raise ValueError(f"task.target={target!r}: {exc}") from None
+    except ValueError:
+        raise  # the task's own check of its parameters (it names the key)
+    except Exception as exc:  # noqa: BLE001 - a user's constructor may raise anything; one line, exit 2
+        raise ValueError(f"task.target={target!r}: building the task raised {type(exc).__name__}: {exc}") from None
     return task if str(target) in _REGISTRY else as_task(task, f"task.target={target}")

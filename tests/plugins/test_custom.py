@@ -100,3 +100,37 @@ def test_custom_runs_from_the_command_line(tmp_path, cli):
     bad = cli(["run", "task=custom", f"task.target={TARGET}", "task.params.centr=2.0", "verbose=0"],
               ROOT, tmp_path, check=False)
     assert bad.returncode == 2 and "did you mean centre" in bad.stderr
+
+
+class Exploding(Bowl):
+    def __init__(self, dim=2):
+        raise RuntimeError("the robot is not plugged in")
+
+
+class LosesRewards(Bowl):
+    """Passes the two-sample probe, then returns one reward too few (a batching bug in a user's task)."""
+
+    def evaluate(self, w, a=None, rng=None):
+        out = super().evaluate(w, a, rng)
+        return out if len(w) <= 2 else {**out, "reward": out["reward"][:-1]}
+
+
+class NaNRewards(Bowl):
+    def evaluate(self, w, a=None, rng=None):
+        out = super().evaluate(w, a, rng)
+        return out if len(w) <= 2 else {**out, "reward": np.full(len(w), np.nan)}
+
+
+def test_a_users_task_that_fails_is_one_line():
+    """A constructor that raises is a ValueError naming task.target (exit 2 in the CLI); rewards that do not fit
+    the samples stop the run with a TaskOutputError naming the task (exit 1), not a traceback from the optimiser."""
+    from mpadapt.runner import TaskOutputError, execute
+
+    with pytest.raises(ValueError, match=r"task.target='.*:Exploding': building the task raised RuntimeError: "
+                                         r"the robot is not plugged in"):
+        tasks.make("custom", target=f"{__name__}:Exploding")
+    for cls, match in ((LosesRewards, r"rewards of shape \(19,\) for 20 samples"),
+                       (NaNRewards, r"returned 20 non-finite rewards of 20")):
+        with pytest.raises(TaskOutputError, match=match):
+            execute({"name": "custom", "target": f"{__name__}:{cls.__name__}"}, {"name": "reps"}, 0.0, 0.5, 0.5,
+                    0.0, 20, 2, 0, 0, eval_samples=10)
