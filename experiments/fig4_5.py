@@ -298,6 +298,7 @@ def fig4_5_render(store):
         ax = fig.add_subplot()
         ax.text(0.5, 0.5, f"no render: {exc}", ha="center", va="center", wrap=True)
         ax.set_axis_off()
+        fig.mpadapt_no_cache = True  # the report draws it again next time (rendering may work then)
         return fig
     axes = fig.subplots(2, 3)
     for ax in axes.ravel():

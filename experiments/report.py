@@ -37,10 +37,28 @@ __all__ = ["Outcome", "build", "entry_key", "incomplete", "index_html", "CACHE",
 CACHE = "report-cache.json"
 DPI = 100
 #: modules whose source is part of every entry's key (shared drawing, selection and statistics)
-_SHARED = ("hole_reach_plots", "hole_reach_store", "selection", "stats", "sweeps", "tables")
 _HERE = Path(__file__).resolve().parent
-#: the shared modules' sources as imported (hashed once, when this module loads)
-_SHARED_SOURCES = b"".join(hashlib.sha256((_HERE / f"{name}.py").read_bytes()).digest() for name in _SHARED)
+
+
+def _code_digest():
+    """bytes: SHA-256 over the sources of every module of ``mpadapt`` (tasks, kinematics, ...) and of
+    ``mpadapt.experiments``.  Figures import each other's helpers and compute through the tasks' geometry, so
+    any change of that code redraws every entry (a full report takes well under a minute); hashed once,
+    when this module loads, so a file edited during a long ``--run-missing`` is not taken as drawn."""
+    import mpadapt
+
+    h = hashlib.sha256()
+    for root in (Path(mpadapt.__file__).resolve().parent, _HERE):
+        for path in sorted(root.rglob("*.py")):
+            if "benchmarks" in path.parts or "ablations" in path.parts:
+                continue
+            h.update(f"{path.relative_to(root)}\n".encode())
+            h.update(hashlib.sha256(path.read_bytes()).digest())
+    return h.digest()
+
+
+#: the sources the entries draw with (see :func:`_code_digest`)
+_SHARED_SOURCES = _code_digest()
 
 
 @dataclass
@@ -268,7 +286,10 @@ def build(store, out=None, names=None, force=False, progress=None, dpi=DPI):
             paths = [write(fname, data) for fname, data in files.items()]
             runs = _runs_summary(store, sorted(rec.used))
             took = time.perf_counter() - start
-            cache[name] = {"key": key, "files": list(files), "runs": runs}
+            if getattr(result, "mpadapt_no_cache", False):  # e.g. a render that could not be made here
+                cache.pop(name, None)
+            else:
+                cache[name] = {"key": key, "files": list(files), "runs": runs}
             outcomes.append(Outcome(name, "drawn", list(files), runs, took))
             say(f"{head}: drawn from {len(runs)} runs in {took:.1f} s -> {', '.join(str(p) for p in paths)}")
         except StoreError:  # the report folder cannot be written: nothing else can be either
@@ -378,7 +399,8 @@ def _order(entry):
 def index_html(store, folder, entries, outcomes):
     """str: the report page (see the module docstring)."""
     by = {o.name: o for o in outcomes}
-    tables = _tables_in(folder, entries)
+    current = {o.name for o in outcomes if o.status in ("drawn", "cached")}  # files of the others may be stale
+    tables = _tables_in(folder, {n: e for n, e in entries.items() if n in current})
     parts = [f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>mpadapt report</title><style>{_CSS}"
              "</style></head><body><h1>Context-driven Movement Primitive Adaptation: the thesis reproduced</h1>",
              f"<p class=small>Store: <code>{html.escape(str(store.root))}</code>; written "
@@ -418,11 +440,8 @@ def index_html(store, folder, entries, outcomes):
         f"{by[e.name].status if e.name in by else 'not built'}</li>" for e in order) + "</ul>")
     for e in order:
         o = by.get(e.name)
-        files = [f for f in (o.files if o else []) if (folder / f).is_file()]
-        if not files:
-            for ext in (("png", "pdf") if e.kind == "figure" else ("csv", "md")):
-                if (folder / f"{e.name}.{ext}").is_file():
-                    files.append(f"{e.name}.{ext}")
+        # only this build's (or the cache's) files: a missing or failed entry's old files are not shown
+        files = [f for f in (o.files if o and o.status in ("drawn", "cached") else []) if (folder / f).is_file()]
         title = f"{e.name}" + (f" &mdash; thesis Figure {e.thesis}" if e.thesis else " &mdash; not in the thesis")
         parts.append(f"<section id='{e.name}'><h2>{title}</h2>")
         if e.thesis in CAPTIONS:

@@ -161,3 +161,18 @@ def test_an_entry_reads_its_extra_sweeps_when_they_exist(tiny, tmp_path):
     runs, extra = selected(store, probe), selected(store, with_extra)
     assert set(runs) < set(extra)  # the fig2_1 runs of the tiny store join
     assert entry_key(store, probe, runs) != entry_key(store, with_extra, extra)
+
+
+def test_an_entry_that_went_missing_shows_no_stale_files_or_numbers(tiny, tmp_path):
+    """Drawn once, then built from a store without its runs: the index links none of its old files and measures
+    no claim on its old table (the files stay on disk, the page does not use them)."""
+    store, _ = tiny
+    out = tmp_path / "report"
+    build(store, out=out, dpi=30, names=["table2_1"])
+    assert "table2_1.csv" in _links(out / "index.html") and "pi+ equals pi_d" in (out / "index.html").read_text()
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    assert [o.status for o in build(Store(empty), out=out, dpi=30, names=["table2_1"])] == ["missing"]
+    assert (out / "table2_1.csv").is_file()
+    html = (out / "index.html").read_text()
+    assert "table2_1.csv" not in _links(out / "index.html") and "pi+ equals pi_d at the beginning" not in html
