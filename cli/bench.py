@@ -87,6 +87,9 @@ def main(argv):
     unknown = [c for c in chosen if c not in suite.CASES]
     if unknown:
         raise CliError(f"--case {unknown[0]!r} is unknown; known: {', '.join(names)}")
+    from .common import check_folder_writable
+
+    check_folder_writable(os.path.join(root, "bench"), "--results-dir")  # before minutes of timing
     try:
         sizes = _sizes(args.sizes) if args.sizes else (suite.QUICK_SIZES if args.quick else suite.THESIS_SIZES)
     except ValueError as exc:

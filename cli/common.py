@@ -50,3 +50,19 @@ def warn_damaged(store):
         summary = f" ({err.summary})" if err.summary else ""
         print(f"mpadapt: warning: run {rid}{summary} is damaged and skipped: {err.reason}; "
               f"check the store with `mpadapt verify`", file=sys.stderr)
+
+
+def check_folder_writable(folder, option):
+    """Create ``folder`` if needed and check that a file can be written there; a one-line CliError (exit 2)
+    naming ``option`` and the path otherwise."""
+    import tempfile
+    from pathlib import Path
+
+    from .errors import CliError
+
+    try:
+        Path(folder).mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=folder, prefix=".mpadapt-probe-"):
+            pass
+    except OSError as exc:
+        raise CliError(f"{option} {folder}: cannot write there ({exc.strerror or exc})") from None

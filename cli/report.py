@@ -17,7 +17,14 @@ matplotlib.use("Agg")
 
 from mpadapt.store import StoreError  # noqa: E402
 
-from .common import add_results_dir, open_store, pop_results_dir, split_results_dir, warn_damaged  # noqa: E402
+from .common import (  # noqa: E402
+    add_results_dir,
+    check_folder_writable,
+    open_store,
+    pop_results_dir,
+    split_results_dir,
+    warn_damaged,
+)
 from .errors import CliError  # noqa: E402
 
 
@@ -113,6 +120,10 @@ def main(argv):
     unknown = [n for n in names if n not in entries]
     if unknown:
         raise CliError(f"figure {unknown[0]!r} is unknown; known: {', '.join(entries)}")
+    if args.only is not None and not names:
+        raise CliError(f"--only needs at least one name; known: {', '.join(entries)}")
+    if args.out is not None:  # before any sweep runs: an unwritable folder would only fail at the end
+        check_folder_writable(args.out, "--out")
     if args.run_missing:
         from mpadapt.store import Store
 

@@ -310,3 +310,14 @@ def test_the_cli_runs_with_one_blas_thread_unless_told_otherwise(monkeypatch, ca
     monkeypatch.setenv("MPADAPT_BLAS_THREADS", "two")
     code, _, err = cli(["ls"], capsys)
     assert code == 2 and err == ["mpadapt: error: MPADAPT_BLAS_THREADS='two' must be a whole number >= 1"]
+
+
+@pytest.mark.parametrize("args, option", [(["report", "--out"], "--out"), (["bench", "--case", "reps", "--quick",
+                                                                           "--results-dir"], "--results-dir")])
+def test_an_unwritable_output_folder_is_refused_before_any_work(tmp_path, capsys, args, option):
+    """report --out / bench --results-dir under a regular file: one line naming the option and path, exit 2."""
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    code, out, err = cli([*args, str(blocker / "sub")], capsys)
+    assert code == 2 and len(err) == 1 and err[0].startswith(f"mpadapt: error: {option} {blocker / 'sub'}")
+    assert "cannot write there" in err[0] and out == ""
