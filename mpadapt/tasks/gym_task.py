@@ -154,6 +154,13 @@ class GymTask(Task):
         self.name = f"gym:{env_id}"
         low, high = np.asarray(space.low, float).reshape(-1), np.asarray(space.high, float).reshape(-1)
         bounded = np.all(np.isfinite(low)) and np.all(np.isfinite(high))
+        for key, value, kind in (("episode_seed", episode_seed, int), ("max_steps", max_steps, int),
+                                 ("n_jobs", n_jobs, int), ("parallel_above_s", parallel_above_s, float)):
+            try:
+                kind(value)
+            except (TypeError, ValueError):
+                allowed = "an integer" if kind is int else "a number"
+                raise ValueError(f"task.{key}={value!r} is not allowed; allowed: {allowed}") from None
         self.episode_seed, self.max_steps = int(episode_seed), int(max_steps)
         self.n_jobs, self.parallel_above_s = int(n_jobs), float(parallel_above_s)
         if self.max_steps < 1 or self.n_jobs == 0:

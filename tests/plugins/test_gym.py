@@ -84,3 +84,8 @@ def test_a_task_key_given_at_the_top_level_points_to_task_dot_key():
     cfg = dict(_cfg({"name": "gym", "env_id": ENV}), env_id=ENV)
     with pytest.raises(ConfigError, match="did you mean task.env_id"):
         normalise(cfg)
+
+
+def test_a_non_numeric_gym_setting_names_its_key():
+    with pytest.raises(ValueError, match=r"task.n_jobs='oops' is not allowed; allowed: an integer"):
+        tasks.make("gym", env_id=ENV, n_jobs="oops")
