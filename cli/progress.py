@@ -49,10 +49,7 @@ class Progress:
         Without the split (a caller that passes no timings) the whole iteration
         time stands in for the sampling.
         """
-        if not self.iteration_s:
-            per = (now - self.start) / it
-            return per * (total - it + self.eval_ratio)
-        per = _mean(self.iteration_s)
+        per = _mean(self.iteration_s) if self.iteration_s else (now - self.start) / it
         if not self.sampling_s:
             return per * (total - it + self.eval_ratio)
         sampling = _mean(self.sampling_s)

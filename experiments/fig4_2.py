@@ -91,10 +91,6 @@ def _pair(store):
     return ours, list(mine.sort_values(order)["run_id"]), list(reps.sort_values(order)["run_id"])
 
 
-def _eval(store, rid, policy):
-    return store.read_table("eval", [rid]).set_index("policy").loc[policy]
-
-
 @table("table4_2", COMMAND, "Broken joint: goal distance and start deviation of the executed policy's mean (pi+ "
        "for the Adapter, pi* for REPS), success and collision-free rates of 500 samples, final KL(pi* || pi_d) in "
        "weights and trajectories, per algorithm and gamma (mean, std over repeats); ours marked.")

@@ -99,9 +99,6 @@ class _Recorder:
     def __getattr__(self, name):
         return getattr(self._store, name)
 
-    def runs_frame(self):
-        return self._store.runs_frame()
-
     def read_table(self, name, run_ids=None):
         self.used.update(self._store.sound_run_ids() if run_ids is None else run_ids)
         return self._store.read_table(name, run_ids)
@@ -256,22 +253,16 @@ def build(store, out=None, names=None, force=False, progress=None, dpi=DPI):
         start = time.perf_counter()
         head = f"[{i}/{len(names)}] {name}"
         try:
-            try:
+            try:  # the sweep selects no runs, or the entry finds some of its runs missing
                 ids = _selected(store, entry)
-            except MissingRuns:
-                outcomes.append(Outcome(name, "missing"))
-                say(f"{head}: missing runs; make them with: {entry.command}")
-                cache.pop(name, None)
-                continue
-            key = entry_key(store, entry, ids, dpi)
-            old = cache.get(name, {})
-            if (not force and old.get("key") == key
-                    and all((folder / f).is_file() for f in old.get("files", [])) and old.get("files")):
-                outcomes.append(Outcome(name, "cached", old["files"], old.get("runs", [])))
-                say(f"{head}: unchanged, kept {', '.join(str(folder / f) for f in old['files'])}")
-                continue
-            rec = _Recorder(store)
-            try:
+                key = entry_key(store, entry, ids, dpi)
+                old = cache.get(name, {})
+                if (not force and old.get("key") == key
+                        and all((folder / f).is_file() for f in old.get("files", [])) and old.get("files")):
+                    outcomes.append(Outcome(name, "cached", old["files"], old.get("runs", [])))
+                    say(f"{head}: unchanged, kept {', '.join(str(folder / f) for f in old['files'])}")
+                    continue
+                rec = _Recorder(store)
                 result = entry.func(rec)
             except MissingRuns:
                 outcomes.append(Outcome(name, "missing"))
@@ -328,15 +319,13 @@ def _fmt(v, digits=4):
     return html.escape(str(v))
 
 
-def _sweep_settings(entry, memo):
-    from .selection import load_sweep
+def _sweep_settings(entry):
+    from .selection import load_sweep  # cached by name and file stamp
 
     if not entry.experiment:
         return ""
     try:
-        if entry.experiment not in memo:
-            memo[entry.experiment] = load_sweep(entry.experiment)
-        sweep = memo[entry.experiment]
+        sweep = load_sweep(entry.experiment)
     except FileNotFoundError:
         return ""
     fixed = ", ".join(f"{k}={v}" for k, v in sweep.criteria.items() if not k.startswith("algorithm."))
@@ -434,7 +423,6 @@ def index_html(store, folder, entries, outcomes):
                      f"{c['table']}</a>)</td><td>{mark}</td></tr>")
     parts.append("</table>")
     order = sorted(entries.values(), key=_order)
-    memo = {}
     parts.append("<h2>Contents</h2><ul>" + "".join(
         f"<li><a href='#{e.name}'>{e.name}</a> ({e.kind}{', thesis Fig. ' + e.thesis if e.thesis else ''}): "
         f"{by[e.name].status if e.name in by else 'not built'}</li>" for e in order) + "</ul>")
@@ -457,7 +445,7 @@ def index_html(store, folder, entries, outcomes):
         else:
             parts.append(f"<p class=bad>Not drawn ({o.status if o else 'not built'}). "
                          f"Make its runs with <code>{html.escape(e.command)}</code>.</p>")
-        parts.append(_sweep_settings(e, memo))
+        parts.append(_sweep_settings(e))
         parts.append(_runs_html(o.runs if o else []))
         parts.append("</section>")
     parts.append("</body></html>")

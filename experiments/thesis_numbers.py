@@ -129,22 +129,17 @@ def claims(tables):
         figure, claim, table, measured (a sentence with the numbers), holds (True/False, None if not measurable).
     """
     out = []
-    t = tables.get("table3_3")
-    if t is not None:
-        t = t.sort_values("gamma")
-        k, n = _falls(t["kl_target"])
-        out.append(_claim("3.3", "the higher gamma, the lower the final KL(pi || pi_d)", "table3_3",
-                          f"KL falls at {k} of {n} steps up in gamma: "
-                          + ", ".join(f"gamma={g:g}: {v:.3g}" for g, v in zip(t["gamma"], t["kl_target"], strict=True)),
-                          k == n))
-    t = tables.get("table3_4")
-    if t is not None:
-        t = t.sort_values("gamma")
-        k, n = _falls(t["kl_w_mean"])
-        out.append(_claim("3.4", "the higher gamma, the closer pi* stays to pi_d (final KL falls)", "table3_4",
-                          f"mean KL (weights) falls at {k} of {n} steps up in gamma: "
-                          + ", ".join(f"gamma={g:g}: {v:.3g}" for g, v in zip(t["gamma"], t["kl_w_mean"], strict=True)),
-                          k == n))
+    for fig, name, column, claim, what in (
+            ("3.3", "table3_3", "kl_target", "the higher gamma, the lower the final KL(pi || pi_d)", "KL"),
+            ("3.4", "table3_4", "kl_w_mean", "the higher gamma, the closer pi* stays to pi_d (final KL falls)",
+             "mean KL (weights)")):
+        t = tables.get(name)
+        if t is not None:
+            t = t.sort_values("gamma")
+            k, n = _falls(t[column])
+            out.append(_claim(fig, claim, name, f"{what} falls at {k} of {n} steps up in gamma: "
+                              + ", ".join(f"gamma={g:g}: {v:.3g}" for g, v in zip(t["gamma"], t[column], strict=True)),
+                              k == n))
     t = tables.get("table3_2")
     if t is not None and "nearer_than_reps" in t.columns:
         ours = t[t["method"] == "ours"]

@@ -453,3 +453,10 @@ def acceleration_gram(basis: RBFBasis) -> np.ndarray:
     G : array, shape (n_basis, n_basis)
     """
     return basis.ddphi.T @ basis.ddphi / basis.n_steps
+
+
+def min_jerk(t: ArrayLike) -> np.ndarray:
+    """The minimum-jerk time warp ``10 t^3 - 15 t^4 + 6 t^5`` on [0, 1] (zero velocity and acceleration at
+    0 and 1), in Horner form: array like ``t``."""
+    t = np.asarray(t, dtype=float)
+    return t ** 3 * (10.0 - 15.0 * t + 6.0 * t * t)

@@ -25,7 +25,7 @@ from functools import lru_cache
 import numpy as np
 from scipy.interpolate import PchipInterpolator
 
-from ..primitives import RBFBasis, learn_demo_policy, project_onto_basis
+from ..primitives import RBFBasis, learn_demo_policy, min_jerk, project_onto_basis
 
 __all__ = [
     "N_LINKS",
@@ -116,11 +116,6 @@ def insertion_pose(tip_x, tip_y, alpha, u, link_lengths):
     return (q + np.pi) % (2.0 * np.pi) - np.pi
 
 
-def _min_jerk(t):
-    """The minimum-jerk time warp ``10 t^3 - 15 t^4 + 6 t^5`` (zero velocity and acceleration at 0 and 1)."""
-    return t ** 3 * (10.0 - 15.0 * t + 6.0 * t * t)
-
-
 def keyframe_trajectory(knots, configs, n_steps):
     """Shape-preserving interpolation of joint keyframes on a minimum-jerk time warp.
 
@@ -138,7 +133,7 @@ def keyframe_trajectory(knots, configs, n_steps):
     """
     configs = np.unwrap(np.asarray(configs, dtype=float), axis=0)
     t = np.linspace(0.0, 1.0, int(n_steps))
-    return PchipInterpolator(np.asarray(knots, float), configs, axis=0)(_min_jerk(t))
+    return PchipInterpolator(np.asarray(knots, float), configs, axis=0)(min_jerk(t))
 
 
 def demo_trajectory(q_start, params, n_steps, link_lengths, hole_x, hole_depth, clearance):
@@ -174,7 +169,7 @@ def demo_trajectory(q_start, params, n_steps, link_lengths, hole_x, hole_depth, 
     knots = np.r_[0.0, s_pre * p["s_swing"], s_pre, s_pre + (1.0 - s_pre) * np.array([1.0 / 3.0, 2.0 / 3.0]), 1.0]
     q = keyframe_trajectory(knots, np.vstack((q_start, q_swing, q_ins)), n_steps)
     t = np.linspace(0.0, 1.0, int(n_steps))
-    t_pre = float(t[np.searchsorted(_min_jerk(t), s_pre)]) if n_steps > 1 else 0.0
+    t_pre = float(t[np.searchsorted(min_jerk(t), s_pre)]) if n_steps > 1 else 0.0
     return q, t_pre
 
 

@@ -42,7 +42,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..combination import ACTIVATION_KINDS, ActivationMap, pinned_ends
-from ..kinematics import JOINT_LIMITS, N_JOINTS, iiwa14_tool_positions
+from ..kinematics import N_JOINTS, iiwa14_tool_positions, joint_limit_violation
 from ..primitives import PRIORS, acceleration_gram
 from .base import Task
 from .checks import check_choice, check_float, check_int, check_prior
@@ -242,8 +242,7 @@ class TableWipe(Task):
         self.dim_w = self.basis.n_params(N_JOINTS)
         self._tool = (0.0, 0.0, self.sponge_offset)
         self._gram = acceleration_gram(self.basis)
-        self._phi32 = np.ascontiguousarray(self.basis.phi.T, dtype=np.float32)  # (S, T)
-        self._limits32 = JOINT_LIMITS.astype(np.float32)
+        self._phi32 = np.ascontiguousarray(self.basis.phi, dtype=np.float32)  # (T, S)
         mean_sponge = self.sponge_positions(self.demo_policy.mean)
         self.contact_steps = np.flatnonzero(np.abs(mean_sponge[:, 2] - self.contact_z) <= self.contact_tolerance)
         if self.contact_steps.size == 0:
@@ -314,8 +313,9 @@ class TableWipe(Task):
             raise ValueError(f"{self.name}: w must have {self.dim_w} columns, got {w.shape[1]}")
         n, s = w.shape[0], self.n_basis
         wj = w.reshape(n, N_JOINTS, s)
-        q = (wj.astype(np.float32).reshape(n * N_JOINTS, s) @ self._phi32).reshape(n, N_JOINTS, -1)
-        q = q.transpose(0, 2, 1)  # (n, T, 7)
+        # rollout q = Phi w per joint as one (T, S) @ (S, n * 7) product: twice as fast as (7n, S) @ (S, T) here
+        b = np.ascontiguousarray(wj.astype(np.float32).transpose(2, 0, 1).reshape(s, n * N_JOINTS))
+        q = (self._phi32 @ b).reshape(-1, n, N_JOINTS).transpose(1, 0, 2)  # (n, T, 7)
         p = iiwa14_tool_positions(q, self._tool, dtype=np.float32)  # (n, T, 3)
         r = self.sponge_radius
         d2 = item_distance2(p, self.boxes, self.cylinders, self.table_height)
@@ -326,7 +326,7 @@ class TableWipe(Task):
         dz = (p[:, self.contact_steps, 2] - np.float32(self.contact_z)).astype(float)
         contact_fraction = np.mean(np.abs(dz) <= self.contact_tolerance, axis=1)
         contact_cost = np.mean((dz / self.contact_tolerance) ** 2, axis=1)
-        excess = np.maximum(np.abs(q) - self._limits32, 0.0)  # (n, T, 7)
+        excess = joint_limit_violation(q, per_joint=True)  # (n, T, 7), float32 like q
         jl_cost = np.mean(np.sum(excess.astype(float) ** 2, axis=2), axis=1)
         jl_excess = excess.max(axis=(1, 2)).astype(float)
         acc = np.sum((wj @ self._gram) * wj, axis=(1, 2))  # 1/T sum_t ||qdd_t||^2, exact

@@ -32,7 +32,7 @@ from functools import lru_cache
 import numpy as np
 
 from ..kinematics import REST_POSTURE, iiwa14_ik, iiwa14_ik_path
-from ..primitives import RBFBasis, learn_demo_policy
+from ..primitives import RBFBasis, learn_demo_policy, min_jerk
 
 __all__ = ["SPONGE_PICK", "AREA_CENTER", "AREA_SIZE", "DEMO_VARIATION", "down_rotation", "sample_demo_params",
            "sponge_path", "synthesize_demos", "cached_demos"]
@@ -84,9 +84,8 @@ def down_rotation(yaw):
 
 
 def _min_jerk(s):
-    """Minimum-jerk profile ``10 s^3 - 15 s^4 + 6 s^5`` on [0, 1] (clipped outside)."""
-    s = np.clip(s, 0.0, 1.0)
-    return s ** 3 * (10.0 - 15.0 * s + 6.0 * s * s)
+    """:func:`mpadapt.primitives.min_jerk` on [0, 1], clipped outside."""
+    return min_jerk(np.clip(s, 0.0, 1.0))
 
 
 def sample_demo_params(n_demos, rng, variation=None):
