@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
+from scipy.linalg import block_diag
 
 from .gaussian import Gaussian
 from .reps import check_rewards
@@ -31,13 +32,6 @@ __all__ = ["CMAES", "SEARCH"]
 
 #: what CMA-ES searches on a task with activations
 SEARCH = ("joint", "weights")
-
-
-def _block_diag(a, b):
-    out = np.zeros((a.shape[0] + b.shape[0],) * 2)
-    out[: a.shape[0], : a.shape[0]] = a
-    out[a.shape[0]:, a.shape[0]:] = b
-    return out
 
 
 class CMAES:
@@ -93,7 +87,7 @@ class CMAES:
             mean[~free] = 0.0
         if self.joint:
             mean = np.concatenate([mean, init_a.mean])
-            cov = _block_diag(cov, init_a.cov)
+            cov = block_diag(cov, init_a.cov)
             free = np.concatenate([free, np.ones(init_a.dim, bool)])
         self._mu0, self._free = mean, free
         sub = cov[np.ix_(free, free)]
@@ -103,8 +97,7 @@ class CMAES:
         self._rng = None
         self._z = None
         self.iteration = 0
-        self._joint_policy = Gaussian(mean, self._embed_cov(sub))
-        self._init_policy = self._joint_policy
+        self._set_policy(Gaussian(mean, self._embed_cov(sub)))
 
     # ----------------------------------------------------------- geometry
     def _embed_cov(self, sub):
@@ -146,18 +139,18 @@ class CMAES:
     @property
     def policy_w(self) -> Gaussian:
         """Gaussian: the ``w`` marginal of the search distribution."""
-        return self._marginal(self._joint_policy, slice(0, self.dim_w))
+        return self._policy_w
 
     @property
     def policy_a(self) -> Gaussian | None:
         """Gaussian or None: the ``a`` marginal (joint search), the fixed ``init_a`` (weights only), or None."""
-        if self.joint:
-            return self._marginal(self._joint_policy, slice(self.dim_w, None))
-        return self._fixed_a
+        return self._policy_a
 
-    @staticmethod
-    def _marginal(policy, idx):
-        return Gaussian(policy.mean[idx], policy.cov[idx, idx])
+    def _set_policy(self, joint):
+        """Take the search distribution ``joint`` and its marginals (built once per update, read many times)."""
+        self._joint_policy = joint
+        self._policy_w = joint.marginal(slice(0, self.dim_w))
+        self._policy_a = joint.marginal(slice(self.dim_w, None)) if self.joint else self._fixed_a
 
     # ------------------------------------------------------------- ask/tell
     def ask(self, n: int, rng: np.random.Generator):
@@ -204,7 +197,7 @@ class CMAES:
         old = self.policy_w
         self._es.tell(list(self._z), list(-r))
         self._z = None
-        self._joint_policy = self._policy_from_es()
+        self._set_policy(self._policy_from_es())
         self.iteration += 1
         new = self.policy_w
         return {

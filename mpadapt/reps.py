@@ -446,6 +446,7 @@ class REPS:
         self.epsilon, self.gamma, self.delta = float(epsilon), float(gamma), float(delta)
         self.target = target
         self.policy, self._support = pinned_start(init, forced_zero)
+        self._asked = None  # (normals, policy, copy of the samples) of the last ask
         self.iteration = 0
 
     def ask(self, n: int, rng: np.random.Generator) -> np.ndarray:
@@ -464,8 +465,8 @@ class REPS:
             raise ValueError(f"n_samples={n!r} must be >= 2")
         x, z = self.policy._sample_normals(int(n), rng)
         # tell reuses the normals of these samples (O(n d) KL, log q) if they come back unchanged: a copy
-        # to compare with (the caller may edit the returned array in place)
-        self._asked = (x, z, self.policy, x.copy())
+        # to compare with (the caller may edit the returned array in place); never with pinned dimensions
+        self._asked = None if self._support is not None else (z, self.policy, x.copy())
         return x
 
     def _normals_of(self, samples):
@@ -473,15 +474,10 @@ class REPS:
 
         An exact comparison with a copy taken at :meth:`ask` (O(n d)) guards against samples changed in place.
         """
-        asked = getattr(self, "_asked", None)
-        if asked is None or asked[2] is not self.policy or self._support is not None:
+        if self._asked is None or self._asked[1] is not self.policy:
             return None
-        x, z, _, pristine = asked
-        if samples is not x and not (isinstance(samples, np.ndarray) and samples.shape == x.shape):
-            return None
-        if not np.array_equal(samples, pristine):
-            return None
-        return z
+        z, _, pristine = self._asked
+        return z if np.array_equal(samples, pristine) else None
 
     def log_ratio(self, samples: np.ndarray, z: np.ndarray | None = None) -> np.ndarray:
         """``log pi_d(w) - log q(w)`` per sample (0 without target or gamma); ``z``: the normals of ``samples``."""

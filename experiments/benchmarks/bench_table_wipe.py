@@ -83,8 +83,9 @@ def main(argv=None):
     best_w, _, _ = timed(lambda: task.evaluate_weights(w), args.repeats)
 
     m = args.naive_samples
-    t_naive, _, _ = timed(lambda: naive_evaluate(task, w[:m]), 1)
-    ref = naive_evaluate(task, w[:m])
+    t0 = time.perf_counter()
+    ref = naive_evaluate(task, w[:m])  # timed once, and its result kept as the reference
+    t_naive = time.perf_counter() - t0
     fast = task.evaluate_weights(w[:m])
     agree = np.mean([h == c for (h, _, _), c in zip(ref, fast["collision"], strict=True)])
     naive_batch = t_naive / m * n

@@ -43,7 +43,7 @@ def custom(target: str | None = None, params: Mapping | None = None):
         Naming the key: no target, a target that cannot be imported, a parameter that ``target`` does
         not take (with the nearest one it does), or a task that breaks the protocol.
     """
-    from . import _REGISTRY, factory, load, names
+    from . import factory, load, names
 
     if target is None:
         raise ValueError("task.target is missing; allowed: an import path 'package.module:Name' "
@@ -72,4 +72,5 @@ def custom(target: str | None = None, params: Mapping | None = None):
         raise  # the task's own check of its parameters (it names the key)
     except Exception as exc:  # noqa: BLE001 - a user's constructor may raise anything; one line, exit 2
         raise ValueError(f"task.target={target!r}: building the task raised {type(exc).__name__}: {exc}") from None
-    return task if str(target) in _REGISTRY else as_task(task, f"task.target={target}")
+    # registered and entry-point tasks come checked from factory(); an import path is checked here
+    return task if ":" not in str(target) else as_task(task, f"task.target={target}")

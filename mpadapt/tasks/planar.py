@@ -359,7 +359,7 @@ def _ground_hits(x0, y0, x1, y1, dy, hx, hw, hd):
     below0 = y0 < 0
     below1 = y1 < 0
     hit = below1 & ~((np.abs(x1 - hx) < hw) & (y1 > -hd))  # end point 1 in the solid
-    hit |= below0 & ~((np.abs(x0 - hx) < hw) & (y0 > -hd))  # end point 0 (already counted, harmless)
+    # end point 0 needs no test: it is the previous link's end point 1 (tested then), or the base (0, 0)
     crosses = below0 != below1
     num = np.abs((x1 - hx) * y0 - (x0 - hx) * y1)  # (x_c - h)(y0 - y1)
     hit |= crosses & (num >= hw * np.abs(dy))
