@@ -254,8 +254,9 @@ def identity(cfg, repeat):
     run); :func:`mpadapt.store.run_id_of` makes numbers canonical when hashing.
     """
     ident = {k: v for k, v in cfg.items() if k not in OPERATIONAL_KEYS and k != "hydra"}
-    if isinstance(ident.get("task"), dict) and "n_jobs" in ident["task"]:  # processes per batch (task=gym)
-        ident["task"] = {k: v for k, v in ident["task"].items() if k != "n_jobs"}
+    if isinstance(ident.get("task"), dict):  # the task's own keys that do not change results (Task docstring)
+        drop = getattr(tasks.factory(ident["task"]["name"]), "operational_keys", ())
+        ident["task"] = {k: v for k, v in ident["task"].items() if k not in drop}
     if cfg["algorithm"]["name"] == "reps":
         ident.pop("epsilon_a", None)
     ident["repeat"] = int(repeat)

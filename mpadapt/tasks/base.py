@@ -38,8 +38,12 @@ class Task:
     - optionally ``forced_zero`` (bool array, shape (dim_w,)): weights that are
       always zero (a broken joint); ``basis`` and ``n_dofs`` for primitive tasks;
     - ``has_collisions`` (bool): whether ``collision`` is meaningful.
+
+    A class may set ``operational_keys``: its config keys that change how it runs but not its results (e.g.
+    processes per batch); they are left out of a run's identity (:func:`mpadapt.experiment.identity`).
     """
 
+    operational_keys: tuple = ()
     name = "task"
     dim_w = 0
     activation = None

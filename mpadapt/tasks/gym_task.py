@@ -133,6 +133,7 @@ class GymTask(Task):
     """
 
     name = "gym"
+    operational_keys = ("n_jobs",)  # processes per batch: results are the same either way
 
     def __init__(self, env_id=None, env_kwargs=None, init_mean=None, init_std=None, demo_mean=None, demo_std=None,
                  demo_cov=None, demo_file=None, episode_seed=0, max_steps=1000, n_jobs=1, parallel_above_s=1.0,
