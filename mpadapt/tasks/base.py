@@ -15,6 +15,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..combination import EndStatePin, combine
 from ..gaussian import Gaussian, pin_dimensions
@@ -52,6 +53,35 @@ class Task:
     n_dofs = None
     has_collisions = False
     demo_policy: Gaussian
+
+    def _physical(self, w: np.ndarray) -> np.ndarray:
+        """Weights as the robot executes them: ``forced_zero`` weights (a broken joint's) do nothing."""
+        if self.forced_zero is None:
+            return w
+        w = np.array(w, dtype=float, copy=True)
+        w[..., self.forced_zero] = 0.0
+        return w
+
+    def joint_trajectories(self, w: ArrayLike, derivative: int = 0) -> np.ndarray:
+        """Joint trajectories of weights (primitive tasks: ``basis`` and ``n_dofs`` set).
+
+        Parameters
+        ----------
+        w : array, shape (n, dim_w) or (dim_w,)
+        derivative : {0, 1, 2}
+
+        Returns
+        -------
+        q : array, shape (n, n_steps, n_dofs) (or (n_steps, n_dofs) for one w)
+        """
+        return self.basis.trajectories(self._physical(np.asarray(w, dtype=float)), self.n_dofs, derivative)
+
+    def as_weights(self, w: ArrayLike) -> np.ndarray:
+        """``w`` as a float array of shape (n, dim_w) (one row for a single vector); ValueError otherwise."""
+        w = np.atleast_2d(np.asarray(w, dtype=float))
+        if w.shape[1] != self.dim_w:
+            raise ValueError(f"{self.name}: w must have {self.dim_w} columns, got {w.shape[1]}")
+        return w
 
     @property
     def demo_replay(self):
@@ -192,9 +222,7 @@ class Task:
             ``"reward"`` (n,) float (maximised), ``"collision"`` (n,) bool, and
             task-specific per-sample terms.
         """
-        w = np.atleast_2d(np.asarray(w, dtype=float))
-        if w.shape[1] != self.dim_w:
-            raise ValueError(f"{self.name}: w must have {self.dim_w} columns, got {w.shape[1]}")
+        w = self.as_weights(w)
         if a is not None and self.activation is not None:
             w = self.combined_weights(w, np.atleast_2d(a), rng)
         return self.evaluate_weights(w)

@@ -248,21 +248,6 @@ class HoleReach(Task):
         """
         return planar.forward_kinematics(q, self.link_lengths)
 
-    def joint_trajectories(self, w, derivative=0):
-        """Joint trajectories of weights.
-
-        Parameters
-        ----------
-        w : array, shape (n, dim_w) or (dim_w,)
-        derivative : {0, 1, 2}
-
-        Returns
-        -------
-        q : array, shape (n, n_steps, 5) (or (n_steps, 5) for one w)
-        """
-        w = np.asarray(w, dtype=float)
-        return self.basis.trajectories(self._physical(w), N_LINKS, derivative)
-
     def step_collisions(self, q):
         """Per-step collisions of joint trajectories (exact, float64).
 
@@ -278,14 +263,6 @@ class HoleReach(Task):
         return planar.segment_collisions(pts, self.hole_x, self.hole_width, self.hole_depth, self.obstacle).any(-1)
 
     # ---------------------------------------------------------- evaluation
-    def _physical(self, w):
-        """Weights as the arm executes them (a broken joint's weights do nothing)."""
-        if self.forced_zero is None:
-            return w
-        w = np.array(w, dtype=float, copy=True)
-        w[..., self.forced_zero] = 0.0
-        return w
-
     def evaluate_weights(self, w):
         """Score plain weights.
 
@@ -304,9 +281,7 @@ class HoleReach(Task):
             the demonstrations' mean start); ``success`` (bool, collision
             free and ``goal_distance <= goal_tolerance``).
         """
-        w = self._physical(np.atleast_2d(np.asarray(w, dtype=float)))
-        if w.shape[1] != self.dim_w:
-            raise ValueError(f"{self.name}: w must have {self.dim_w} columns, got {w.shape[1]}")
+        w = self._physical(self.as_weights(w))
         n = w.shape[0]
         wj = w.reshape(n, N_LINKS, self.n_basis)
         cum = np.cumsum(wj, axis=1)  # absolute link angles are linear in the weights: phi_k = Phi sum_{j<=k} w_j

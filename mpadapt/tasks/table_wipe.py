@@ -255,20 +255,6 @@ class TableWipe(Task):
                                             init_mean=activation_init_mean, init_std=activation_init_std)
 
     # ------------------------------------------------------------ geometry
-    def joint_trajectories(self, w, derivative=0):
-        """Joint trajectories of weights.
-
-        Parameters
-        ----------
-        w : array, shape (n, dim_w) or (dim_w,)
-        derivative : {0, 1, 2}
-
-        Returns
-        -------
-        q : array, shape (n, n_steps, 7) (or (n_steps, 7) for one w)
-        """
-        return self.basis.trajectories(np.asarray(w, dtype=float), N_JOINTS, derivative)
-
     def sponge_positions(self, w):
         """Sponge-centre paths of weights (float64).
 
@@ -308,9 +294,7 @@ class TableWipe(Task):
         dict of arrays, shape (n,)
             See the module docstring.
         """
-        w = np.atleast_2d(np.asarray(w, dtype=float))
-        if w.shape[1] != self.dim_w:
-            raise ValueError(f"{self.name}: w must have {self.dim_w} columns, got {w.shape[1]}")
+        w = self.as_weights(w)
         n, s = w.shape[0], self.n_basis
         wj = w.reshape(n, N_JOINTS, s)
         # rollout q = Phi w per joint as one (T, S) @ (S, n * 7) product: twice as fast as (7n, S) @ (S, T) here

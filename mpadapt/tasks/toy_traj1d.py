@@ -237,9 +237,7 @@ class ToyTraj1D(Task):
             ``end_deviation`` (m, ``|y|`` at the first and last step minus the
             demonstrations' mean there).
         """
-        w = np.atleast_2d(np.asarray(w, dtype=float))
-        if w.shape[1] != self.dim_w:
-            raise ValueError(f"{self.name}: w must have {self.dim_w} columns, got {w.shape[1]}")
+        w = self.as_weights(w)
         y = w @ self._phi_t
         hits = self.step_collisions(y)
         frac = hits.mean(axis=1)
