@@ -35,15 +35,6 @@ def _sizes(text):
     return tuple(out)
 
 
-def _write(path, data):
-    """Write a file atomically (temporary name, then rename)."""
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    with open(tmp, "wb") as fh:
-        fh.write(data.encode() if isinstance(data, str) else data)
-    os.replace(tmp, path)
-    return path
-
-
 def main(argv):
     pinned = pin_threads()
     if not pinned and not os.environ.get("MPADAPT_BENCH_CHILD"):
@@ -128,9 +119,11 @@ def main(argv):
               + (f" --sizes {args.sizes}" if args.sizes else ""), f"machine: {machine}"]
     print("\n".join(header + [""] + lines + [""] + ctx.notes + skipped))
 
+    from mpadapt.store import StoreError
+    from mpadapt.store import write_atomic as _write
+
     folder = Path(root) / "bench"
     try:
-        folder.mkdir(parents=True, exist_ok=True)
         import pandas as pd
 
         frame = pd.DataFrame([r.as_dict() for r in rows])
@@ -141,7 +134,7 @@ def main(argv):
             buf = io.BytesIO()
             fig.savefig(buf, format="png", dpi=110)
             written.append(_write(folder / "scaling.png", buf.getvalue()))
-    except OSError as exc:
-        raise CliError(f"cannot write into {folder}: {exc.strerror or exc}", code=1) from None
+    except StoreError as exc:
+        raise CliError(str(exc), code=1) from None
     print("written: " + ", ".join(str(p) for p in written), file=sys.stderr)
     return 0

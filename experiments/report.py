@@ -18,7 +18,6 @@ import html
 import inspect
 import io
 import json
-import os
 import sys
 import time
 from dataclasses import dataclass, field
@@ -26,7 +25,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from mpadapt.store import StoreError
+from mpadapt.store import StoreError, write_atomic
 
 from . import SOURCES, MissingRuns, registry
 from .tables import markdown
@@ -188,18 +187,7 @@ def _writer(store, out):
     if out is None:
         return store.write_report_file, store.root / "report"
     out = Path(out)
-
-    def write(name, data):
-        tmp = out / f".{name}.tmp-{os.getpid()}"
-        try:
-            out.mkdir(parents=True, exist_ok=True)
-            tmp.write_bytes(data.encode() if isinstance(data, str) else data)
-            os.replace(tmp, out / name)
-        except OSError as exc:
-            tmp.unlink(missing_ok=True)
-            raise StoreError(f"cannot write {out / name}: {exc.strerror or exc}") from None
-        return out / name
-    return write, out
+    return (lambda name, data: write_atomic(out / name, data)), out
 
 
 def _runs_summary(store, ids):

@@ -75,6 +75,30 @@ class RunDamaged(StoreError):
         self.run_id, self.reason, self.summary = run_id, reason, summary
 
 
+def write_atomic(path: Path | str, data: bytes | str) -> Path:
+    """Write ``data`` to ``path`` atomically (a temporary name beside it, then a rename), creating the folder.
+
+    Raises
+    ------
+    StoreError
+        Naming the path, if it cannot be written; no temporary file is left behind.
+    """
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with open(tmp, "wb") as fh:
+            fh.write(data.encode() if isinstance(data, str) else data)
+        os.replace(tmp, path)
+    except OSError as exc:
+        try:
+            tmp.unlink()
+        except OSError:  # never made, or its folder is not one
+            pass
+        raise StoreError(f"cannot write {path}: {exc.strerror or exc}") from None
+    return path
+
+
 def canonical(value: Any) -> Any:
     """The form of a config value that is hashed: whole numbers compare equal whatever their type.
 
@@ -331,21 +355,7 @@ class Store:
         """
         if not name or Path(name).name != name or name.startswith("."):
             raise ValueError(f"report file name {name!r} is not allowed; allowed: a plain file name")
-        folder = self.root / "report"
-        path = folder / name
-        tmp = folder / f".{name}.tmp-{os.getpid()}"
-        try:
-            folder.mkdir(parents=True, exist_ok=True)
-            with open(tmp, "wb") as fh:
-                fh.write(data.encode() if isinstance(data, str) else data)
-            os.replace(tmp, path)
-        except OSError as exc:
-            try:
-                tmp.unlink()
-            except OSError:
-                pass
-            raise StoreError(f"cannot write {path}: {exc.strerror or exc}") from None
-        return path
+        return write_atomic(self.root / "report" / name, data)
 
     def is_complete(self, run_id: str) -> bool:
         """bool: a run folder with this id and a manifest exists (cheap; :meth:`check_run` verifies it)."""
