@@ -23,9 +23,8 @@ from mpadapt.primitives import trajectory_moments
 
 from . import figure, table
 from .hole_reach_store import stored_basis, task_of
-from .selection import load_sweep
 from .stats import mean_std
-from .sweeps import select_sweep
+from .sweeps import load_sweep, select_sweep
 
 NAME = "fig2_1"
 COMMAND = load_sweep(NAME).command

@@ -27,8 +27,8 @@ from mpadapt.combination import blend, combine
 
 from . import figure, table
 from .fig3_3 import ellipse_xy
-from .selection import load_sweep, task_of
-from .sweeps import select_sweep
+from .selection import task_of
+from .sweeps import load_sweep, select_sweep
 
 NAME = "fig3_1"
 COMMAND = load_sweep(NAME).command

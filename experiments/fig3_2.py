@@ -25,9 +25,9 @@ from scipy.stats import chi2
 
 from . import figure, table
 from .fig3_3 import ellipse_xy
-from .selection import load_sweep, task_of
+from .selection import task_of
 from .stats import mean_std
-from .sweeps import select_sweep
+from .sweeps import load_sweep, select_sweep
 
 NAME = "fig3_2"
 COMMAND = load_sweep(NAME).command

@@ -13,8 +13,8 @@ from matplotlib.figure import Figure
 from scipy.stats import chi2
 
 from . import figure, table
-from .selection import load_sweep, task_of
-from .sweeps import select_sweep
+from .selection import task_of
+from .sweeps import load_sweep, select_sweep
 
 NAME = "fig3_3"
 COMMAND = load_sweep(NAME).command

@@ -20,9 +20,8 @@ from matplotlib.patches import Patch
 from . import figure, table
 from .fig2_1 import draw_rectangle, policy_moments
 from .hole_reach_store import stored_basis, task_of
-from .selection import load_sweep
 from .stats import mean_std
-from .sweeps import select_sweep
+from .sweeps import load_sweep, select_sweep
 
 NAME = "fig3_4"
 COMMAND = load_sweep(NAME).command

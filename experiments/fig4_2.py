@@ -16,9 +16,8 @@ from matplotlib.figure import Figure
 from . import MissingRuns, figure, table
 from .hole_reach_plots import arm_legend_handles, draw_arm, draw_scene, draw_tip_paths
 from .hole_reach_store import joint_mean_and_std, task_of
-from .selection import load_sweep
 from .stats import mean_std
-from .sweeps import select_sweep
+from .sweeps import load_sweep, select_sweep
 
 NAME = "fig4_2"
 COMMAND = load_sweep(NAME).command

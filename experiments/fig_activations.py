@@ -18,7 +18,8 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from . import MissingRuns, figure
-from .selection import load_sweep, task_of
+from .selection import task_of
+from .sweeps import load_sweep
 
 
 def activations(store, run_ids):

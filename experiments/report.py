@@ -117,8 +117,7 @@ def _sha(data):
 
 def _selected(store, entry):
     """Run ids the entry's sweep selects (MissingRuns if none)."""
-    from .selection import load_sweep
-    from .sweeps import select_sweep
+    from .sweeps import load_sweep, select_sweep
 
     if not entry.experiment:
         return sorted(store.sound_run_ids())
@@ -157,8 +156,7 @@ def incomplete(store, experiment):
     sweep makes (repeats x jobs)."""
     import math
 
-    from .selection import load_sweep
-    from .sweeps import select_sweep
+    from .sweeps import load_sweep, select_sweep
 
     sweep = load_sweep(experiment)
     # the jobs are the cartesian product of the swept values (sweeps.sweep_configs), each run `repeats` times
@@ -308,7 +306,7 @@ def _fmt(v, digits=4):
 
 
 def _sweep_settings(entry):
-    from .selection import load_sweep  # cached by name and file stamp
+    from .sweeps import load_sweep  # cached by name and file stamps
 
     if not entry.experiment:
         return ""

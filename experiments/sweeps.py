@@ -78,8 +78,25 @@ def _float_like(v):
     return v
 
 
+#: (conf folder, name, stamps of the files read) -> Sweep
+_SWEEPS: dict = {}
+
+
+def _stamp(path):
+    """(mtime_ns, size) of a file, or None if it is missing."""
+    try:
+        st = path.stat()
+        return st.st_mtime_ns, st.st_size
+    except OSError:
+        return None
+
+
 def load_sweep(name):
-    """Read ``conf/experiment/<name>.yaml``.
+    """Read ``conf/experiment/<name>.yaml``, again only when a file it reads changed.
+
+    The cache key is the conf folder, the name and the modification time and size of the experiment file,
+    config.yaml and every algorithm file (OmegaConf's YAML loading was most of the figures' time in tests);
+    a :class:`Sweep` is frozen, so callers share it.
 
     Raises
     ------
@@ -87,6 +104,15 @@ def load_sweep(name):
         If there is no such experiment file.
     """
     conf = conf_dir()
+    key = (str(conf), name, _stamp(conf / "experiment" / f"{name}.yaml"), _stamp(conf / "config.yaml"),
+           tuple(sorted((p.name, _stamp(p)) for p in (conf / "algorithm").glob("*.yaml"))))
+    if key not in _SWEEPS:
+        _SWEEPS[key] = _read_sweep(conf, name)
+    return _SWEEPS[key]
+
+
+def _read_sweep(conf, name):
+    """:func:`load_sweep` without the cache."""
     path = conf / "experiment" / f"{name}.yaml"
     if not path.exists():
         known = ", ".join(sorted(p.stem for p in (conf / "experiment").glob("*.yaml")))
