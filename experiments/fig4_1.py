@@ -146,13 +146,6 @@ def _fig4_1_runs(store):
     return runs, gamma
 
 
-def _median_run(store, ids):
-    """The median repeat by the success rate of its combined policy (the one drawn, not the best one)."""
-    ev = store.read_table("eval", list(ids))
-    ev = ev[ev["policy"] == "combined"].sort_values(["success_rate", "run_id"])
-    return ev["run_id"].iloc[len(ev) // 2]
-
-
 @figure(FIG, load_sweep(FIG).command, "Obstacle avoidance in the hole-reaching task: a) pi_d's mean replayed, "
         "b) pi+ for gamma = 0, c) pi+ for ours. The arm is drawn along the mean trajectory of one representative "
         "repeat (the median by success rate, named in the title), the thin lines are the tip paths of every repeat's "
@@ -169,7 +162,8 @@ def fig4_1(store):
     for g, label, color in ((0.0, "b) gamma = 0: mean of pi+", "C0"),
                             (gamma, f"c) ours, gamma = {gamma:g}: mean of pi+", "C3")):
         sel = frame[np.isclose(frame["gamma"], g)]
-        rep = _median_run(store, sel["run_id"])
+        # the median repeat by pi+'s success rate (the one drawn, not the best one)
+        rep = sel.sort_values(["success", "run_id"])["run_id"].iloc[len(sel) // 2]
         row = sel.set_index("run_id").loc[rep]
         panels.append((f"{label}\narm: repeat {int(row['repeat'])} (seed {int(row['seed'])}), the median of "
                        f"{len(sel)} by success", rep, "combined", color, sel, list(sel["run_id"])))

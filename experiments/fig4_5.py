@@ -19,6 +19,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Polygon, Rectangle
 
 from . import MissingRuns, figure, table
+from .fig_activations import activations
 from .hole_reach_store import joint_mean_and_std, task_of
 from .stats import mean_std
 from .sweeps import load_sweep, select_sweep
@@ -47,21 +48,6 @@ def _runs(store):
 def _ids(runs, algorithm, gamma):
     sel = runs[(runs["algorithm.name"] == algorithm) & np.isclose(runs["gamma"].astype(float), gamma)]
     return list(sel.sort_values(["seed", "repeat"])["run_id"])
-
-
-def binarized_activations(store, run_ids):
-    """Binarised per-basis activations of the mean of each run's ``lambda(a)``.
-
-    Returns
-    -------
-    act : array, shape (n_runs, n_basis)
-        In {0, 1}, ends pinned to 0 as the task's activation map does.
-    """
-    out = []
-    for rid in run_ids:
-        task = task_of(store, rid)
-        out.append(task.activation.per_basis(store.policies(rid)["activation"].mean[None, :])[0])
-    return np.array(out)
 
 
 #: A step of the executed policy's mean sponge path "matches" pi_d's mean when it is this close [m].
@@ -225,7 +211,7 @@ def fig4_5(store):
     fig.axes[1].set_title("a) joint trajectories [rad], mean +- 2 sigma (first repeat)", fontsize=10)
 
     # b) activations
-    act = binarized_activations(store, ids)
+    act = activations(store, ids)[1]  # binarised per basis function, ends pinned, one row per repeat
     axb = fig.add_subplot(grid[:4, 2])
     c = task.basis.centers
     axb.imshow(act, aspect="auto", cmap="Reds", vmin=0, vmax=1, interpolation="nearest",

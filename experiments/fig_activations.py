@@ -23,15 +23,17 @@ from .sweeps import load_sweep
 
 
 def activations(store, run_ids):
-    """Learned activation means, stds and the per-basis values pi+ uses, one row per run.
+    """Learned activation means and the per-basis values pi+ uses, one row per run.
 
     Returns
     -------
-    raw, std, used : arrays, shape (n_runs, n_basis)
+    raw, used : arrays, shape (n_runs, n_basis)
     centers : array, shape (n_basis,)
         The basis centres (phase).
+    task : Task
+        The runs' task (rebuilt from the first run's manifest).
     """
-    raw, std, used = [], [], []
+    raw, used = [], []
     task = task_of(store, run_ids[0])
     if task.activation is None or task.activation.kind != "per_basis":
         raise MissingRuns(f"runs {run_ids[0]} have no per-basis activations")
@@ -40,9 +42,8 @@ def activations(store, run_ids):
         if pol is None:
             raise MissingRuns(f"run {rid} stored no activation policy")
         raw.append(pol.mean)
-        std.append(np.sqrt(np.diag(pol.cov)))
         used.append(task.activation.per_basis(pol.mean[None, :])[0])
-    return np.array(raw), np.array(std), np.array(used), np.asarray(task.basis.centers), task
+    return np.array(raw), np.array(used), np.asarray(task.basis.centers), task
 
 
 def _draw(fig, groups, title):
@@ -50,7 +51,7 @@ def _draw(fig, groups, title):
     axes = fig.subplots(1, 2, width_ratios=(1.25, 1.0))
     settings, rows, names, bounds = "", [], [], []
     for label, color, ids, store in groups:
-        raw, _, used, centers, task = activations(store, ids)
+        raw, used, centers, task = activations(store, ids)
         n = len(ids)
         for row in raw:
             axes[0].plot(centers, row, color=color, lw=0.7, alpha=0.45)

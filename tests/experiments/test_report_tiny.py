@@ -72,7 +72,7 @@ def test_activation_figures_show_every_repeat_and_the_used_values(tiny, drawn):
     ids = list(runs[(runs["task.name"] == "hole_reach") & (runs["n_samples"] == 30) & (runs["gamma"] == 0)
                     & (runs["repeat"] < 3) & (runs["algorithm.reward_estimator"] == "joint")
                     & runs["algorithm.expectation_term"].astype(bool)].sort_values("repeat")["run_id"])
-    raw, _, used, centers, _ = activations(store, ids)
+    raw, used, centers, _ = activations(store, ids)
     assert raw.shape == used.shape == (3, len(centers))
     assert set(np.unique(used)) <= {0.0, 1.0} and (used[:, 0] == 0).all() and (used[:, -1] == 0).all()
     np.testing.assert_array_equal(used[:, 1:-1], (np.clip(raw[:, 1:-1], 0, 1) >= 0.5).astype(float))
