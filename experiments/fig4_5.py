@@ -50,6 +50,21 @@ def _ids(runs, algorithm, gamma):
     return list(sel.sort_values(["seed", "repeat"])["run_id"])
 
 
+def _ours_gamma(sweep):
+    """The Adapter gamma the experiment file names as ours (``report.ours_gamma``)."""
+    return float(sweep.report.get("ours_gamma", 1e-3))
+
+
+def _ours(store):
+    """(ours' gamma, ours' run ids by seed and repeat); MissingRuns without them."""
+    sweep, runs = _runs(store)
+    gamma = _ours_gamma(sweep)
+    ids = _ids(runs, "adapter", gamma)
+    if not ids:
+        raise MissingRuns(COMMAND)
+    return gamma, ids
+
+
 #: A step of the executed policy's mean sponge path "matches" pi_d's mean when it is this close [m].
 MATCH_DISTANCE = 0.005
 
@@ -98,7 +113,7 @@ def per_run(store):
        "the Adapter at report.ours_gamma; pi_d is the same in every run.")
 def table4_5(store):
     sweep, frame = per_run(store)
-    ours_gamma = float(sweep.report.get("ours_gamma", 1e-3))
+    ours_gamma = _ours_gamma(sweep)
     demo = frame[frame["policy"] == "pi_d (replayed)"].drop_duplicates("run_id")
     groups = [("pi_d", "pi_d (replayed)", np.nan, demo)]
     for (algo, g), grp in frame[frame["policy"] != "pi_d (replayed)"].groupby(["algorithm", "gamma"], sort=True):
@@ -155,11 +170,7 @@ def _paths(task, policy, rng):
         "repeat). b) the learned activations: binarised per basis function (mean over repeats, every repeat as "
         "a raster) and over time; shaded: the steps where pi_d's mean collides.")
 def fig4_5(store):
-    sweep, runs = _runs(store)
-    ours_gamma = float(sweep.report.get("ours_gamma", 1e-3))
-    ids = _ids(runs, "adapter", ours_gamma)
-    if not ids:
-        raise MissingRuns(COMMAND)
+    ours_gamma, ids = _ours(store)
     task = task_of(store, ids[0])
     rng = np.random.default_rng(0)
     pols = [store.policies(rid) for rid in ids]
@@ -266,10 +277,7 @@ def _shade(ax, t, mask):
 def fig4_5_render(store):
     from .table_wipe_render import RenderUnavailable, render_frames
 
-    sweep, runs = _runs(store)
-    ids = _ids(runs, "adapter", float(sweep.report.get("ours_gamma", 1e-3)))
-    if not ids:
-        raise MissingRuns(COMMAND)
+    _, ids = _ours(store)
     task = task_of(store, ids[0])
     pols = store.policies(ids[0])
     q_d = task.joint_trajectories(pols["demo_replay"].mean)
