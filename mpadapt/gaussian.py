@@ -498,6 +498,12 @@ class Gaussian:
         return cls(mean, cov)
 
 
+def unbiased_normaliser(p, min_ess=1.0 + 1e-9):
+    """``Z / sum(phi) = 1 - sum p^2`` of eq. 2.9 for normalised weights ``p``, floored at ``1 - 1/min_ess``
+    (see :func:`weighted_moments`)."""
+    return max(1.0 - float(p @ p), 1.0 - 1.0 / min_ess)
+
+
 def weighted_moments(x, weights=None, support=None, min_ess=1.0 + 1e-9):
     """Weighted mean and unbiased covariance, eq. 2.9.
 
@@ -526,7 +532,7 @@ def weighted_moments(x, weights=None, support=None, min_ess=1.0 + 1e-9):
     p = w / np.sum(w)
     mean = p @ x  # eq. 2.9, mean
     diff = x - mean
-    z = max(1.0 - float(p @ p), 1.0 - 1.0 / min_ess)  # eq. 2.9, Z / sum(phi)
+    z = unbiased_normaliser(p, min_ess)  # eq. 2.9, Z / sum(phi)
     diff *= np.sqrt(p / z)[:, None]  # rows sqrt(p_i / z) (x_i - mean)
     cov = diff.T @ diff  # eq. 2.9, unbiased covariance: one BLAS call (syrk, exactly symmetric)
     if support is not None:

@@ -49,9 +49,17 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
+from scipy.linalg import lapack, solve_triangular
 from scipy.optimize import brentq
 
-from .gaussian import Gaussian, factor_or_repair, pin_dimensions, repair_covariance, weighted_moments
+from .gaussian import (
+    Gaussian,
+    factor_or_repair,
+    pin_dimensions,
+    repair_covariance,
+    unbiased_normaliser,
+    weighted_moments,
+)
 
 __all__ = [
     "REPS", "INFO_KEYS", "REPS_INFO_KEYS", "ADAPTER_INFO_KEYS",
@@ -347,17 +355,13 @@ def _kl_step_from_normals(new, old, z, p, delta, jitter, min_ess=1.0 + 1e-9):
     limiter) ``tr(Sigma_old^-1 Sigma_new) = delta d + (1 - delta) sum_i p_i ||z_i - c||^2 / Z + jitter
     tr(Sigma_old^-1)`` and the mean term is ``||c||^2``: no d x d solve.  Full-support Gaussians only.
     """
-    from scipy.linalg import solve_triangular
-
     d = old.dim
     c = solve_triangular(old._chol, new.mean - old.mean, lower=True)
     q = p / np.sum(p)
-    zn = max(1.0 - float(q @ q), 1.0 - 1.0 / min_ess)  # Z of eq. 2.9, as weighted_moments
+    zn = unbiased_normaliser(q, min_ess)  # Z of eq. 2.9, as weighted_moments
     zc = z - c
     tr = (1.0 - delta) * float(q @ np.einsum("ij,ij->i", zc, zc)) / zn + delta * d
     if jitter:
-        from scipy.linalg import lapack
-
         inv_l, _ = lapack.dtrtri(old._chol, lower=1)  # L_old^-1 (triangular inverse, d^3 / 6)
         tr += jitter * float(np.sum(inv_l * inv_l))  # tr(Sigma_old^-1) = ||L_old^-1||_F^2
     return 0.5 * (old._logdet - new._logdet + tr + float(c @ c) - d)
