@@ -112,13 +112,12 @@ clock = time.process_time  # CPU seconds of this process (BLAS pinned to one thr
 
 def _median_times(step, iterations):
     """Median wall and CPU seconds of ``step()`` (which returns a dict of named CPU times or None)."""
-    wall, cpu, parts = [], [], {}
-    for _ in range(iterations):
-        t0, c0 = time.perf_counter(), time.process_time()
-        named = step()
-        wall.append(time.perf_counter() - t0)
-        cpu.append(time.process_time() - c0)
-        for k, v in (named or {}).items():
+    from .timing import samples
+
+    wall, cpu, named = samples(step, iterations)
+    parts = {}
+    for times in named:
+        for k, v in (times or {}).items():
             parts.setdefault(k, []).append(v)
     return float(np.median(wall)), float(np.median(cpu)), {k: float(np.median(v)) for k, v in parts.items()}
 
