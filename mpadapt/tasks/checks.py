@@ -115,3 +115,19 @@ def check_prior(prior, prior_strength, priors):
     if isinstance(prior_strength, str) and prior_strength == "auto":
         return prior_strength
     return check_float("prior_strength", prior_strength, 0.0)
+
+
+def check_name(task_cls: type, name: Any) -> None:
+    """A ``task.name`` given to a task's constructor must be that task's own (None: not given)."""
+    if name is not None and name != task_cls.name:
+        raise ValueError(f"task.name={name!r} does not match this task ({task_cls.name!r})")
+
+
+def check_pin_ends(value: Any) -> None:
+    """``task.pin_ends`` as :func:`mpadapt.combination.pinned_ends` allows it, the message naming the key."""
+    from ..combination import pinned_ends
+
+    try:
+        pinned_ends(value)
+    except ValueError as err:
+        raise ValueError(f"task.{err}") from None

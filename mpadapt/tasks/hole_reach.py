@@ -34,12 +34,21 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..combination import ACTIVATION_KINDS, ActivationMap, pinned_ends
+from ..combination import ACTIVATION_KINDS, ActivationMap
 from ..gaussian import scale_variances
 from ..primitives import PRIORS, acceleration_gram, project_onto_basis
 from . import planar
 from .base import Task, pin_dimensions
-from .checks import check_choice, check_float, check_int, check_obstacle, check_prior, check_vector
+from .checks import (
+    check_choice,
+    check_float,
+    check_int,
+    check_name,
+    check_obstacle,
+    check_pin_ends,
+    check_prior,
+    check_vector,
+)
 from .hole_reach_demos import (
     DEMO_VARIATION,
     INSERTION_WEIGHT,
@@ -170,8 +179,7 @@ class HoleReach(Task):
                  goal_weight=0.0, init_scale=4.0, init_scale_basis=None, use_activation=True,
                  activation_kind="per_basis", binarize=True, pin_ends=True, activation_init_mean=0.5,
                  activation_init_std=0.25, name=None):
-        if name is not None and name != type(self).name:
-            raise ValueError(f"task.name={name!r} does not match this task ({type(self).name!r})")
+        check_name(type(self), name)
         self.n_steps = check_int("n_steps", n_steps, 10)
         self.n_basis = check_int("n_basis", n_basis, 4)
         self.n_demos = check_int("n_demos", n_demos, 3)
@@ -201,10 +209,7 @@ class HoleReach(Task):
         if any(i < 0 or i >= self.n_basis for i in idx):
             raise ValueError(f"task.init_scale_basis={init_scale_basis!r} must hold indices in [0, {self.n_basis - 1}]")
         self.init_scale_basis = idx
-        try:
-            pinned_ends(pin_ends)
-        except ValueError as err:
-            raise ValueError(f"task.{err}") from None
+        check_pin_ends(pin_ends)
         check_choice("activation_kind", activation_kind, ACTIVATION_KINDS)
         std = np.asarray(activation_init_std, dtype=float) if np.ndim(activation_init_std) else None
         if std is None:

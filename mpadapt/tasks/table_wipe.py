@@ -41,11 +41,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..combination import ACTIVATION_KINDS, ActivationMap, pinned_ends
+from ..combination import ACTIVATION_KINDS, ActivationMap
 from ..kinematics import N_JOINTS, iiwa14_tool_positions, joint_limit_violation
 from ..primitives import PRIORS, acceleration_gram
 from .base import Task
-from .checks import check_choice, check_float, check_int, check_prior
+from .checks import check_choice, check_float, check_int, check_name, check_pin_ends, check_prior
 from .table_wipe_demos import AREA_CENTER, AREA_SIZE, SPONGE_PICK, cached_demos
 
 __all__ = ["TableWipe", "DEFAULT_BOXES", "DEFAULT_CYLINDERS", "check_items", "item_distance2", "item_hits"]
@@ -206,8 +206,7 @@ class TableWipe(Task):
                  prior_strength="auto", collision_penalty=1.0, collision_step_cost=40.0, contact_weight=1.0,
                  acc_weight=1e-6, joint_limit_weight=10.0, use_activation=True, activation_kind="per_basis",
                  binarize=True, pin_ends=True, activation_init_mean=0.5, activation_init_std=0.25, name=None):
-        if name is not None and name != type(self).name:
-            raise ValueError(f"task.name={name!r} does not match this task ({type(self).name!r})")
+        check_name(type(self), name)
         self.n_steps = check_int("n_steps", n_steps, 50)
         self.n_basis = check_int("n_basis", n_basis, 4)
         self.n_demos = check_int("n_demos", n_demos, 3)
@@ -228,10 +227,7 @@ class TableWipe(Task):
         self.contact_weight = check_float("contact_weight", contact_weight, 0.0)
         self.acc_weight = check_float("acc_weight", acc_weight, 0.0)
         self.joint_limit_weight = check_float("joint_limit_weight", joint_limit_weight, 0.0)
-        try:
-            pinned_ends(pin_ends)
-        except ValueError as err:
-            raise ValueError(f"task.{err}") from None
+        check_pin_ends(pin_ends)
         check_choice("activation_kind", activation_kind, ACTIVATION_KINDS)
         check_float("activation_init_std", activation_init_std, 0.0, lo_open=True)
 

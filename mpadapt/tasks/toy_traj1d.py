@@ -46,11 +46,11 @@ import functools
 
 import numpy as np
 
-from ..combination import ActivationMap, pinned_ends
+from ..combination import ActivationMap
 from ..gaussian import scale_variances
 from ..primitives import PRIORS, RBFBasis, acceleration_gram, learn_demo_policy
 from .base import Task
-from .checks import check_float, check_int, check_obstacle, check_prior, check_vector
+from .checks import check_float, check_int, check_name, check_obstacle, check_pin_ends, check_prior, check_vector
 
 __all__ = ["ToyTraj1D", "DEFAULT_OBSTACLE", "synthesize_demos"]
 
@@ -146,8 +146,7 @@ class ToyTraj1D(Task):
                  prior="shrinkage", prior_strength="auto", collision_penalty=1.0, collision_step_cost=4.0,
                  acc_weight=1e-4, init_scale=4.0, use_activation=True, pin_ends=True, activation_steepness=30.0,
                  activation_init_mean=(0.25, 0.75), activation_init_std=(0.1, 0.1), name=None):
-        if name is not None and name != type(self).name:
-            raise ValueError(f"task.name={name!r} does not match this task ({type(self).name!r})")
+        check_name(type(self), name)
         self.n_steps = check_int("n_steps", n_steps, 10)
         self.n_basis = check_int("n_basis", n_basis, 5)
         self.n_demos = check_int("n_demos", n_demos, 3)
@@ -164,10 +163,7 @@ class ToyTraj1D(Task):
         self.collision_step_cost = check_float("collision_step_cost", collision_step_cost, 0.0)
         self.acc_weight = check_float("acc_weight", acc_weight, 0.0)
         self.init_scale = check_float("init_scale", init_scale, 1.0)
-        try:
-            pinned_ends(pin_ends)
-        except ValueError as err:
-            raise ValueError(f"task.{err}") from None
+        check_pin_ends(pin_ends)
         steep = check_float("activation_steepness", activation_steepness, 0.0, lo_open=True)
         init_mean = check_vector("activation_init_mean", activation_init_mean, 2)
         init_std = check_vector("activation_init_std", activation_init_std, 2, positive=True)
