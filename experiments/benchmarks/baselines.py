@@ -135,3 +135,39 @@ def loop_hole_reach_collisions(task, w):
                 x0, y0 = x1, y1
             out[i, t] = hit
     return out
+
+
+def loop_table_wipe_terms(task, w):
+    """Per-sample, per-step Python reference of table wiping's kinematic terms (float64 DH products, boxes only).
+
+    Returns
+    -------
+    list of (collision, contact_fraction, sum over steps and joints of the squared joint-limit excess)
+    """
+    import math
+
+    from mpadapt.kinematics import DH_A, DH_ALPHA, DH_D, JOINT_LIMITS, dh_transform
+
+    q_all = task.joint_trajectories(w)  # (n, T, 7)
+    z_c, tol, r = task.contact_z, task.contact_tolerance, task.sponge_radius
+    contact = set(int(i) for i in task.contact_steps)
+    out = []
+    for i in range(q_all.shape[0]):
+        hit, in_contact, jl = False, 0, 0.0
+        for t in range(q_all.shape[1]):
+            T = np.eye(4)
+            for j in range(7):
+                T = T @ dh_transform(q_all[i, t, j], DH_D[j], DH_A[j], DH_ALPHA[j])
+                jl += max(abs(q_all[i, t, j]) - JOINT_LIMITS[j], 0.0) ** 2
+            p = T[:3, 3] + T[:3, 2] * task.sponge_offset
+            for bx, by, yaw, sx, sy, h in task.boxes:
+                c, s = math.cos(math.radians(yaw)), math.sin(math.radians(yaw))
+                dx, dy = p[0] - bx, p[1] - by
+                u = max(abs(c * dx + s * dy) - sx / 2, 0.0)
+                v = max(abs(-s * dx + c * dy) - sy / 2, 0.0)
+                wz = max(p[2] - (task.table_height + h), task.table_height - p[2], 0.0)
+                hit = hit or u * u + v * v + wz * wz <= r * r
+            if t in contact:
+                in_contact += abs(p[2] - z_c) <= tol
+        out.append((hit, in_contact / len(contact), jl))
+    return out

@@ -19,42 +19,14 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUME
     os.environ[_var] = "1"
 
 import argparse  # noqa: E402
-import math  # noqa: E402
 import time  # noqa: E402
 
 import numpy as np  # noqa: E402
 
 from mpadapt import tasks  # noqa: E402
 from mpadapt.adapter import Adapter  # noqa: E402
+from mpadapt.experiments.benchmarks.baselines import loop_table_wipe_terms  # noqa: E402
 from mpadapt.experiments.benchmarks.timing import timed  # noqa: E402
-from mpadapt.kinematics import DH_A, DH_ALPHA, DH_D, JOINT_LIMITS, dh_transform  # noqa: E402
-
-
-def naive_evaluate(task, w):
-    """Per-sample, per-step Python reference of the reward's kinematic terms: collision, contact, limits."""
-    q_all = task.joint_trajectories(w)  # (n, T, 7)
-    z_c, tol, r = task.contact_z, task.contact_tolerance, task.sponge_radius
-    contact = set(int(i) for i in task.contact_steps)
-    out = []
-    for i in range(q_all.shape[0]):
-        hit, in_contact, jl = False, 0, 0.0
-        for t in range(q_all.shape[1]):
-            T = np.eye(4)
-            for j in range(7):
-                T = T @ dh_transform(q_all[i, t, j], DH_D[j], DH_A[j], DH_ALPHA[j])
-                jl += max(abs(q_all[i, t, j]) - JOINT_LIMITS[j], 0.0) ** 2
-            p = T[:3, 3] + T[:3, 2] * task.sponge_offset
-            for bx, by, yaw, sx, sy, h in task.boxes:
-                c, s = math.cos(math.radians(yaw)), math.sin(math.radians(yaw))
-                dx, dy = p[0] - bx, p[1] - by
-                u = max(abs(c * dx + s * dy) - sx / 2, 0.0)
-                v = max(abs(-s * dx + c * dy) - sy / 2, 0.0)
-                wz = max(p[2] - (task.table_height + h), task.table_height - p[2], 0.0)
-                hit = hit or u * u + v * v + wz * wz <= r * r
-            if t in contact:
-                in_contact += abs(p[2] - z_c) <= tol
-        out.append((hit, in_contact / len(contact), jl))
-    return out
 
 
 def main(argv=None):
@@ -84,7 +56,7 @@ def main(argv=None):
 
     m = args.naive_samples
     t0 = time.perf_counter()
-    ref = naive_evaluate(task, w[:m])  # timed once, and its result kept as the reference
+    ref = loop_table_wipe_terms(task, w[:m])  # timed once, and its result kept as the reference
     t_naive = time.perf_counter() - t0
     fast = task.evaluate_weights(w[:m])
     agree = np.mean([h == c for (h, _, _), c in zip(ref, fast["collision"], strict=True)])

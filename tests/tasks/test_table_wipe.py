@@ -191,3 +191,26 @@ def test_reduced_run_adapter_matches_the_demonstration_where_plain_reps_does_not
     match = {a: np.mean([m for _, m in r]) for a, r in rows.items()}
     assert contact["adapter"] >= 0.8, contact
     assert match["adapter"] > match["reps"] + 0.2, match
+
+
+def test_collision_and_contact_equal_a_per_step_loop(task):
+    """The vectorised float32 reward terms against a per-sample, per-step float64 DH loop
+    (baselines.loop_table_wipe_terms): the same collision flags and contact fractions within one contact step,
+    on samples of a widened pi_d, with the item on the path (they collide) and with a small item at the edge
+    of the wiping area (some do), so that both kinds of sample are compared."""
+    from mpadapt.experiments.benchmarks.baselines import loop_table_wipe_terms
+    from mpadapt.gaussian import Gaussian
+
+    edge = tasks.make("table_wipe", **SMALL, boxes=[[0.55, 0.22, 0.0, 0.03, 0.03, 0.05]])
+    hits = []
+    for t in (task, edge):
+        wide = Gaussian(t.demo_replay.mean, t.demo_replay.cov + 1e-4 * np.eye(t.dim_w))
+        w = wide.sample(8, np.random.default_rng(11))
+        fast = t.evaluate_weights(w)
+        ref = loop_table_wipe_terms(t, w)
+        np.testing.assert_array_equal(fast["collision"], [h for h, _, _ in ref])
+        np.testing.assert_allclose(fast["contact_fraction"], [c for _, c, _ in ref],
+                                   atol=1.0 / len(t.contact_steps))
+        assert np.ptp(fast["contact_fraction"]) > 0  # the comparison can tell samples apart
+        hits.extend(fast["collision"])
+    assert 0 < sum(hits) < len(hits), hits  # colliding and free samples were both compared
