@@ -109,39 +109,75 @@ def _clearly_well_conditioned(block, min_rcond):
     if not c > 0.0:
         return False
     shifted = block - c * np.eye(block.shape[0])
-    _, info = lapack.dpotrf(shifted, lower=1, clean=0, overwrite_a=1)
+    _, info = lapack.dpotrf(shifted.T, lower=1, clean=0, overwrite_a=1)  # the same matrix, Fortran order: no copy
     return info == 0
 
 
-def factor_or_repair(cov, min_rcond=1e-12):
-    """What :func:`repair_covariance` does to an exactly symmetric, finite, full-support matrix, with its factor.
+def factor_or_repair(cov, min_rcond=1e-12, margin=1e3):
+    """Cholesky factor of a covariance from :func:`weighted_moments`, with the cheapest repair that is safe.
 
-    The fast path of :func:`mpadapt.reps.weighted_update`: :func:`factor_if_well_conditioned` first;
-    only if that cannot prove the matrix fine are the eigenvalues computed (the same jitter as
-    :func:`repair_covariance`), skipping the checks already done.
+    The fast path of :func:`mpadapt.reps.weighted_update`.  The matrix is accepted as it is when
+    :func:`factor_if_well_conditioned` shows that it needs no repair, or, if that estimate is not
+    conclusive, when a shifted Cholesky factorisation proves it (:func:`_clearly_well_conditioned`).
+    Otherwise it gets the jitter
+
+        c = 2 min_rcond min(tr(cov), ||cov||_inf),
+
+    twice an upper bound of ``min_rcond eig_max`` (both are upper bounds of ``eig_max`` of a
+    positive semi-definite matrix), so that ``eig_min(cov + c I) >= c >= 2 min_rcond eig_max``
+    without an eigendecomposition.  That is at most ``2 sqrt(d)`` times the smallest sufficient
+    jitter that :func:`repair_covariance` computes from the eigenvalues (``||cov||_inf <= sqrt(d)
+    eig_max``), a relative change of the covariance of order ``1e-11``.  It assumes that ``cov`` is
+    positive semi-definite up to rounding, as the syrk output of :func:`weighted_moments` is (and
+    its mix with a positive definite old covariance); if the jittered factorisation fails all the
+    same, the eigenvalues decide (:func:`_eigen_jitter`).
+
+    Parameters
+    ----------
+    cov : array, shape (d, d)
+        Exactly symmetric, finite, full support.
+    min_rcond, margin : float
+        As :func:`factor_if_well_conditioned`.
 
     Returns
     -------
     cov : array, shape (d, d)
+        ``cov``, or ``cov + c I``.
     chol : array, shape (d, d)
-    prec : None
-        (The inverse is computed later, only if a KL needs it: :meth:`Gaussian._precision`.)
+        Its lower Cholesky factor (Fortran order).
     repair : PSDRepair
+
+    Raises
+    ------
+    numpy.linalg.LinAlgError
+        If no jitter makes the matrix positive definite.
     """
-    chol, needs_repair = _factor_check(cov, min_rcond)
-    if chol is not None:
-        return cov, chol, None, PSDRepair("none")
-    # the estimate was not conclusive: a shifted Cholesky may still prove the matrix fine
-    if not needs_repair and _clearly_well_conditioned(cov, min_rcond):
-        chol, _ = lapack.dpotrf(cov, lower=1, clean=1)
-        return cov, chol, None, PSDRepair("none")
-    jitter = _eigen_jitter(cov, min_rcond)
+    d = cov.shape[0]
+    chol, verdict = _factor_check(cov, min_rcond, margin)
+    if verdict == "fine" or (verdict == "unsure" and _clearly_well_conditioned(cov, min_rcond)):
+        return cov, chol, PSDRepair("none")
+    anorm = float(np.max(np.sum(np.abs(cov), axis=0)))  # ||cov||_inf
+    jitter = 2.0 * min_rcond * min(float(np.trace(cov)), anorm)
     if jitter > 0.0:
-        cov = cov + jitter * np.eye(cov.shape[0])
-    chol, info = lapack.dpotrf(cov, lower=1, clean=1)
+        fixed = cov + jitter * np.eye(d)
+        chol, info = _potrf(fixed)
+        if info == 0:
+            return fixed, chol, PSDRepair("jitter", jitter)
+    jitter = _eigen_jitter(cov, min_rcond)  # indefinite beyond rounding: the eigenvalues decide
+    fixed = cov + jitter * np.eye(d) if jitter > 0.0 else cov
+    chol, info = _potrf(fixed)
     if info != 0:
         raise np.linalg.LinAlgError("covariance is not positive definite after the repair")
-    return cov, chol, None, PSDRepair("jitter", jitter) if jitter > 0.0 else PSDRepair("none")
+    return fixed, chol, PSDRepair("jitter", jitter) if jitter > 0.0 else PSDRepair("none")
+
+
+def _potrf(sym):
+    """LAPACK ``potrf`` of an exactly symmetric matrix: (lower factor in Fortran order, info).
+
+    ``sym.T`` is the same matrix in Fortran order, so the copy LAPACK works on is a plain memory copy
+    (f2py would transpose a C-ordered input).
+    """
+    return lapack.dpotrf(sym.T.copy(order="F"), lower=1, clean=1, overwrite_a=1)
 
 
 def factor_if_well_conditioned(cov, min_rcond=1e-12, margin=1e3):
@@ -166,22 +202,133 @@ def factor_if_well_conditioned(cov, min_rcond=1e-12, margin=1e3):
     chol : array, shape (d, d) or None
         Lower triangular with ``chol chol^T = cov`` (the factor :class:`Gaussian` would compute).
     """
-    return _factor_check(cov, min_rcond, margin)[0]
+    chol, verdict = _factor_check(cov, min_rcond, margin)
+    return chol if verdict == "fine" else None
 
 
 def _factor_check(cov, min_rcond, margin=1e3):
-    """(:func:`factor_if_well_conditioned`'s answer, whether a repair is proven necessary)."""
-    chol, info = lapack.dpotrf(cov, lower=1, clean=1)
+    """``(chol, verdict)``: the lower Cholesky factor of ``cov`` (None if it failed) and what it shows.
+
+    ``verdict`` is ``"fine"`` (no repair needed: :func:`factor_if_well_conditioned`), ``"repair"``
+    (a repair is certainly needed) or ``"unsure"`` (the estimate cannot tell).
+    """
+    chol, info = _potrf(cov)
     if info != 0:
-        return None, True  # not positive definite
+        return None, "repair"  # not positive definite
     # L_ii^2 >= eig_min and max(diag) <= eig_max: a tiny pivot proves that a repair is needed
     if float(np.min(np.diag(chol))) ** 2 < min_rcond * float(np.max(np.diag(cov))):
-        return None, True
-    anorm = float(np.max(np.sum(np.abs(cov), axis=0)))
+        return chol, "repair"
+    anorm = float(np.abs(cov).sum(axis=0).max())
     rcond, info = lapack.dpocon(chol, anorm, uplo="L")
-    if info != 0 or not rcond >= margin * min_rcond:
-        return None, False
-    return chol, False
+    if info == 0 and rcond >= margin * min_rcond:
+        return chol, "fine"
+    # pocon's estimate of ||cov^-1||_1 is a lower bound, so rcond >= 1 / cond_1 >= 1 / (d cond_2):
+    # below min_rcond / d, eig_min / eig_max = 1 / cond_2 < min_rcond and a repair is certain
+    if info == 0 and rcond < min_rcond / cov.shape[0]:
+        return chol, "repair"
+    # eig_min <= (inverse-iteration bound) < min_rcond * (lower bound of eig_max): certain as well
+    if _smallest_eigenvalue_bound(chol) < min_rcond * _largest_eigenvalue_bound(cov):
+        return chol, "repair"
+    return chol, "unsure"
+
+
+#: seed of the start vectors of :func:`_smallest_eigenvalue_bound` and :func:`_largest_eigenvalue_bound`
+_ITERATION_SEED = 20261215
+_start_vectors = {}
+
+
+def _start_vector(d):
+    """A fixed pseudo-random unit vector of length ``d`` (deterministic; cached per length)."""
+    x = _start_vectors.get(d)
+    if x is None:
+        x = np.random.default_rng(_ITERATION_SEED).standard_normal(d)
+        x /= np.sqrt(float(x @ x)) if d else 1.0
+        x.flags.writeable = False
+        _start_vectors[d] = x
+    return x
+
+
+def _largest_eigenvalue_bound(a, iterations=3):
+    """A lower bound of ``eig_max(a)`` (symmetric): the largest diagonal entry or a power iteration's
+    Rayleigh quotient ``x^T a x / x^T x``, whichever is larger; O(d^2) per iteration."""
+    x = _start_vector(a.shape[0])
+    bound = float(np.max(np.diag(a)))
+    for _ in range(iterations):
+        ax = a @ x
+        bound = max(bound, float(x @ ax))  # Rayleigh quotient of a unit vector
+        norm = np.sqrt(float(ax @ ax))
+        if not norm > 0.0:
+            break
+        x = ax / norm
+    return bound
+
+
+def _smallest_eigenvalue_bound(chol, iterations=3):
+    """An upper bound of ``eig_min(L L^T)`` from a few steps of inverse iteration, O(d^2) each.
+
+    For any ``x``, ``x^T A^-1 x <= ||x||^2 / eig_min``, so ``eig_min <= ||x||^2 / ||L^-1 x||^2``; inverse
+    iteration (``x <- A^-1 x``, two triangular solves) turns ``x`` towards the eigenvectors of the
+    smallest eigenvalues, where the bound is tight.  Together with ``max(diag) <= eig_max`` it can
+    prove that a matrix needs a repair, at a fraction of the cost of a factorisation.
+
+    Parameters
+    ----------
+    chol : array, shape (d, d)
+        Lower Cholesky factor of ``A``.
+    iterations : int
+
+    Returns
+    -------
+    float
+    """
+    x = _start_vector(chol.shape[0])
+    bound = np.inf
+    for _ in range(iterations):
+        u = blas.dtrsv(chol, x, lower=1)  # L^-1 x
+        uu = float(u @ u)
+        if not uu > 0.0 or not np.isfinite(uu):
+            break
+        bound = min(bound, float(x @ x) / uu)
+        x = blas.dtrsv(chol, u, lower=1, trans=1)  # A^-1 x = L^-T L^-1 x
+        x /= np.sqrt(float(x @ x))
+    return bound
+
+
+def lower_triangular_inverse(chol, leaf=64):
+    """The inverse of a lower triangular matrix, by 2 x 2 blocks and BLAS ``trmm`` (``d^3 / 3`` flops).
+
+    ``[[A, 0], [B, C]]^-1 = [[A^-1, 0], [-C^-1 B A^-1, C^-1]]``, recursively down to blocks of at most
+    ``leaf`` rows (LAPACK ``trtri``).  The same arithmetic as ``trtri``, arranged as matrix products,
+    which BLAS runs about twice as fast as ``trtri`` itself at d = 400 (one thread).
+
+    Parameters
+    ----------
+    chol : array, shape (d, d)
+        Lower triangular, non-singular.
+    leaf : int
+
+    Returns
+    -------
+    inv : array, shape (d, d)
+        Lower triangular, Fortran order.
+    """
+    d = chol.shape[0]
+    if d == 0:
+        return np.zeros((0, 0), order="F")
+    if d <= leaf:
+        inv, info = lapack.dtrtri(chol, lower=1)
+        if info != 0:
+            raise np.linalg.LinAlgError("triangular matrix is singular")
+        return np.asfortranarray(np.tril(inv))
+    k = d // 2
+    a_inv = lower_triangular_inverse(chol[:k, :k], leaf)
+    c_inv = lower_triangular_inverse(chol[k:, k:], leaf)
+    b_a = blas.dtrmm(1.0, a_inv, chol[k:, :k], side=1, lower=1)  # B A^-1
+    out = np.zeros((d, d), order="F")
+    out[:k, :k] = a_inv
+    out[k:, k:] = c_inv
+    out[k:, :k] = blas.dtrmm(-1.0, c_inv, b_a, side=0, lower=1, overwrite_b=1)  # -C^-1 B A^-1
+    return out
 
 
 def _precision_from_chol(chol):
@@ -214,7 +361,7 @@ class Gaussian:
         symmetric, or the support block is not positive definite.
     """
 
-    __slots__ = ("_mean", "_cov", "_support", "_chol", "_logdet", "_prec")
+    __slots__ = ("_mean", "_cov", "_support", "_chol", "_logdet", "_prec", "_inv_chol")
 
     def __init__(self, mean: ArrayLike, cov: ArrayLike) -> None:
         mean = np.array(mean, dtype=float).reshape(-1)
@@ -241,24 +388,26 @@ class Gaussian:
         self._mean, self._cov, self._support, self._chol = mean, cov, support, chol
         self._logdet = 2.0 * float(np.sum(np.log(np.diag(chol))))
         self._prec = None
+        self._inv_chol = None
 
     @classmethod
-    def _from_factor(cls, mean, cov, chol, prec=None):
+    def _from_factor(cls, mean, cov, chol):
         """A full-support Gaussian from a checked factorisation (no validation; the fast path).
 
-        ``cov`` must be exactly symmetric and finite, ``chol`` its lower Cholesky factor and ``prec``
-        (optional) its inverse, e.g. from :func:`factor_if_well_conditioned`.  The result equals
-        ``Gaussian(mean, cov)``.
+        ``cov`` must be exactly symmetric and finite and ``chol`` its lower Cholesky factor, e.g. from
+        :func:`factor_or_repair`.  The result equals ``Gaussian(mean, cov)``.  It takes ownership of the
+        arrays (no copies; they are made read-only): pass fresh ones.
         """
         self = cls.__new__(cls)
-        mean = np.array(mean, dtype=float).reshape(-1)
-        cov = np.array(cov, dtype=float)
+        mean = np.asarray(mean, dtype=float).reshape(-1)
+        cov = np.asarray(cov, dtype=float)
         support = np.ones(mean.shape[0], dtype=bool)
-        for a in (mean, cov, support, chol) + (() if prec is None else (prec,)):
+        for a in (mean, cov, support, chol):
             a.flags.writeable = False
         self._mean, self._cov, self._support, self._chol = mean, cov, support, chol
         self._logdet = 2.0 * float(np.sum(np.log(np.diag(chol))))
-        self._prec = prec
+        self._prec = None
+        self._inv_chol = None
         return self
 
     def _precision(self):
@@ -281,6 +430,24 @@ class Gaussian:
             prec.flags.writeable = False
             self._prec = prec
         return self._prec if self._prec is not False else None
+
+    def _inverse_factor(self):
+        """array (k, k): ``L^-1`` of the support block's Cholesky factor (Fortran order), computed once.
+
+        Whitening many samples with it (BLAS ``trmm``) is about three times faster than triangular
+        solves (``trsm``) with ``L``, and repeated whitening against a fixed Gaussian (``pi_d`` in
+        every iteration of eq. A.24) pays for it once.
+        """
+        if self._inv_chol is None:
+            inv = lower_triangular_inverse(self._chol)
+            inv.flags.writeable = False
+            self._inv_chol = inv
+        return self._inv_chol
+
+    def _inverse_trace(self):
+        """float: ``tr(Sigma^-1) = ||L^-1||_F^2`` of the support block."""
+        inv = self._inverse_factor()
+        return float(np.vdot(inv, inv))
 
     # ------------------------------------------------------------------ basics
     @property
@@ -350,10 +517,17 @@ class Gaussian:
         return x, z
 
     def _whiten(self, x):
-        """Return L^{-1}(x - mean) on the support; x : (n, d) -> (n, d_support)."""
+        """Return L^{-1}(x - mean) on the support; x : (n, d) -> (n, d_support).
+
+        With at least as many samples as dimensions, or with ``L^-1`` already computed, this multiplies
+        by ``L^-1`` (:meth:`_inverse_factor`, BLAS ``trmm``); otherwise it solves with ``L`` (``trsm``).
+        """
         diff = x - self._mean
         if self._chol.shape[0] != self.dim:
             diff = diff[:, self._support]
+        k = self._chol.shape[0]
+        if k and (self._inv_chol is not None or diff.shape[0] >= k):
+            return blas.dtrmm(1.0, self._inverse_factor(), diff.T, side=0, lower=1).T  # (L^-1 diff^T)^T
         return solve_triangular(self._chol, diff.T, lower=True).T  # trsm on the transposed view, no copy
 
     def logpdf(self, x: ArrayLike) -> np.ndarray:

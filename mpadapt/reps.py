@@ -49,7 +49,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.linalg import lapack, solve_triangular
+from scipy.linalg import blas
 from scipy.optimize import brentq
 
 from .gaussian import (
@@ -177,67 +177,80 @@ def log_eta_bounds(f):
     return log_spread + LOG_ETA_SPAN[0], log_spread + LOG_ETA_SPAN[1]
 
 
-def _slope_and_curvature(x, fs, fs2, log_n, epsilon, gamma):
+def _slope_and_curvature(x, fs, moments, log_n, epsilon, gamma, out=None):
     """``dg/deta`` (eq. A.26) and ``d^2 g / deta^2`` at ``eta = exp(x)``, in one pass over the samples.
 
-    ``fs = f - max(f)`` (all <= 0) and ``fs2 = fs**2`` are computed once by the caller.  With
+    ``fs = f - max(f)`` (all <= 0) and ``moments``, the rows ``[1, fs, fs^2]`` of shape (3, n), are
+    computed once by the caller (:func:`_dual_moments`); ``out`` (n,) is an optional work buffer.  With
     ``tau = gamma + eta`` and ``p = softmax(f / tau)``: ``dg/deta = epsilon + log(1/n sum exp(fs/tau))
-    - E_p[fs] / tau`` and ``d^2 g / deta^2 = Var_p(f) / tau^3`` (the dual is convex in eta).
+    - E_p[fs] / tau`` and ``d^2 g / deta^2 = Var_p(f) / tau^3`` (the dual is convex in eta).  The three
+    sums ``sum e, sum e fs, sum e fs^2`` (``e = exp(fs / tau)``) are one matrix-vector product.
 
     Returns
     -------
     slope, curvature : float
     """
-    tau = gamma + float(np.exp(x))  # inf rather than OverflowError for huge spreads
-    e = np.exp(fs * (1.0 / tau))
-    total = float(e.sum())
-    m1 = float(e @ fs) / total
-    m2 = float(e @ fs2) / total
+    try:
+        tau = gamma + math.exp(x)
+    except OverflowError:  # huge spreads: the weights are uniform
+        tau = math.inf
+    e = np.multiply(fs, 1.0 / tau, out=out)
+    np.exp(e, out=e)
+    total, s1, s2 = (moments @ e).tolist()
+    m1 = s1 / total
     slope = epsilon + math.log(total) - log_n - m1 / tau  # eq. A.26
-    return slope, max(m2 - m1 * m1, 0.0) / tau / tau / tau  # stepwise: no overflow of tau^3
+    return slope, max(s2 / total - m1 * m1, 0.0) / tau / tau / tau  # stepwise: no overflow of tau^3
 
 
-def _newton_log_eta(fs, epsilon, gamma, lo, hi, max_iter=60):
+def _dual_moments(fs):
+    """The rows ``[1, fs, fs^2]`` (3, n) of :func:`_slope_and_curvature`."""
+    moments = np.empty((3, fs.shape[0]))
+    moments[0] = 1.0
+    moments[1] = fs
+    np.multiply(fs, fs, out=moments[2])
+    return moments
+
+
+def _newton_log_eta(fs, epsilon, gamma, lo, hi, x0=None, max_iter=60):
     """Root of eq. A.26 in ``x = log eta`` by safeguarded Newton steps; (x, active) or None if it fails.
 
     The slope ``s(x) = dg/deta(exp x)`` is increasing (the dual is convex), with ``ds/dx = eta g''``
-    from :func:`_slope_and_curvature`.  The start is the small-step estimate ``eta = std(f) /
-    sqrt(2 epsilon)`` (``KL ~ Var(f) / (2 eta^2)``); its slope tells which end of ``[lo, hi]`` has to
-    be checked for an inactive constraint (the other end's sign follows from monotonicity).  A
-    Newton step that leaves the bracket, or does not shrink it fast enough, is replaced by bisection.
-    Converged when the step is below ``1e-12 (1 + |x|)`` (tighter than Brent's ``xtol`` before), or the
-    slope is zero to rounding.
+    from :func:`_slope_and_curvature`.  The start is ``x0`` if given (the last iteration's root: eta
+    changes little from one iteration to the next) and inside ``[lo, hi]``, else the small-step estimate
+    ``eta = std(f) / sqrt(2 epsilon)`` (``KL ~ Var(f) / (2 eta^2)``).  The search brackets the root
+    in ``[lo, hi]``; the upper end needs no check, since the slope tends to ``epsilon > 0`` as ``eta``
+    grows and ``hi`` is ``e^25`` times the spread of ``f``, and the lower end is checked for an inactive
+    constraint only if the bracket shrinks onto it.  A Newton step that leaves the bracket is replaced
+    by bisection.  Converged when a Newton step is below ``1e-8 (1 + |x|)`` (the error after it is of
+    the order of its square), when the bracket is below ``1e-12 (1 + |x|)``, or when the slope is zero
+    to rounding.
     """
     n = fs.shape[0]
-    if not float(np.min(fs)) > -1e150:  # fs^2 would overflow: leave it to Brent's method
+    if not float(fs.min()) > -1e150:  # fs^2 would overflow: leave it to Brent's method
         return None
-    log_n = np.log(n)
-    fs2 = fs * fs
-    std = float(np.std(fs))
-    x = float(np.clip(np.log(max(std, 1e-300) / np.sqrt(2.0 * epsilon)), lo, hi))
-    s, c = _slope_and_curvature(x, fs, fs2, log_n, epsilon, gamma)
-    if s < 0.0:  # root above x
-        s_hi, _ = _slope_and_curvature(hi, fs, fs2, log_n, epsilon, gamma)
-        if s_hi <= 0.0:
-            return hi, False
-        a, b = x, hi
-    elif s > 0.0:  # root below x
-        s_lo, _ = _slope_and_curvature(lo, fs, fs2, log_n, epsilon, gamma)
-        if s_lo >= 0.0:
-            return lo, False
-        a, b = lo, x
+    log_n = math.log(n)
+    moments = _dual_moments(fs)
+    buf = np.empty(n)
+    if x0 is not None and lo < x0 < hi:
+        x = float(x0)
     else:
+        std = float(np.std(fs))
+        x = min(max(math.log(max(std, 1e-300) / math.sqrt(2.0 * epsilon)), lo), hi)
+    s, c = _slope_and_curvature(x, fs, moments, log_n, epsilon, gamma, buf)
+    if s == 0.0:
         return x, True
+    # the root lies above x (s < 0) or below; the lower end's sign is checked only if the search ends there
+    a, b = (x, hi) if s < 0.0 else (lo, x)
     for _ in range(max_iter):
-        d = np.exp(x) * c  # ds/dx
-        step = -s / d if d > 0.0 else np.inf
+        d = math.exp(x) * c  # ds/dx
+        step = -s / d if d > 0.0 else math.inf
         x_new = x + step
         if not (a < x_new < b):
             x_new = 0.5 * (a + b)  # bisection keeps the bracket shrinking
-        if abs(x_new - x) <= 1e-12 * (1.0 + abs(x)):
-            return x_new, True
+        elif abs(step) <= 1e-8 * (1.0 + abs(x)):
+            return x_new, True  # a Newton step this small leaves an error of order step^2 (quadratic)
         x = x_new
-        s, c = _slope_and_curvature(x, fs, fs2, log_n, epsilon, gamma)
+        s, c = _slope_and_curvature(x, fs, moments, log_n, epsilon, gamma, buf)
         if s == 0.0:
             return x, True
         if s < 0.0:
@@ -245,18 +258,20 @@ def _newton_log_eta(fs, epsilon, gamma, lo, hi, max_iter=60):
         else:
             b = x
         if b - a <= 1e-12 * (1.0 + abs(x)):
+            if a == lo and _slope_and_curvature(lo, fs, moments, log_n, epsilon, gamma, buf)[0] >= 0.0:
+                return lo, False  # positive down to the lower end: the KL constraint is inactive
             return x, True
     return None
 
 
-def solve_dual(f, epsilon, gamma=0.0):
+def solve_dual(f, epsilon, gamma=0.0, eta0=None):
     """Minimise the dual of eq. A.24 over ``eta > 0`` (eq. A.25).
 
     The dual is convex in ``eta`` (a perspective of log-sum-exp), so its
     derivative is monotone and the minimiser is the root of eq. A.26, found by
     safeguarded Newton steps on ``log eta`` with the analytic second derivative
-    (:func:`_newton_log_eta`, about 5-8 evaluations), or, should those not
-    converge, by Brent's method on the same bracket.  If the derivative is positive already at
+    (:func:`_newton_log_eta`, about 4 evaluations from the last iteration's eta, 5-10 without), or, should
+    those not converge, by Brent's method on the same bracket.  If the derivative is positive already at
     the smallest ``eta`` (possible for ``gamma > 0``, or when ``epsilon`` is at
     least ``log n``), the KL constraint is inactive and the smallest ``eta`` is
     returned.
@@ -266,6 +281,9 @@ def solve_dual(f, epsilon, gamma=0.0):
     f : array, shape (n,)
     epsilon : float, > 0
     gamma : float, >= 0
+    eta0 : float, optional
+        Where to start the search (e.g. the previous iteration's eta); the root does not depend on it
+        beyond the solver's tolerance (``1e-12`` in ``log eta``).
 
     Returns
     -------
@@ -278,10 +296,11 @@ def solve_dual(f, epsilon, gamma=0.0):
     if bounds is None:
         return UNIFORM_ETA, False  # all samples equal: uniform weights
     lo, hi = bounds
-    found = _newton_log_eta(f - np.max(f), float(epsilon), float(gamma), lo, hi)
+    x0 = math.log(eta0) if eta0 is not None and eta0 > 0.0 and math.isfinite(eta0) else None
+    found = _newton_log_eta(f - f.max(), float(epsilon), float(gamma), lo, hi, x0)
     if found is not None:
         x, active = found
-        return float(np.exp(x)), active
+        return math.exp(x), active
 
     def slope(x):
         return dual(np.exp(x), f, epsilon, gamma)[1]
@@ -330,14 +349,13 @@ def _weighted_update(old, samples, p, delta=0.0, support=None):
     if not (np.all(np.isfinite(mean)) and np.all(np.isfinite(cov))):
         return old, "refused", 0.0
     if support is None:  # weighted_moments is exactly symmetric (syrk), and so is the limiter's mix
-        # fast path: one Cholesky and its inverse show that no repair is needed (what repair_covariance
-        # would find with an eigendecomposition), else the eigenvalues give its jitter; the factor (and
-        # the inverse) are kept in the new Gaussian
+        # fast path: one Cholesky and its condition estimate show that no repair is needed, else a
+        # bounded jitter without eigendecomposition (factor_or_repair); the factor is kept in the new Gaussian
         try:
-            cov, chol, prec, repair = factor_or_repair(cov)
+            cov, chol, repair = factor_or_repair(cov)
         except (np.linalg.LinAlgError, ValueError):
             return old, "refused", 0.0
-        new = Gaussian._from_factor(mean, cov, chol, prec)
+        new = Gaussian._from_factor(mean, cov, chol)
         return new, ("ok" if repair.action == "none" else repair.action), repair.jitter
     try:
         cov, repair = repair_covariance(cov, support=support)
@@ -347,25 +365,26 @@ def _weighted_update(old, samples, p, delta=0.0, support=None):
     return new, ("ok" if repair.action == "none" else repair.action), repair.jitter
 
 
-def _kl_step_from_normals(new, old, z, p, delta, jitter, min_ess=1.0 + 1e-9):
+def _kl_step_from_normals(new, old, z, zz, p, delta, jitter, min_ess=1.0 + 1e-9):
     """``KL(new || old)`` (eq. A.5) of a weighted update from the normals ``z`` that drew its samples, O(n d).
 
     With ``x_i = mu_old + L_old z_i`` and ``c = L_old^-1 (mu_new - mu_old)``, ``L_old^-1 (x_i - mu_new) =
     z_i - c``, so for ``Sigma_new = delta Sigma_old + (1 - delta) Sigma_fit + jitter I`` (eq. 2.9 and the
     limiter) ``tr(Sigma_old^-1 Sigma_new) = delta d + (1 - delta) sum_i p_i ||z_i - c||^2 / Z + jitter
-    tr(Sigma_old^-1)`` and the mean term is ``||c||^2``: no d x d solve.  Full-support Gaussians only.
+    tr(Sigma_old^-1)`` and the mean term is ``||c||^2``: no d x d solve (only ``tr(Sigma_old^-1)`` after a
+    jitter, :meth:`Gaussian._inverse_trace`).  ``sum_i p_i ||z_i - c||^2 = p . zz - 2 c . (p z) + ||c||^2``
+    with the squared norms ``zz_i = ||z_i||^2``: one pass over ``z``.  Full-support Gaussians only.
     """
     d = old.dim
-    c = solve_triangular(old._chol, new.mean - old.mean, lower=True)
+    c = blas.dtrsv(old._chol, new.mean - old.mean, lower=1)  # L_old^-1 (mu_new - mu_old)
     q = p / np.sum(p)
     zn = unbiased_normaliser(q, min_ess)  # Z of eq. 2.9, as weighted_moments
-    zc = z - c
-    tr = (1.0 - delta) * float(q @ np.einsum("ij,ij->i", zc, zc)) / zn + delta * d
+    cc = float(c @ c)
+    spread = float(q @ zz) - 2.0 * float(c @ (q @ z)) + cc  # sum_i q_i ||z_i - c||^2
+    tr = (1.0 - delta) * spread / zn + delta * d
     if jitter:
-        inv_l, _ = lapack.dtrtri(old._chol, lower=1)  # L_old^-1 (triangular inverse, d^3 / 6)
-        tr += jitter * float(np.sum(inv_l * inv_l))  # tr(Sigma_old^-1) = ||L_old^-1||_F^2
-    return 0.5 * (old._logdet - new._logdet + tr + float(c @ c) - d)
-
+        tr += jitter * old._inverse_trace()  # tr(Sigma_old^-1) = ||L_old^-1||_F^2
+    return 0.5 * (old._logdet - new._logdet + tr + cc - d)
 
 
 def check_hyperparameters(**values):
@@ -451,6 +470,7 @@ class REPS:
         self.target = target
         self.policy, self._support = pinned_start(init, forced_zero)
         self._asked = None  # (normals, policy, copy of the samples) of the last ask
+        self._eta = None  # the last eta: where the next dual search starts
         self.iteration = 0
 
     def ask(self, n: int, rng: np.random.Generator) -> np.ndarray:
@@ -485,12 +505,16 @@ class REPS:
 
     def log_ratio(self, samples: np.ndarray, z: np.ndarray | None = None) -> np.ndarray:
         """``log pi_d(w) - log q(w)`` per sample (0 without target or gamma); ``z``: the normals of ``samples``."""
+        return self._log_ratio(samples, None if z is None else np.einsum("ij,ij->i", z, z))
+
+    def _log_ratio(self, samples, zz):
+        """:meth:`log_ratio` from the squared norms ``zz`` of the normals of ``samples`` (or None)."""
         if self.gamma == 0.0:
             return np.zeros(samples.shape[0])
-        if z is None:
+        if zz is None:
             log_q = self.policy.logpdf(samples)
         else:  # log q(x) = -(||z||^2 + log det Sigma + d log 2 pi) / 2 for x = mean + L z
-            log_q = -0.5 * (np.einsum("ij,ij->i", z, z) + self.policy._logdet + z.shape[1] * np.log(2.0 * np.pi))
+            log_q = -0.5 * (zz + (self.policy._logdet + samples.shape[1] * np.log(2.0 * np.pi)))
         return self.target.logpdf(samples) - log_q
 
     def tell(self, samples: ArrayLike, rewards: ArrayLike) -> dict[str, Any]:
@@ -511,13 +535,15 @@ class REPS:
         rewards = check_rewards(rewards, samples.shape[0])
         z = self._normals_of(samples)
         self._asked = None
-        f = rewards + self.gamma * self.log_ratio(samples, z)  # eq. A.24, numerator of s_i
-        eta, active = solve_dual(f, self.epsilon, self.gamma)
+        zz = None if z is None else np.einsum("ij,ij->i", z, z)  # ||z_i||^2, for log q and the KL step
+        f = rewards + self.gamma * self._log_ratio(samples, zz)  # eq. A.24, numerator of s_i
+        eta, active = solve_dual(f, self.epsilon, self.gamma, eta0=self._eta)
+        self._eta = eta
         p = normalised_weights(f, self.gamma + eta)  # phi_i, Algorithm 1 / eq. A.17
         old = self.policy
         self.policy, status, jitter = _weighted_update(old, samples, p, self.delta, self._support)
         if z is not None and status in ("ok", "jitter"):
-            kl_step = _kl_step_from_normals(self.policy, old, z, p, self.delta, jitter)  # eq. A.5, O(n d)
+            kl_step = _kl_step_from_normals(self.policy, old, z, zz, p, self.delta, jitter)  # eq. A.5, O(n d)
         else:
             kl_step = self.policy.kl(old)  # eq. A.5
         self.iteration += 1

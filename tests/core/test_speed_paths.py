@@ -68,7 +68,7 @@ def test_dual_slope_and_curvature_are_the_derivatives():
     fs = f - f.max()
     for gamma in (0.0, 0.7):
         x, h = np.log(0.8), 1e-5
-        s, c = reps._slope_and_curvature(x, fs, fs * fs, np.log(f.size), 0.5, gamma)
+        s, c = reps._slope_and_curvature(x, fs, reps._dual_moments(fs), np.log(f.size), 0.5, gamma)
         assert s == pytest.approx(reps.dual(np.exp(x), f, 0.5, gamma)[1], rel=1e-12)
         num = (reps.dual(np.exp(x + h), f, 0.5, gamma)[1] - reps.dual(np.exp(x - h), f, 0.5, gamma)[1]) / (2 * h)
         assert np.exp(x) * c == pytest.approx(num, rel=1e-6)
@@ -104,29 +104,114 @@ def _spd(rng, d, cond):
     return 0.5 * (a + a.T)
 
 
+def _meets_floor(cov, min_rcond=1e-12):
+    eig = np.linalg.eigvalsh(cov)
+    return eig[0] >= min_rcond * eig[-1]
+
+
 @pytest.mark.parametrize("cond", [1e2, 1e8, 1e11, 1e13, 1e18])
 def test_cholesky_first_checks_agree_with_eigenvalues(cond):
-    """repair_covariance and factor_or_repair give the eigenvalue answer: no jitter, or the same jitter."""
+    """factor_or_repair: no jitter where the eigenvalues need none and the estimate can show it; otherwise a
+    jitter between the eigenvalue answer and 2 sqrt(d) times the floor, and the result meets the floor."""
     rng = np.random.default_rng(int(np.log10(cond)))
-    a = _spd(rng, 30, cond)
+    d = 30
+    a = _spd(rng, d, cond)
+    eig = np.linalg.eigvalsh(a)
     eig_jitter = _eigen_jitter(a, 1e-12)
-    fixed, rep = repair_covariance(a)
-    assert (rep.action == "jitter") == (eig_jitter > 0)
+    fixed, rep = repair_covariance(a)  # the exact path: the smallest jitter
+    assert (rep.action == "jitter") == (eig_jitter > 0) == (cond > 1e12)
     assert rep.jitter == pytest.approx(eig_jitter, rel=1e-9, abs=0)
-    cov, chol, prec, rep2 = factor_or_repair(a.copy())
-    assert rep2.action == rep.action and rep2.jitter == pytest.approx(rep.jitter, rel=1e-9, abs=0)
-    np.testing.assert_allclose(cov, fixed, rtol=0, atol=1e-15)
+    cov, chol, rep2 = factor_or_repair(a.copy())
     np.testing.assert_allclose(chol @ chol.T, cov, rtol=0, atol=1e-12)
-    assert prec is None
+    assert chol.flags.f_contiguous and np.array_equal(chol, np.tril(chol))
+    if cond <= 1e8:  # clearly fine: exactly the input, no jitter
+        assert rep2.action == "none" and np.array_equal(cov, a)
+    if cond > 1e12:  # certainly needs one
+        assert rep2.action == "jitter"
+    if rep2.action == "jitter":
+        assert eig_jitter <= rep2.jitter <= 2 * np.sqrt(d) * 1e-12 * eig[-1] * (1 + 1e-9)
+        np.testing.assert_array_equal(cov, a + rep2.jitter * np.eye(d))
+    assert _meets_floor(cov)
     if factor_if_well_conditioned(a.copy()) is not None:  # the estimate cleared the threshold by 1000
         assert cond <= 1e9
 
 
-def test_factor_check_refuses_an_ill_conditioned_matrix():
-    """A Cholesky that succeeds is not enough: cond 1e13 is sent to the eigenvalues."""
-    a = _spd(np.random.default_rng(0), 20, 1e13)
-    assert np.linalg.cholesky(a) is not None
-    assert factor_if_well_conditioned(a) is None
+@pytest.mark.parametrize("n, d, spread", [(500, 400, 8.0), (30, 40, 3.0), (200, 60, 30.0)])
+def test_rank_deficient_weighted_covariances_are_jittered_without_eigenvalues(n, d, spread, monkeypatch):
+    """Weighted covariances with fewer effective samples than dimensions (REPS at 400 x 500) get the bounded
+    jitter, meet the floor, and never reach the eigendecomposition."""
+    import mpadapt.gaussian as gaussian
+
+    rng = np.random.default_rng(d)
+    x = rng.standard_normal((n, d)) @ np.diag(np.geomspace(1.0, 1e-3, d))
+    p = np.exp(spread * rng.standard_normal(n))  # effective sample size far below d
+    mean, cov = weighted_moments(x, p)
+    monkeypatch.setattr(gaussian, "_eigen_jitter", lambda *a: pytest.fail("eigendecomposition on the fast path"))
+    fixed, chol, rep = factor_or_repair(cov)
+    assert rep.action == "jitter"
+    assert 2e-12 * np.linalg.eigvalsh(cov)[-1] <= rep.jitter <= 2e-12 * np.sqrt(d) * np.linalg.eigvalsh(cov)[-1]
+    assert _meets_floor(fixed)
+    np.testing.assert_allclose(chol @ chol.T, fixed, rtol=0, atol=1e-13 * np.abs(fixed).max())
+
+
+def test_eigenvalue_bounds_bracket_the_spectrum():
+    """The inverse-iteration bound is >= eig_min, within 2x of it after three steps on a dense geometric
+    spectrum and within 1e-3 when eig_min is separated; the power-iteration bound is <= eig_max; the pair
+    proves a repair that max(diag) alone would miss."""
+    from mpadapt.gaussian import _largest_eigenvalue_bound, _smallest_eigenvalue_bound
+
+    rng = np.random.default_rng(9)
+    for cond in (1e3, 1e9, 1e14):
+        for separated in (False, True):
+            q, _ = np.linalg.qr(rng.standard_normal((50, 50)))
+            lam = np.geomspace(1.0, 1.0 / cond, 50)
+            if separated:
+                lam[-1] = lam[-2] / 10.0
+            a = (q * lam) @ q.T
+            a = 0.5 * (a + a.T)
+            eig = np.linalg.eigvalsh(a)
+            small = _smallest_eigenvalue_bound(np.linalg.cholesky(a))
+            rounding = 50 * 2.2e-16 * eig[-1]  # eigvalsh's own absolute accuracy
+            assert eig[0] - rounding <= small <= (1.001 if separated else 2.0) * eig[0] + rounding
+            assert np.max(np.diag(a)) <= _largest_eigenvalue_bound(a) <= eig[-1] * (1 + 1e-12)
+    # a spectrum whose largest eigenvalue is spread over all coordinates: max(diag) is 50 x too small
+    v = np.ones(50) / np.sqrt(50)
+    a = 1e-13 * np.eye(50) + np.outer(v, v)
+    assert np.max(np.diag(a)) == pytest.approx(0.02, rel=1e-9)
+    assert _largest_eigenvalue_bound(a) == pytest.approx(1.0, rel=1e-9)
+
+
+@pytest.mark.parametrize("d", [0, 1, 5, 64, 65, 130, 257])
+def test_lower_triangular_inverse_equals_lapack(d):
+    """The blocked trmm inverse equals numpy's inverse (relative 1e-12), lower triangular, Fortran order."""
+    from mpadapt.gaussian import lower_triangular_inverse
+
+    rng = np.random.default_rng(d)
+    chol = np.linalg.cholesky(_spd(rng, d, 1e4)) if d > 1 else np.full((d, d), 1.7)
+    inv = lower_triangular_inverse(chol)
+    assert inv.shape == (d, d) and inv.flags.f_contiguous
+    if d:
+        ref = np.linalg.inv(chol)
+        np.testing.assert_allclose(inv, ref, rtol=0, atol=1e-12 * np.abs(ref).max())
+        assert np.array_equal(inv, np.tril(inv))
+
+
+def test_whitening_by_the_inverse_factor_equals_triangular_solves():
+    """logpdf through L^-1 (trmm, n >= d or cached) equals the triangular-solve path and the textbook density."""
+    from scipy.stats import multivariate_normal
+
+    rng = np.random.default_rng(4)
+    d = 12
+    g = Gaussian(rng.standard_normal(d), _spd(rng, d, 1e6))
+    x_many, x_few = rng.standard_normal((40, d)), rng.standard_normal((3, d))
+    ref = multivariate_normal(g.mean, g.cov)
+    assert g._inv_chol is None
+    few_solve = g.logpdf(x_few)  # n < d: triangular solves, no inverse computed
+    assert g._inv_chol is None
+    np.testing.assert_allclose(g.logpdf(x_many), ref.logpdf(x_many), rtol=1e-10)  # computes L^-1
+    assert g._inv_chol is not None
+    np.testing.assert_allclose(g.logpdf(x_few), few_solve, rtol=1e-11)  # now through the cached inverse
+    assert g._inverse_trace() == pytest.approx(np.trace(np.linalg.inv(g.cov)), rel=1e-9)
 
 
 @pytest.mark.parametrize("d", [1, 5, 60])
@@ -159,20 +244,22 @@ def test_trmm_sampling_equals_mean_plus_z_lt():
 
 @pytest.mark.parametrize("n", [30, 400])
 def test_weighted_update_fast_path_equals_repair_path(n):
-    """weighted_update's one-factorisation path equals repair_covariance + Gaussian (ok and jitter cases)."""
+    """weighted_update's one-factorisation path equals weighted_moments + its jitter + Gaussian (ok and jitter
+    cases); its jitter is at least the eigenvalue answer and at most 2 sqrt(d) times the floor."""
     rng = np.random.default_rng(n)
-    old = Gaussian(np.zeros(40), np.eye(40))
+    d = 40
+    old = Gaussian(np.zeros(d), np.eye(d))
     x = old.sample(n, rng)
     p = np.exp(rng.standard_normal(n) * 3)
     p /= p.sum()
-    new, status = reps.weighted_update(old, x, p)
+    new, status, jitter = reps._weighted_update(old, x, p)
     mean, cov = weighted_moments(x, p)
-    fixed, rep = repair_covariance(cov)
-    ref = Gaussian(mean, fixed)
-    assert status == ("ok" if rep.action == "none" else rep.action)
-    assert status == ("jitter" if n == 30 else "ok")  # 30 samples cannot span 40 dimensions
+    _, rep = repair_covariance(cov)  # the exact (smallest) jitter
+    assert status == rep.action.replace("none", "ok") == ("jitter" if n == 30 else "ok")  # 30 samples, 40 dims
+    assert rep.jitter <= jitter <= 2 * np.sqrt(d) * 1e-12 * np.linalg.eigvalsh(cov)[-1]
+    ref = Gaussian(mean, cov + jitter * np.eye(d))
     np.testing.assert_array_equal(new.mean, ref.mean)
-    np.testing.assert_allclose(new.cov, ref.cov, rtol=1e-12, atol=1e-13 * np.abs(ref.cov).max())
+    np.testing.assert_array_equal(new.cov, ref.cov)
     # log det of a jittered covariance (condition 1e12) is only defined to about 1e-9 relative
     assert new.kl(old) == pytest.approx(ref.kl(old), rel=1e-12 if n == 400 else 1e-8)
 
