@@ -159,7 +159,8 @@ def factor_or_repair(cov, min_rcond=1e-12, margin=1e3):
     anorm = float(np.max(np.sum(np.abs(cov), axis=0)))  # ||cov||_inf
     jitter = 2.0 * min_rcond * min(float(np.trace(cov)), anorm)
     if jitter > 0.0:
-        fixed = cov + jitter * np.eye(d)
+        fixed = cov.copy()
+        fixed.flat[:: d + 1] += jitter  # cov + jitter I
         chol, info = _potrf(fixed)
         if info == 0:
             return fixed, chol, PSDRepair("jitter", jitter)
@@ -378,7 +379,8 @@ class Gaussian:
         if np.any(cov[~support, :] != 0.0):
             raise ValueError("a dimension with zero variance must have zero covariance with all others")
         try:
-            chol = np.linalg.cholesky(cov[np.ix_(support, support)])
+            # Fortran order, as LAPACK returns it on the fast path: BLAS calls with it copy nothing
+            chol = np.asfortranarray(np.linalg.cholesky(cov[np.ix_(support, support)]))
         except np.linalg.LinAlgError:
             raise ValueError("cov is not positive definite (use repair_covariance to fix it)") from None
         mean.flags.writeable = False
@@ -705,9 +707,9 @@ def weighted_moments(x, weights=None, support=None, min_ess=1.0 + 1e-9):
     w = np.ones(n) if weights is None else np.asarray(weights, dtype=float)
     p = w / np.sum(w)
     mean = p @ x  # eq. 2.9, mean
-    diff = x - mean
     z = unbiased_normaliser(p, min_ess)  # eq. 2.9, Z / sum(phi)
-    diff *= np.sqrt(p / z)[:, None]  # rows sqrt(p_i / z) (x_i - mean)
+    diff = np.subtract(x, mean)
+    np.multiply(diff, np.sqrt(p / z)[:, None], out=diff)  # rows sqrt(p_i / z) (x_i - mean)
     cov = diff.T @ diff  # eq. 2.9, unbiased covariance: one BLAS call (syrk, exactly symmetric)
     if support is not None:
         s = np.asarray(support, dtype=bool)
