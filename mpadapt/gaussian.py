@@ -9,6 +9,7 @@ Everything else works on the remaining *support* dimensions.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -100,17 +101,25 @@ def _eigen_jitter(block, min_rcond):
 def _clearly_well_conditioned(block, min_rcond):
     """Whether a Cholesky attempt proves ``eig_min >= min_rcond * eig_max`` (no eigendecomposition needed).
 
-    ``||block||_inf >= eig_max``, so if ``block - c I`` with ``c = 2 min_rcond ||block||_inf`` is positive
-    definite (its Cholesky factorisation succeeds), ``eig_min > c >= 2 min_rcond eig_max``; the factor 2
-    covers the rounding of the factorisation.  A failed attempt proves nothing; the caller then decides
-    with the eigenvalues.
+    ``U = min(||block||_inf, ||block||_F) >= eig_max`` (:func:`_eig_max_upper`), so if ``block - c I`` with
+    ``c = 2 min_rcond U`` is positive definite (its Cholesky factorisation succeeds), ``eig_min > c >= 2
+    min_rcond eig_max``; the factor 2 covers the rounding of the factorisation.  A failed attempt proves
+    nothing; the caller then decides with the eigenvalues.
     """
-    c = 2.0 * min_rcond * float(np.max(np.sum(np.abs(block), axis=1)))
+    c = 2.0 * min_rcond * _eig_max_upper(block)
     if not c > 0.0:
         return False
     shifted = block - c * np.eye(block.shape[0])
     _, info = lapack.dpotrf(shifted.T, lower=1, clean=0, overwrite_a=1)  # the same matrix, Fortran order: no copy
     return info == 0
+
+
+def _eig_max_upper(a, psd=False):
+    """An upper bound of ``eig_max`` of a symmetric matrix: ``min(||a||_inf, ||a||_F)``, and ``tr(a)`` if
+    ``psd``.  For a spectrum dominated by a few eigenvalues (a collapsing covariance) the Frobenius norm is
+    within a few per cent of ``eig_max``."""
+    bound = min(float(np.abs(a).sum(axis=0).max()), math.sqrt(float(np.vdot(a, a))))
+    return min(bound, float(np.trace(a))) if psd else bound
 
 
 def factor_or_repair(cov, min_rcond=1e-12, margin=1e3):
@@ -121,16 +130,17 @@ def factor_or_repair(cov, min_rcond=1e-12, margin=1e3):
     conclusive, when a shifted Cholesky factorisation proves it (:func:`_clearly_well_conditioned`).
     Otherwise it gets the jitter
 
-        c = 2 min_rcond min(tr(cov), ||cov||_inf),
+        c = 1.1 min_rcond U,    U = min(tr(cov), ||cov||_inf, ||cov||_F) >= eig_max
 
-    twice an upper bound of ``min_rcond eig_max`` (both are upper bounds of ``eig_max`` of a
-    positive semi-definite matrix), so that ``eig_min(cov + c I) >= c >= 2 min_rcond eig_max``
-    without an eigendecomposition.  That is at most ``2 sqrt(d)`` times the smallest sufficient
-    jitter that :func:`repair_covariance` computes from the eigenvalues (``||cov||_inf <= sqrt(d)
-    eig_max``), a relative change of the covariance of order ``1e-11``.  It assumes that ``cov`` is
-    positive semi-definite up to rounding, as the syrk output of :func:`weighted_moments` is (and
-    its mix with a positive definite old covariance); if the jittered factorisation fails all the
-    same, the eigenvalues decide (:func:`_eigen_jitter`).
+    (:func:`_eig_max_upper`; all three bound ``eig_max`` of a positive semi-definite matrix), so that
+    ``eig_min(cov + c I) >= c >= 1.1 min_rcond eig_max`` without an eigendecomposition; the 10 % cover
+    ``min_rcond c`` and negative eigenvalues of rounding size.  The smallest sufficient jitter, which
+    :func:`repair_covariance` computes from the eigenvalues, is about ``min_rcond eig_max``: this one is
+    1.1 ``U / eig_max`` times that (at most ``1.1 sqrt(d)``; 1.1-2 for a collapsing covariance, whose
+    Frobenius norm is near ``eig_max``), a relative change of the covariance of order ``1e-12``.  It
+    assumes that ``cov`` is positive semi-definite up to rounding, as the syrk output of
+    :func:`weighted_moments` is (and its mix with a positive definite old covariance); if the jittered
+    factorisation fails all the same, the eigenvalues decide (:func:`_eigen_jitter`).
 
     Parameters
     ----------
@@ -156,8 +166,7 @@ def factor_or_repair(cov, min_rcond=1e-12, margin=1e3):
     chol, verdict = _factor_check(cov, min_rcond, margin)
     if verdict == "fine" or (verdict == "unsure" and _clearly_well_conditioned(cov, min_rcond)):
         return cov, chol, PSDRepair("none")
-    anorm = float(np.max(np.sum(np.abs(cov), axis=0)))  # ||cov||_inf
-    jitter = 2.0 * min_rcond * min(float(np.trace(cov)), anorm)
+    jitter = 1.1 * min_rcond * _eig_max_upper(cov, psd=True)
     if jitter > 0.0:
         fixed = cov.copy()
         fixed.flat[:: d + 1] += jitter  # cov + jitter I

@@ -112,7 +112,7 @@ def _meets_floor(cov, min_rcond=1e-12):
 @pytest.mark.parametrize("cond", [1e2, 1e8, 1e11, 1e13, 1e18])
 def test_cholesky_first_checks_agree_with_eigenvalues(cond):
     """factor_or_repair: no jitter where the eigenvalues need none and the estimate can show it; otherwise a
-    jitter between the eigenvalue answer and 2 sqrt(d) times the floor, and the result meets the floor."""
+    jitter between the eigenvalue answer and 1.1 sqrt(d) times the floor, and the result meets the floor."""
     rng = np.random.default_rng(int(np.log10(cond)))
     d = 30
     a = _spd(rng, d, cond)
@@ -129,7 +129,7 @@ def test_cholesky_first_checks_agree_with_eigenvalues(cond):
     if cond > 1e12:  # certainly needs one
         assert rep2.action == "jitter"
     if rep2.action == "jitter":
-        assert eig_jitter <= rep2.jitter <= 2 * np.sqrt(d) * 1e-12 * eig[-1] * (1 + 1e-9)
+        assert eig_jitter <= rep2.jitter <= 1.1 * np.sqrt(d) * 1e-12 * eig[-1] * (1 + 1e-9)
         np.testing.assert_array_equal(cov, a + rep2.jitter * np.eye(d))
     assert _meets_floor(cov)
     if factor_if_well_conditioned(a.copy()) is not None:  # the estimate cleared the threshold by 1000
@@ -149,7 +149,8 @@ def test_rank_deficient_weighted_covariances_are_jittered_without_eigenvalues(n,
     monkeypatch.setattr(gaussian, "_eigen_jitter", lambda *a: pytest.fail("eigendecomposition on the fast path"))
     fixed, chol, rep = factor_or_repair(cov)
     assert rep.action == "jitter"
-    assert 2e-12 * np.linalg.eigvalsh(cov)[-1] <= rep.jitter <= 2e-12 * np.sqrt(d) * np.linalg.eigvalsh(cov)[-1]
+    eig_max = np.linalg.eigvalsh(cov)[-1]
+    assert 1.1e-12 * eig_max <= rep.jitter <= 1.1e-12 * min(np.sqrt(d), 2.0) * eig_max  # ||cov||_F <= 2 eig_max here
     assert _meets_floor(fixed)
     np.testing.assert_allclose(chol @ chol.T, fixed, rtol=0, atol=1e-13 * np.abs(fixed).max())
 
@@ -245,7 +246,7 @@ def test_trmm_sampling_equals_mean_plus_z_lt():
 @pytest.mark.parametrize("n", [30, 400])
 def test_weighted_update_fast_path_equals_repair_path(n):
     """weighted_update's one-factorisation path equals weighted_moments + its jitter + Gaussian (ok and jitter
-    cases); its jitter is at least the eigenvalue answer and at most 2 sqrt(d) times the floor."""
+    cases); its jitter is at least the eigenvalue answer and at most 1.1 sqrt(d) times the floor."""
     rng = np.random.default_rng(n)
     d = 40
     old = Gaussian(np.zeros(d), np.eye(d))
@@ -256,12 +257,13 @@ def test_weighted_update_fast_path_equals_repair_path(n):
     mean, cov = weighted_moments(x, p)
     _, rep = repair_covariance(cov)  # the exact (smallest) jitter
     assert status == rep.action.replace("none", "ok") == ("jitter" if n == 30 else "ok")  # 30 samples, 40 dims
-    assert rep.jitter <= jitter <= 2 * np.sqrt(d) * 1e-12 * np.linalg.eigvalsh(cov)[-1]
+    assert rep.jitter <= jitter <= 1.1 * np.sqrt(d) * 1e-12 * np.linalg.eigvalsh(cov)[-1]
     ref = Gaussian(mean, cov + jitter * np.eye(d))
     np.testing.assert_array_equal(new.mean, ref.mean)
     np.testing.assert_array_equal(new.cov, ref.cov)
-    # log det of a jittered covariance (condition 1e12) is only defined to about 1e-9 relative
-    assert new.kl(old) == pytest.approx(ref.kl(old), rel=1e-12 if n == 400 else 1e-8)
+    # log det of a jittered covariance (condition 1e12) is only defined to about 1e-8 relative: two
+    # Cholesky implementations (LAPACK potrf here, numpy's in Gaussian) differ by that much
+    assert new.kl(old) == pytest.approx(ref.kl(old), rel=1e-12 if n == 400 else 1e-7)
 
 
 def test_loop_baseline_does_what_reps_tell_does():
