@@ -47,6 +47,7 @@ and ``gamma`` are scaled by the same ``c > 0`` (the temperatures then scale by
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -116,6 +117,72 @@ def joint_dual(log_eta, f_w, r_a, r_joint, epsilon_w, epsilon_a, gamma, expectat
         d1 -= float(psi @ (r_joint * u1)) - e_r * float(psi @ u1)
         d2 -= float(psi @ (r_joint * u2)) - e_r * float(psi @ u2)
     return float(g), np.array([eta1 * d1, eta2 * d2])
+
+
+def joint_dual_log_tau(y, f_w, r_a, r_joint, epsilon_w, epsilon_a, gamma):
+    """The joint dual with the expectation term (eq. 2.6 with 2.8), its gradient and its Hessian in
+    ``y = (log tau_1, log eta_2)``, ``tau_1 = gamma + eta_1``: what :meth:`Adapter._solve`'s Newton steps use.
+
+    With ``p`` the softmax of ``f_w / tau_1``, ``q`` that of ``r_a / eta_2`` and ``psi`` that of their sum
+    (eq. A.41), the dual is ``A(tau_1) + B(eta_2) - E_psi[R]`` with the REPS terms ``A = (tau_1 - gamma)
+    eps_1 + tau_1 log 1/N sum exp(f / tau_1)`` (``A'' = Var_p(f) / tau_1^3``, eq. A.26) and ``B`` likewise.
+    For ``log psi = s + const``, ``dE_psi[R] / dtheta = Cov_psi(R, s_theta)`` and ``d^2 E_psi[R] / dtheta
+    dphi = Cov_psi(R, s_theta,phi) + E_psi[(R - E R)(s_theta - E s_theta)(s_phi - E s_phi)]``, with
+    ``s_tau = -f / tau_1^2``, ``s_tau,tau = 2 f / tau_1^3``, ``s_eta = -r_a / eta_2^2``, ``s_eta,eta = 2 r_a
+    / eta_2^3`` and no mixed second derivative.  In log coordinates ``H_y = D H D + diag(D grad)`` with
+    ``D = diag(tau_1, eta_2)``.
+
+    Parameters
+    ----------
+    y : array, shape (2,)
+    f_w, r_a, r_joint : array, shape (n,)
+        As :func:`joint_dual` (best shifted so that their maxima are 0).
+    epsilon_w, epsilon_a, gamma : float
+
+    Returns
+    -------
+    g : float
+    grad : array, shape (2,)
+        ``(tau_1 dg/dtau_1, eta_2 dg/deta_2)``.
+    hess : array, shape (2, 2)
+    """
+    tau1, eta2 = math.exp(y[0]), math.exp(y[1])
+    eta1 = tau1 - gamma
+    n = f_w.shape[0]
+    fs, rs = f_w - f_w.max(), r_a - r_a.max()
+    x = np.array([tau1, eta2])
+    grad = np.empty(2)
+    hess = np.zeros((2, 2))
+    g = 0.0
+    for k, (vals, temp, eps, lin) in enumerate(((fs, tau1, epsilon_w, eta1), (rs, eta2, epsilon_a, eta2))):
+        e = np.exp(vals / temp)  # the largest term is 1
+        total = float(e.sum())
+        m1, m2 = float(e @ vals) / total, float(e @ (vals * vals)) / total
+        lse = math.log(total / n)
+        g += lin * eps + temp * lse  # eq. 2.6, the REPS terms (without the shifts' constants, added below)
+        grad[k] = eps + lse - m1 / temp  # dA/dtau_1 (eq. A.26) and dB/deta_2
+        hess[k, k] = max(m2 - m1 * m1, 0.0) / temp ** 3
+    g += float(f_w.max()) + float(r_a.max())  # the shifts: tau log mean exp((f - k) / tau) + k
+    log_psi = fs / tau1 + rs / eta2  # eq. A.41
+    psi = np.exp(log_psi - log_psi.max())
+    psi /= psi.sum()
+    e_r = float(psi @ r_joint)  # eq. 2.8 / A.39
+    rc = r_joint - e_r
+    s1, s2 = -fs / tau1 ** 2, -rs / eta2 ** 2  # d log psi / dtau_1, / deta_2 (up to constants)
+    s1 -= float(psi @ s1)
+    s2 -= float(psi @ s2)
+    prc = psi * rc
+    de = np.array([float(prc @ s1), float(prc @ s2)])  # Cov_psi(R, s_theta)
+    d2e = np.array([[float(prc @ (2.0 * fs / tau1 ** 3)) + float(prc @ (s1 * s1)), float(prc @ (s1 * s2))],
+                    [0.0, float(prc @ (2.0 * rs / eta2 ** 3)) + float(prc @ (s2 * s2))]])
+    d2e[1, 0] = d2e[0, 1]
+    g -= e_r
+    grad -= de
+    hess -= d2e
+    grad_y = x * grad
+    hess_y = x[:, None] * hess * x[None, :] + np.diag(grad_y)
+    hess_y[1, 0] = hess_y[0, 1]  # exactly symmetric
+    return float(g), grad_y, hess_y
 
 
 class Adapter:
@@ -305,9 +372,14 @@ class Adapter:
 
         ``eta_1`` is searched as ``log(gamma + eta_1)``, since the dual depends
         on it only through ``tau_1 = gamma + eta_1`` and is flat in ``log eta_1``
-        for ``eta_1 << gamma``; L-BFGS-B's result is polished by Newton steps
-        (:func:`_newton_polish`) so that it does not depend on where the solver
-        stopped.
+        for ``eta_1 << gamma``.  The search starts at the separate solutions with
+        Newton steps on the analytic Hessian (:func:`joint_dual_log_tau`,
+        :func:`_projected_newton`; about 5 evaluations).  Where the Hessian is
+        not positive definite (the expectation term can make the dual
+        non-convex), L-BFGS-B takes over and its result is polished by Newton
+        steps with difference Hessians (:func:`_newton_polish`), so that it does
+        not depend on where the solver stopped; both paths reach the same
+        stationary point to about 1e-9.
 
         Parameters
         ----------
@@ -366,11 +438,22 @@ class Adapter:
             y_bounds[0] = np.log(gamma_n + np.exp(y_bounds[0]))
             y_start[0] = np.log(gamma_n + eta_w)
         lo, hi = y_bounds[:, 0], y_bounds[:, 1]
-        res = minimize(objective, np.clip(y_start, lo, hi), jac=True, method="L-BFGS-B", bounds=y_bounds,
-                       options={"ftol": 1e-12, "gtol": 1e-9})  # g^ is O(1): tolerances in normalised units
+        y_full = np.array([np.log(gamma_n + eta_w), x0[1]])  # (log tau_1, log eta_2); with gamma = 0 that is x0
+
+        def newton_terms(y):  # the dual, gradient and Hessian in the searched coordinates (eq. 2.6 with 2.8)
+            y_all = y_full.copy()
+            y_all[idx] = y
+            g, grad, hess = joint_dual_log_tau(y_all, f_n, r_a_n, r_joint_n, self.epsilon_w, self.epsilon_a,
+                                               gamma_n)
+            return g, grad[idx], hess[np.ix_(idx, idx)]
+
+        y = _projected_newton(newton_terms, np.clip(y_start, lo, hi), lo, hi)
+        if y is None:  # not converged: quasi-Newton, then Newton steps with difference Hessians
+            res = minimize(objective, np.clip(y_start, lo, hi), jac=True, method="L-BFGS-B", bounds=y_bounds,
+                           options={"ftol": 1e-12, "gtol": 1e-9})  # g^ is O(1): tolerances in normalised units
+            y = _newton_polish(objective, res.x, lo, hi) if np.all(np.isfinite(res.x)) else None
         g = np.nan
-        if np.all(np.isfinite(res.x)):
-            y = _newton_polish(objective, res.x, lo, hi)
+        if y is not None:
             x = log_eta(y)
             if tau_coordinate and y[0] <= lo[0]:
                 x[0] = bounds[0][0]  # eta_1 on its lower bound
@@ -401,6 +484,61 @@ def _reward_scale(f_w, r_a, r_joint):
     if not np.isfinite(s):
         raise ValueError("rewards (and log densities) must be finite")
     return s if s > 0.0 else 1.0
+
+
+def _projected_newton(terms, y, lo, hi, max_iter=50):
+    """Minimise a smooth function on a box by Newton steps with a backtracking line search; None if it fails.
+
+    Coordinates at a bound whose gradient points out of the box are held; on the others the step solves
+    with the Hessian, the step is halved until the objective falls by a tenth of a per cent of what the
+    gradient predicts (or stays within rounding), and the result is clipped to the box.  Converged when a
+    full Newton step is below ``1e-10 (1 + max|y|)``: the error after it is of the order of its square.
+    Where the Hessian is not positive definite (the joint dual need not be convex, and may have several
+    local minima) it gives up, and the caller's quasi-Newton search decides, as it always did.
+
+    Parameters
+    ----------
+    terms : callable
+        ``y -> (g, grad, hess)``, shapes (), (k,), (k, k).
+    y : array, shape (k,)
+        Start, inside ``[lo, hi]``.
+    lo, hi : array, shape (k,)
+    max_iter : int
+
+    Returns
+    -------
+    y : array, shape (k,) or None
+    """
+    y = np.array(y, dtype=float)
+    g, grad, hess = terms(y)
+    for _ in range(max_iter):
+        if not (np.isfinite(g) and np.all(np.isfinite(grad)) and np.all(np.isfinite(hess))):
+            return None
+        free = ~(((y <= lo) & (grad > 0.0)) | ((y >= hi) & (grad < 0.0)))
+        if not np.any(free):
+            return y  # a corner of the box satisfies the optimality conditions
+        step = np.zeros_like(y)
+        lam, vec = np.linalg.eigh(hess[np.ix_(free, free)])  # at most 2 x 2
+        if not lam[0] > 0.0:
+            return None  # not convex here: several local minima are possible; the caller's search decides
+        step[free] = -vec @ ((vec.T @ grad[free]) / lam)
+        if float(np.max(np.abs(step))) <= 1e-10 * (1.0 + float(np.max(np.abs(y)))):
+            return np.clip(y + step, lo, hi)
+        t = 1.0
+        while True:
+            y_new = np.clip(y + t * step, lo, hi)
+            g_new, grad_new, hess_new = terms(y_new)
+            drop = float(grad @ (y_new - y))  # predicted change (negative)
+            rounding = 8 * np.finfo(float).eps * max(1.0, abs(g))
+            if g_new <= g + 1e-3 * drop or (np.isfinite(g_new) and g_new - g <= rounding):
+                break
+            t *= 0.5
+            if t < 1e-12:
+                return None
+        if np.array_equal(y_new, y):
+            return y
+        y, g, grad, hess = y_new, g_new, grad_new, hess_new
+    return None
 
 
 def _newton_polish(objective, y, lo, hi, max_steps=10):

@@ -214,3 +214,86 @@ def test_constant_weight_rewards_keep_eta_w_and_optimise_eta_a():
     assert info["dual_status"] == "joint"
     assert info["ess"] == pytest.approx(200, rel=1e-9)  # uniform weights on w
     assert 1e-6 < info["eta_a"] < 1e3 and np.isfinite(opt.policy_a.mean[0])
+
+
+@pytest.mark.parametrize("gamma", [0.0, 0.7])
+def test_joint_dual_hessian_in_log_tau_matches_differences(gamma):
+    """joint_dual_log_tau: the value equals joint_dual, the gradient and Hessian central differences (1e-6)."""
+    from mpadapt.adapter import joint_dual_log_tau
+
+    rng = np.random.default_rng(21)
+    n = 300
+    f = 2.0 * rng.standard_normal(n)
+    r_a = rng.standard_normal(n)
+    r_j = 0.5 * f + 0.5 * r_a + 0.3 * rng.standard_normal(n)
+    y = np.array([np.log(gamma + 0.8), np.log(1.3)])
+    g, grad, hess = joint_dual_log_tau(y, f, r_a, r_j, 0.3, 0.4, gamma)
+    g_ref, _ = joint_dual(np.array([np.log(0.8), y[1]]), f, r_a, r_j, 0.3, 0.4, gamma)
+    assert g == pytest.approx(g_ref, rel=1e-12)
+    h = 1e-5
+    for i in range(2):
+        e = h * np.eye(2)[i]
+        up, down = joint_dual_log_tau(y + e, f, r_a, r_j, 0.3, 0.4, gamma), joint_dual_log_tau(y - e, f, r_a, r_j,
+                                                                                               0.3, 0.4, gamma)
+        assert grad[i] == pytest.approx((up[0] - down[0]) / (2 * h), rel=1e-6, abs=1e-9)
+        np.testing.assert_allclose(hess[:, i], (up[1] - down[1]) / (2 * h), rtol=1e-6, atol=1e-9)
+    assert np.array_equal(hess, hess.T)
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_newton_joint_dual_equals_the_quasi_newton_search(seed, monkeypatch):
+    """The Newton steps on the joint dual reach the temperatures of L-BFGS-B + difference-Hessian polish
+    (the solver before them) to 1e-7, over gammas, sample counts and both estimators; where the dual is not
+    convex they hand over to that search."""
+    import mpadapt.adapter as adapter_module
+
+    rng = np.random.default_rng(seed)
+    dw, da = int(rng.integers(2, 30)), int(rng.integers(1, 6))
+    gamma = [0.0, 0.01, 0.5, 5.0][seed % 4]
+    n = int(rng.choice([20, 50, 250]))
+    estimator = ["joint", "mean"][seed % 2]
+    coef = rng.standard_normal()
+    pd = Gaussian(0.3 * rng.standard_normal(dw), 0.5 * np.eye(dw))
+    newton_calls = []
+    real = adapter_module._projected_newton
+
+    def spy(*args, **kwargs):
+        out = real(*args, **kwargs)
+        newton_calls.append(out is not None)
+        return out
+
+    results = {}
+    for mode in ("newton", "quasi-newton"):
+        monkeypatch.setattr(adapter_module, "_projected_newton", spy if mode == "newton" else lambda *a, **k: None)
+        opt = Adapter(Gaussian(np.zeros(dw), np.eye(dw)), Gaussian(np.full(da, 0.5), 0.1 * np.eye(da)), pd,
+                      gamma=gamma, epsilon_w=0.5, epsilon_a=0.3, reward_estimator=estimator)
+        w, a = opt.ask(n, np.random.default_rng(seed + 100))
+        r = -np.sum((w - 1) ** 2, 1) - 3 * np.sum((a - 0.8) ** 2, 1) - coef * w[:, 0] * a[:, 0]
+        info = opt.tell(w, a, r)
+        results[mode] = (info["eta_w"], info["eta_a"], info["dual"], info["dual_status"])
+    (ew, ea, g, status), (ew_ref, ea_ref, g_ref, status_ref) = results["newton"], results["quasi-newton"]
+    assert status == status_ref
+    assert ew == pytest.approx(ew_ref, rel=1e-7) and ea == pytest.approx(ea_ref, rel=1e-7)
+    assert g == pytest.approx(g_ref, rel=1e-12, abs=1e-12)
+    assert len(newton_calls) == (1 if status == "joint" else 0)
+
+
+def test_newton_joint_dual_gives_up_where_the_dual_is_not_convex():
+    """_projected_newton returns None at a saddle (indefinite Hessian) and the minimiser of a convex quadratic."""
+    from mpadapt.adapter import _projected_newton
+
+    lo, hi = np.full(2, -10.0), np.full(2, 10.0)
+
+    def saddle(y):
+        return float(y[0] ** 2 - y[1] ** 2), np.array([2 * y[0], -2 * y[1]]), np.diag([2.0, -2.0])
+
+    def bowl(y):
+        a = np.array([[3.0, 1.0], [1.0, 2.0]])
+        return float(0.5 * y @ a @ y - y @ [1.0, 1.0]), a @ y - 1.0, a
+
+    assert _projected_newton(saddle, np.array([0.5, 0.5]), lo, hi) is None
+    np.testing.assert_allclose(_projected_newton(bowl, np.array([5.0, -5.0]), lo, hi),
+                               np.linalg.solve([[3.0, 1.0], [1.0, 2.0]], [1.0, 1.0]), rtol=1e-12)
+    # the minimiser outside the box: the bound holds the coordinate
+    y = _projected_newton(bowl, np.array([0.0, 0.0]), np.array([0.5, -10.0]), hi)
+    assert y[0] == 0.5 and y[1] == pytest.approx((1.0 - 0.5) / 2.0, rel=1e-12)
