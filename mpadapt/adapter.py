@@ -56,16 +56,18 @@ from scipy.optimize import minimize
 
 from .gaussian import Gaussian
 from .reps import (
+    AskedNormals,
     check_hyperparameters,
     check_rewards,
     dual,
     effective_sample_size,
+    log_density_ratio,
     log_eta_bounds,
     normalised_weights,
     pinned_start,
     sample_kl,
     solve_dual,
-    weighted_update,
+    update_with_kl,
 )
 
 __all__ = ["Adapter", "joint_dual", "REWARD_ESTIMATORS"]
@@ -254,6 +256,7 @@ class Adapter:
         self.policy_a = init_a
         self.iteration = 0
         self._n = None
+        self._asked_w, self._asked_a = AskedNormals(), AskedNormals()
 
     @property
     def policy(self) -> Gaussian:
@@ -283,9 +286,18 @@ class Adapter:
         if int(n) < 2:
             raise ValueError(f"n_samples={n!r} must be >= 2")
         n = int(n)
-        w = self.policy_w.sample(n, rng)
-        a = self.policy_a.sample(n, rng)
+        w, z_w = self.policy_w._sample_normals(n, rng)
+        a, z_a = self.policy_a._sample_normals(n, rng)
         self._n = n
+        # tell reuses the normals (log q, O(n d) KL steps) if the samples come back unchanged
+        if self._support is None:
+            self._asked_w.remember(z_w, self.policy_w, w)
+        else:
+            self._asked_w.forget()
+        if np.all(self.policy_a.support):
+            self._asked_a.remember(z_a, self.policy_a, a)
+        else:
+            self._asked_a.forget()
         if self.reward_estimator == "joint":
             return w, a
         mw = np.broadcast_to(self.policy_w.mean, w.shape)
@@ -319,26 +331,30 @@ class Adapter:
         else:
             r_joint, r_w, r_a = r[:n], r[n:2 * n], r[2 * n:]
         w, a = w[:n], a[:n]
+        z_w, z_a = self._asked_w.of(w, self.policy_w), self._asked_a.of(a, self.policy_a)
+        self._asked_w.forget()
+        self._asked_a.forget()
+        zz_w = None if z_w is None else np.einsum("ij,ij->i", z_w, z_w)
         log_ratio = 0.0
         if self.gamma > 0:
-            log_ratio = self.target_w.logpdf(w) - self.policy_w.logpdf(w)
+            log_ratio = log_density_ratio(self.target_w, self.policy_w, w, zz_w)
         f_w = r_w + self.gamma * log_ratio  # exponent of phi_w, Algorithm 1
         eta_w, eta_a, g, dual_status = self._solve(f_w, r_a, r_joint)
         p_w = normalised_weights(f_w, self.gamma + eta_w)  # phi_w, Algorithm 1
         p_a = normalised_weights(r_a, eta_a)  # phi_a, Algorithm 1
-        old_w, old_a = self.policy_w, self.policy_a
-        self.policy_w, status_w = weighted_update(old_w, w, p_w, self.delta, self._support)  # eq. 2.9
-        self.policy_a, status_a = weighted_update(old_a, a, p_a, self.delta_a)  # eq. 2.9
+        self.policy_w, status_w, kl_step = update_with_kl(self.policy_w, w, p_w, self.delta, self._support, z_w,
+                                                          zz_w)  # eq. 2.9, eq. A.5
+        self.policy_a, status_a, kl_step_a = update_with_kl(self.policy_a, a, p_a, self.delta_a, None, z_a)
         self.iteration += 1
         return {
             "eta_w": eta_w,
             "eta_a": eta_a,
-            "kl_step": self.policy_w.kl(old_w),
+            "kl_step": kl_step,
             "kl_step_sample": sample_kl(p_w),
             "kl_target": self.policy_w.kl(self.target_w),
             "ess": effective_sample_size(p_w),
             "update": status_w,
-            "kl_step_a": self.policy_a.kl(old_a),
+            "kl_step_a": kl_step_a,
             "kl_step_a_sample": sample_kl(p_a),
             "ess_a": effective_sample_size(p_a),
             "update_a": status_a,

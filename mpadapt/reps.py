@@ -387,6 +387,58 @@ def _kl_step_from_normals(new, old, z, zz, p, delta, jitter, min_ess=1.0 + 1e-9)
     return 0.5 * (old._logdet - new._logdet + tr + cc - d)
 
 
+class AskedNormals:
+    """The standard normals behind the samples of an optimiser's last ``ask``, for ``tell``'s O(n d) shortcuts.
+
+    For ``x = mu + L z`` (:meth:`Gaussian._sample_normals`), ``log q(x)`` and the Gaussian KL of the
+    weighted update (:func:`_kl_step_from_normals`) follow from ``z`` without triangular solves.  They are
+    used only if the samples come back unchanged, checked exactly against a copy taken at ``ask``
+    (O(n d); the caller may edit the returned array in place), and drawn from the current policy.
+    """
+
+    __slots__ = ("_z", "_policy", "_pristine")
+
+    def __init__(self) -> None:
+        self.forget()
+
+    def remember(self, z, policy, samples):
+        """Keep the normals ``z`` (n, k) of ``samples`` (n, d), drawn from ``policy``."""
+        self._z, self._policy, self._pristine = z, policy, samples.copy()
+
+    def forget(self):
+        self._z = self._policy = self._pristine = None
+
+    def of(self, samples, policy):
+        """The normals of ``samples`` if they are the unchanged samples of ``policy`` remembered last, else None."""
+        if self._z is None or self._policy is not policy:
+            return None
+        return self._z if np.array_equal(samples, self._pristine) else None
+
+
+def log_density_ratio(target, policy, samples, zz=None):
+    """``log target(x) - log policy(x)`` per sample; ``zz``: squared norms of the normals that drew ``samples``
+    from ``policy`` (then ``log policy(x) = -(||z||^2 + log det Sigma + d log 2 pi) / 2``, no solve)."""
+    if zz is None:
+        log_q = policy.logpdf(samples)
+    else:
+        log_q = -0.5 * (zz + (policy._logdet + samples.shape[1] * np.log(2.0 * np.pi)))
+    return target.logpdf(samples) - log_q
+
+
+def update_with_kl(old, samples, p, delta=0.0, support=None, z=None, zz=None):
+    """:func:`weighted_update` and its Gaussian ``KL(new || old)`` (eq. A.5): ``(new, status, kl_step)``.
+
+    With the normals ``z`` of the samples (and their squared norms ``zz``) the KL is O(n d)
+    (:func:`_kl_step_from_normals`); otherwise :meth:`Gaussian.kl`.
+    """
+    new, status, jitter = _weighted_update(old, samples, p, delta, support)
+    if z is not None and status in ("ok", "jitter"):
+        if zz is None:
+            zz = np.einsum("ij,ij->i", z, z)
+        return new, status, _kl_step_from_normals(new, old, z, zz, p, delta, jitter)  # eq. A.5, O(n d)
+    return new, status, new.kl(old)  # eq. A.5
+
+
 def check_hyperparameters(**values):
     """Validate optimiser hyper-parameters by name; raise ValueError naming key, value and range.
 
@@ -469,7 +521,7 @@ class REPS:
         self.epsilon, self.gamma, self.delta = float(epsilon), float(gamma), float(delta)
         self.target = target
         self.policy, self._support = pinned_start(init, forced_zero)
-        self._asked = None  # (normals, policy, copy of the samples) of the last ask
+        self._asked = AskedNormals()
         self._eta = None  # the last eta: where the next dual search starts
         self.iteration = 0
 
@@ -488,20 +540,15 @@ class REPS:
         if int(n) < 2:
             raise ValueError(f"n_samples={n!r} must be >= 2")
         x, z = self.policy._sample_normals(int(n), rng)
-        # tell reuses the normals of these samples (O(n d) KL, log q) if they come back unchanged: a copy
-        # to compare with (the caller may edit the returned array in place); never with pinned dimensions
-        self._asked = None if self._support is not None else (z, self.policy, x.copy())
+        if self._support is None:  # tell reuses the normals (O(n d) KL, log q); never with pinned dimensions
+            self._asked.remember(z, self.policy, x)
+        else:
+            self._asked.forget()
         return x
 
     def _normals_of(self, samples):
-        """The normals ``z`` of :meth:`ask` if ``samples`` are its unchanged, full-support output, else None.
-
-        An exact comparison with a copy taken at :meth:`ask` (O(n d)) guards against samples changed in place.
-        """
-        if self._asked is None or self._asked[1] is not self.policy:
-            return None
-        z, _, pristine = self._asked
-        return z if np.array_equal(samples, pristine) else None
+        """The normals ``z`` of :meth:`ask` if ``samples`` are its unchanged, full-support output, else None."""
+        return self._asked.of(samples, self.policy)
 
     def log_ratio(self, samples: np.ndarray, z: np.ndarray | None = None) -> np.ndarray:
         """``log pi_d(w) - log q(w)`` per sample (0 without target or gamma); ``z``: the normals of ``samples``."""
@@ -511,11 +558,7 @@ class REPS:
         """:meth:`log_ratio` from the squared norms ``zz`` of the normals of ``samples`` (or None)."""
         if self.gamma == 0.0:
             return np.zeros(samples.shape[0])
-        if zz is None:
-            log_q = self.policy.logpdf(samples)
-        else:  # log q(x) = -(||z||^2 + log det Sigma + d log 2 pi) / 2 for x = mean + L z
-            log_q = -0.5 * (zz + (self.policy._logdet + samples.shape[1] * np.log(2.0 * np.pi)))
-        return self.target.logpdf(samples) - log_q
+        return log_density_ratio(self.target, self.policy, samples, zz)
 
     def tell(self, samples: ArrayLike, rewards: ArrayLike) -> dict[str, Any]:
         """Update the policy from evaluated samples of the current policy.
@@ -534,18 +577,13 @@ class REPS:
         samples = np.asarray(samples, dtype=float)
         rewards = check_rewards(rewards, samples.shape[0])
         z = self._normals_of(samples)
-        self._asked = None
+        self._asked.forget()
         zz = None if z is None else np.einsum("ij,ij->i", z, z)  # ||z_i||^2, for log q and the KL step
         f = rewards + self.gamma * self._log_ratio(samples, zz)  # eq. A.24, numerator of s_i
         eta, active = solve_dual(f, self.epsilon, self.gamma, eta0=self._eta)
         self._eta = eta
         p = normalised_weights(f, self.gamma + eta)  # phi_i, Algorithm 1 / eq. A.17
-        old = self.policy
-        self.policy, status, jitter = _weighted_update(old, samples, p, self.delta, self._support)
-        if z is not None and status in ("ok", "jitter"):
-            kl_step = _kl_step_from_normals(self.policy, old, z, zz, p, self.delta, jitter)  # eq. A.5, O(n d)
-        else:
-            kl_step = self.policy.kl(old)  # eq. A.5
+        self.policy, status, kl_step = update_with_kl(self.policy, samples, p, self.delta, self._support, z, zz)
         self.iteration += 1
         return {
             "eta_w": eta,
