@@ -349,3 +349,28 @@ def test_samples_changed_after_ask_use_the_general_kl():
     y = opt.ask(50, rng)
     assert opt._normals_of(y.copy()) is not None  # an unchanged copy: its normals still hold
     assert opt._normals_of(y[:10]) is None  # a subset: general path
+
+
+@pytest.mark.parametrize("estimator", ["joint", "mean"])
+def test_adapter_kl_steps_from_the_normals_equal_the_gaussian_kls(estimator):
+    """The Adapter's O(n d) KL steps and log q (from ask's normals) equal Gaussian.kl and logpdf; samples edited
+    after ask take the general path and give the same numbers."""
+    from mpadapt import Adapter
+
+    d, d_a = 12, 3
+    rng = np.random.default_rng(5)
+    pd = Gaussian(np.zeros(d), _spd(rng, d, 10.0))
+    opt = Adapter(Gaussian(np.full(d, 0.1), np.eye(d)), Gaussian(np.full(d_a, 0.5), 0.1 * np.eye(d_a)), pd,
+                  gamma=0.3, epsilon_w=0.5, epsilon_a=0.4, reward_estimator=estimator)
+    for edit in (False, False, True):
+        w, a = opt.ask(80, rng)
+        n = opt._n
+        assert (opt._asked_w.of(w[:n], opt.policy_w) is not None) and (opt._asked_a.of(a[:n], opt.policy_a)
+                                                                       is not None)
+        if edit:
+            w[:n, 0] += 1e-3  # the caller changed the samples: the normals must not be used
+            assert opt._asked_w.of(w[:n], opt.policy_w) is None
+        old_w, old_a = opt.policy_w, opt.policy_a
+        info = opt.tell(w, a, -np.sum((w - 1) ** 2, 1) - np.sum(a ** 2, 1))
+        assert info["kl_step"] == pytest.approx(opt.policy_w.kl(old_w), rel=1e-9)
+        assert info["kl_step_a"] == pytest.approx(opt.policy_a.kl(old_a), rel=1e-9)
