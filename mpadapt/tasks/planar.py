@@ -238,7 +238,9 @@ def step_collisions(cum_angles, link_lengths, hole_x, hole_width, hole_depth, ob
     out = np.zeros((n, n_steps), dtype=bool)
     scene = _Scene(dt, lengths, hole_x, hole_width, hole_depth, obstacle)
     for lo in range(0, n, chunk):
-        ph = phi[lo:lo + chunk].transpose(1, 0, 2).astype(dt, order="C")  # (n_dofs, m, n_steps), a copy
+        src = phi[lo:lo + chunk].transpose(1, 0, 2)  # (n_dofs, m, n_steps), a view
+        ph = scene.angles(src.shape)
+        np.copyto(ph, src, casting="unsafe")  # into the chunk's buffer (overwritten by the kernel)
         scene.chunk(ph, out[lo:lo + ph.shape[1]])
     return out
 
@@ -278,19 +280,35 @@ def step_collisions_from_weights(cum_weights, basis_t, link_lengths, hole_x, hol
     scene = _Scene(cw.dtype, lengths, hole_x, hole_width, hole_depth, obstacle)
     links_first = cw.transpose(1, 0, 2)  # (n_dofs, n, n_basis), a view
     for lo in range(0, n, chunk):
-        ph = links_first[:, lo:lo + chunk] @ basis_t  # (n_dofs, m, n_steps), contiguous
+        w_chunk = links_first[:, lo:lo + chunk]
+        ph = np.matmul(w_chunk, basis_t, out=scene.angles((n_dofs, w_chunk.shape[1], n_steps)))
         scene.chunk(ph, out[lo:lo + ph.shape[1]])
     return out
 
 
+class _Workspace:
+    """The buffers of one chunk size, reused from chunk to chunk (no allocation, no page faults in the loop)."""
+
+    def __init__(self, dt, n_dofs, size):
+        self.n_dofs, self.size = n_dofs, size
+        self.angles = np.empty(n_dofs * size, dt)
+        self.cos = np.empty(n_dofs * size, dt)
+        self.x = (np.empty(size, dt), np.empty(size, dt))  # end points, alternating between links
+        self.y = (np.empty(size, dt), np.empty(size, dt))
+        self.below = (np.empty(size, bool), np.empty(size, bool))
+        self.f = (np.empty(size, dt), np.empty(size, dt))  # float temporaries
+        self.b = (np.empty(size, bool), np.empty(size, bool), np.empty(size, bool))  # bool temporaries
+
+
 class _Scene:
-    """The constants of the collision tests in the compute dtype, and the test of one chunk."""
+    """The constants of the collision tests in the compute dtype, the test of one chunk and its buffers."""
 
     def __init__(self, dt, lengths, hole_x, hole_width, hole_depth, obstacle):
-        self.dt = dt
+        self.dt = dt = np.dtype(dt)
         self.lengths = [dt.type(v) for v in lengths]
         self.hw = dt.type(0.5 * hole_width)
         self.hx, self.hd = dt.type(hole_x), dt.type(hole_depth)
+        self.neg_hd = dt.type(-self.hd)
         self.box_links = ()
         if obstacle is not None:
             bx0, by0, bx1, by1 = (float(v) for v in obstacle)
@@ -301,6 +319,18 @@ class _Scene:
             gap = float(np.hypot(max(bx0, 0.0, -bx1), max(by0, 0.0, -by1)))
             reach = np.cumsum(np.asarray(lengths, dtype=float))
             self.box_links = tuple(k for k in range(len(lengths)) if reach[k] * (1.0 + 1e-5) + 1e-6 >= gap)
+        self._ws = None
+
+    def _workspace(self, n_dofs, size):
+        ws = self._ws
+        if ws is None or ws.n_dofs != n_dofs or ws.size < size:
+            ws = self._ws = _Workspace(self.dt, n_dofs, size)
+        return ws
+
+    def angles(self, shape):
+        """A contiguous buffer of ``shape`` ``(n_dofs, m, n_steps)`` for a chunk's angles (reused)."""
+        n_dofs, m, n_steps = shape
+        return self._workspace(n_dofs, m * n_steps).angles[:n_dofs * m * n_steps].reshape(shape)
 
     def chunk(self, ph, out):
         """OR the collisions of one chunk into ``out``.
@@ -311,35 +341,48 @@ class _Scene:
             Absolute link angles (overwritten).
         out : array of bool, shape (m, n_steps)
         """
+        n_dofs, m, n_steps = ph.shape
+        size = m * n_steps
+        ws = self._workspace(n_dofs, size)
         hx, hw, hd = self.hx, self.hw, self.hd
-        c = np.cos(ph)  # cos phi_k, once per chunk
+        c = np.cos(ph, out=ws.cos[:ph.size].reshape(ph.shape))  # cos phi_k, once per chunk
         s = np.sin(ph, out=ph)
         hit = out.reshape(-1)  # a view: (m * n_steps,)
         x0 = y0 = None  # the base (0, 0): on the ground and free
         below0 = None
         for k, lk in enumerate(self.lengths):
             dx = c[k].reshape(-1)  # a view
-            dx *= lk  # link vector d = l_k (cos phi_k, sin phi_k), in place in the chunk's buffer
             dy = s[k].reshape(-1)
-            dy *= lk
-            x1, y1 = (dx, dy) if x0 is None else (x0 + dx, y0 + dy)
+            if lk != 1:  # (x * 1 is x exactly)
+                dx *= lk  # link vector d = l_k (cos phi_k, sin phi_k), in place in the chunk's buffer
+                dy *= lk
+            if x0 is None:
+                x1, y1 = dx, dy
+            else:
+                x1 = np.add(x0, dx, out=ws.x[k % 2][:size])
+                y1 = np.add(y0, dy, out=ws.y[k % 2][:size])
             # --- ground with hole (segment_hits_ground): only segments with an end point below y = 0
             # can touch the solid; they are gathered and tested exactly (no per-sample Python)
-            below1 = y1 < 0
-            cand = below1 if below0 is None else below1 | below0
+            below1 = np.less(y1, 0, out=ws.below[k % 2][:size])
+            cand = below1 if below0 is None else np.logical_or(below1, below0, out=ws.b[0][:size])
             count = int(np.count_nonzero(cand))
-            if count > cand.size // 4:  # dense: the exact test on all segments is cheaper than gathering
-                hit |= _ground_hits(0.0 if x0 is None else x0, 0.0 if y0 is None else y0, x1, y1, dy, hx, hw, hd)
+            if count > size // 4:  # dense: the exact test on all segments is cheaper than gathering
+                if x0 is None:
+                    hit |= _ground_hits(0.0, 0.0, x1, y1, dy, hx, hw, hd)
+                else:
+                    self._ground_dense(ws, size, x0, y0, x1, y1, dy, below0, below1, hit)
             elif count:
                 i = np.flatnonzero(cand)
                 hit[i] |= _ground_hits(_take(x0, i), _take(y0, i), x1[i], y1[i], dy[i], hx, hw, hd)
             # --- obstacle (segment_hits_box): |x1 - c| <= e + l_k is necessary (|x1 - x0| <= l_k);
             # the candidates get the exact separating-axis test
             if k in self.box_links:
-                cand = np.abs(x1 - self.cx) <= self.ex + lk
-                cand &= np.abs(y1 - self.cy) <= self.ey + lk
+                f, b = ws.f[0][:size], ws.b
+                cand = np.less_equal(np.abs(np.subtract(x1, self.cx, out=f), out=f), self.ex + lk, out=b[0][:size])
+                cand &= np.less_equal(np.abs(np.subtract(y1, self.cy, out=f), out=f), self.ey + lk,
+                                      out=b[1][:size])
                 count = int(np.count_nonzero(cand))
-                if count > cand.size // 4:
+                if count > size // 4:
                     hit |= _box_hits(0.0 if x0 is None else x0, 0.0 if y0 is None else y0, dx, dy, self.cx,
                                      self.cy, self.ex, self.ey)
                 elif count:
@@ -347,6 +390,32 @@ class _Scene:
                     hit[i] |= _box_hits(_take(x0, i), _take(y0, i), dx[i], dy[i], self.cx, self.cy, self.ex,
                                         self.ey)
             x0, y0, below0 = x1, y1, below1
+
+    def _ground_dense(self, ws, size, x0, y0, x1, y1, dy, below0, below1, hit):
+        """:func:`_ground_hits` of all segments of a chunk into ``hit``, in the workspace's buffers (the same
+        operations in the same order, so the same bits)."""
+        hx, hw = self.hx, self.hw
+        f1, f2 = ws.f[0][:size], ws.f[1][:size]
+        b1, b2 = ws.b[1][:size], ws.b[2][:size]
+        # end point 1 in the solid: below1 & ~(|x1 - hx| < hw & y1 > -hd)
+        xr1 = np.subtract(x1, hx, out=f1)
+        np.less(np.abs(xr1, out=f2), hw, out=b1)
+        b1 &= np.greater(y1, self.neg_hd, out=b2)
+        np.greater(below1, b1, out=b1)  # below1 & ~in_hole (for booleans a > b is a & ~b)
+        hit |= b1
+        # crossing y = 0 outside the opening: |(x1 - hx) y0 - (x0 - hx) y1| >= hw |dy|
+        crosses = np.not_equal(below0, below1, out=b1)
+        if not crosses.any():
+            return
+        xr1 *= y0
+        xr0 = np.subtract(x0, hx, out=f2)
+        xr0 *= y1
+        xr1 -= xr0
+        num = np.abs(xr1, out=f1)
+        lim = np.abs(dy, out=f2)
+        lim *= hw
+        crosses &= np.greater_equal(num, lim, out=b2)
+        hit |= crosses
 
 
 def _take(a, i):
