@@ -170,6 +170,8 @@ class EndStatePin:
             if free.any():
                 k[j][free] = np.linalg.lstsq(c[:, free], c, rcond=None)[0]  # K_j = E_f C_f^+ C
         self.corrections = k
+        # one K for every joint (nothing frozen): apply() corrects all joints of all samples by one product
+        self._shared_kt = np.ascontiguousarray(k[0].T) if np.all(k == k[0]) else None
 
     def apply(self, w_plus: ArrayLike, w_d: ArrayLike) -> np.ndarray:
         """Correct combined weights so that their end states are those of ``w_d``.
@@ -191,6 +193,11 @@ class EndStatePin:
         if w_plus.shape[-1] != self.dim or w_d.shape[-1] != self.dim:
             raise ValueError(f"weights must have {self.dim} columns, got {w_plus.shape} and {w_d.shape}")
         diff = np.broadcast_to(w_d, np.broadcast_shapes(w_plus.shape, w_d.shape)) - w_plus
+        if self._shared_kt is not None:
+            # the same K for every joint: (w_d - w+)_j K^T for all samples and joints in one matrix product
+            corr = (diff.reshape(-1, self.n_basis) @ self._shared_kt).reshape(diff.shape)
+            corr += w_plus
+            return corr
         diff = diff.reshape(-1, self.n_dofs, self.n_basis)
         # K_j (w_d - w+)_j for every sample: one batched matmul over the joints (10x numpy's einsum loop)
         corr = np.matmul(diff.transpose(1, 0, 2), self.corrections.transpose(0, 2, 1)).transpose(1, 0, 2)
