@@ -287,19 +287,28 @@ class HoleReach(Task):
             free and ``goal_distance <= goal_tolerance``).
         """
         w = self._physical(self.as_weights(w))
-        n = w.shape[0]
-        wj = w.reshape(n, N_LINKS, self.n_basis)
-        cum = np.cumsum(wj, axis=1)  # absolute link angles are linear in the weights: phi_k = Phi sum_{j<=k} w_j
+        n, s = w.shape[0], self.n_basis
+        wj = w.reshape(n, N_LINKS, s)
+        # absolute link angles are linear in the weights: phi_k = Phi sum_{j<=k} w_j.  The sums over the
+        # joints, links first, by the sequential additions of np.cumsum(wj, axis=1) (the same bits)
+        cum = np.empty((N_LINKS, n, s))
+        cum[0] = wj[:, 0]
+        for k in range(1, N_LINKS):
+            np.add(cum[k - 1], wj[:, k], out=cum[k])
         # float32 hot path: the rollout (S, T) basis product is fused into the collision chunks
-        hits = planar.step_collisions_from_weights(cum.astype(np.float32), self._phi32, self._lengths32, self.hole_x,
-                                                   self.hole_width, self.hole_depth, self.obstacle)
+        hits = planar.step_collisions_from_weights(cum.astype(np.float32).transpose(1, 0, 2), self._phi32,
+                                                   self._lengths32, self.hole_x, self.hole_width, self.hole_depth,
+                                                   self.obstacle)
         frac = hits.mean(axis=1)
         collision = hits.any(axis=1)
-        acc = np.sum((wj @ self._gram) * wj, axis=(1, 2))  # 1/T sum_t ||qdd_t||^2 = sum_j w_j^T G w_j, exact
-        end = cum @ self.basis.phi[-1]  # (n, 5) absolute angles at the last step, float64
+        rows = w.reshape(n * N_LINKS, s)  # one row per sample and joint
+        acc = rows @ self._gram
+        acc *= rows
+        acc = acc.reshape(n, N_LINKS * s).sum(axis=1)  # 1/T sum_t ||qdd_t||^2 = sum_j w_j^T G w_j, exact
+        end = (cum.reshape(N_LINKS * n, s) @ self.basis.phi[-1]).reshape(N_LINKS, n).T  # (n, 5) at the last step
         tip = np.stack((np.cos(end) @ self.link_lengths, np.sin(end) @ self.link_lengths), axis=1)
         goal_dist = np.hypot(tip[:, 0] - self.goal[0], tip[:, 1] - self.goal[1])
-        q0 = wj @ self.basis.phi[0]  # (n, 5) joint angles at t = 0
+        q0 = (rows @ self.basis.phi[0]).reshape(n, N_LINKS)  # joint angles at t = 0
         start_dev = np.abs(q0 - self.start_mean).max(axis=1)
         reward = -(self.collision_penalty * collision + self.collision_step_cost * frac
                    + self.acc_weight * acc + self.goal_weight * goal_dist ** 2)
