@@ -299,7 +299,7 @@ class HoleReach(Task):
         hits = planar.step_collisions_from_weights(cum.astype(np.float32).transpose(1, 0, 2), self._phi32,
                                                    self._lengths32, self.hole_x, self.hole_width, self.hole_depth,
                                                    self.obstacle)
-        frac = hits.mean(axis=1)
+        frac = hits.view(np.uint8).sum(axis=1, dtype=np.int64) / hits.shape[1]  # hits.mean(axis=1), 2x faster
         collision = hits.any(axis=1)
         rows = w.reshape(n * N_LINKS, s)  # one row per sample and joint
         acc = rows @ self._gram
