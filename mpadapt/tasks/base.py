@@ -171,7 +171,12 @@ class Task:
         """
         act = self.activation_matrix(a)
         w_d = self.demo_replay.mean if rng is None else self.demo_replay.sample(w.shape[0], rng)
-        w_plus = act * w + (1.0 - act) * w_d  # eq. 2.10 per sample
+        if getattr(self.activation, "binarize", False):
+            # activations in {0, 1}: eq. 2.10 picks w or w_d per weight (what A w + (1 - A) w_d computes,
+            # but for the sign of an exact zero), one pass instead of four
+            w_plus = np.where(act.astype(bool), w, w_d)
+        else:
+            w_plus = act * w + (1.0 - act) * w_d  # eq. 2.10 per sample
         pin = self.end_state_pin
         return w_plus if pin is None else pin.apply(w_plus, w_d)
 
