@@ -298,6 +298,8 @@ class _Workspace:
         self.below = (np.empty(size, bool), np.empty(size, bool))
         self.f = (np.empty(size, dt), np.empty(size, dt))  # float temporaries
         self.b = (np.empty(size, bool), np.empty(size, bool), np.empty(size, bool))  # bool temporaries
+        # per end point, alternating: x >= x_lo, x <= x_hi, y >= y_lo, y <= y_hi of the grown box
+        self.sides = tuple(tuple(np.empty(size, bool) for _ in range(4)) for _ in range(2))
 
 
 class _Scene:
@@ -319,6 +321,10 @@ class _Scene:
             gap = float(np.hypot(max(bx0, 0.0, -bx1), max(by0, 0.0, -by1)))
             reach = np.cumsum(np.asarray(lengths, dtype=float))
             self.box_links = tuple(k for k in range(len(lengths)) if reach[k] * (1.0 + 1e-5) + 1e-6 >= gap)
+            # the box grown by a margin far above the rounding of the compute dtype (1e-4 m for the hole
+            # scene): a segment whose bounding box misses it cannot touch the box, in exact or rounded arithmetic
+            margin = 1e-5 * (1.0 + float(reach[-1]) + max(abs(bx0), abs(by0), abs(bx1), abs(by1)))
+            self.box_lo_hi = tuple(dt.type(v) for v in (bx0 - margin, bx1 + margin, by0 - margin, by1 + margin))
         self._ws = None
 
     def _workspace(self, n_dofs, size):
@@ -349,7 +355,7 @@ class _Scene:
         s = np.sin(ph, out=ph)
         hit = out.reshape(-1)  # a view: (m * n_steps,)
         x0 = y0 = None  # the base (0, 0): on the ground and free
-        below0 = None
+        below0 = sides0 = None
         for k, lk in enumerate(self.lengths):
             dx = c[k].reshape(-1)  # a view
             dy = s[k].reshape(-1)
@@ -374,13 +380,17 @@ class _Scene:
             elif count:
                 i = np.flatnonzero(cand)
                 hit[i] |= _ground_hits(_take(x0, i), _take(y0, i), x1[i], y1[i], dy[i], hx, hw, hd)
-            # --- obstacle (segment_hits_box): |x1 - c| <= e + l_k is necessary (|x1 - x0| <= l_k);
+            # --- obstacle (segment_hits_box): only segments whose bounding box meets the (slightly grown)
+            # box can touch it; the end points' sides of the box are found once and kept for the next link,
             # the candidates get the exact separating-axis test
             if k in self.box_links:
-                f, b = ws.f[0][:size], ws.b
-                cand = np.less_equal(np.abs(np.subtract(x1, self.cx, out=f), out=f), self.ex + lk, out=b[0][:size])
-                cand &= np.less_equal(np.abs(np.subtract(y1, self.cy, out=f), out=f), self.ey + lk,
-                                      out=b[1][:size])
+                if sides0 is None:
+                    sides0 = self._sides((0.0, 0.0) if x0 is None else (x0, y0), ws.sides[k % 2], size)
+                sides1 = self._sides((x1, y1), ws.sides[(k + 1) % 2], size)
+                cand, tmp = ws.b[0][:size], ws.b[1][:size]
+                np.logical_or(sides0[0], sides1[0], out=cand)  # not both left of the box
+                for q in (1, 2, 3):  # not both right, not both below, not both above
+                    cand &= np.logical_or(sides0[q], sides1[q], out=tmp)
                 count = int(np.count_nonzero(cand))
                 if count > size // 4:
                     hit |= _box_hits(0.0 if x0 is None else x0, 0.0 if y0 is None else y0, dx, dy, self.cx,
@@ -389,7 +399,17 @@ class _Scene:
                     i = np.flatnonzero(cand)
                     hit[i] |= _box_hits(_take(x0, i), _take(y0, i), dx[i], dy[i], self.cx, self.cy, self.ex,
                                         self.ey)
-            x0, y0, below0 = x1, y1, below1
+            else:
+                sides1 = None
+            x0, y0, below0, sides0 = x1, y1, below1, sides1
+
+    def _sides(self, point, out, size):
+        """``(x >= x_lo, x <= x_hi, y >= y_lo, y <= y_hi)`` of end points against the grown box."""
+        (x, y), (x_lo, x_hi, y_lo, y_hi) = point, self.box_lo_hi
+        if np.ndim(x) == 0:  # the base
+            return tuple(np.full(size, v) for v in (x >= x_lo, x <= x_hi, y >= y_lo, y <= y_hi))
+        return (np.greater_equal(x, x_lo, out=out[0][:size]), np.less_equal(x, x_hi, out=out[1][:size]),
+                np.greater_equal(y, y_lo, out=out[2][:size]), np.less_equal(y, y_hi, out=out[3][:size]))
 
     def _ground_dense(self, ws, size, x0, y0, x1, y1, dy, below0, below1, hit):
         """:func:`_ground_hits` of all segments of a chunk into ``hit``, in the workspace's buffers (the same
