@@ -85,6 +85,14 @@ __all__ = [
 DEFAULT_OBSTACLE = (2.5, 3.0, 3.5, 4.0)
 
 
+def _row_counts(hits):
+    """``hits.sum(axis=1)`` of a C-contiguous bool array (n, T), exact: by popcount of 8-byte words when T % 8 == 0
+    (each bool is one byte, 0 or 1), else by a uint8 sum (both 2-4x faster than summing bools)."""
+    if hits.shape[1] % 8 == 0 and hits.flags.c_contiguous:
+        return np.bitwise_count(hits.view(np.uint64)).sum(axis=1, dtype=np.int64)
+    return hits.view(np.uint8).sum(axis=1, dtype=np.int64)
+
+
 # ======================================================================= tasks
 class HoleReach(Task):
     """Planar 5-link arm reaching the bottom of a hole past an obstacle (thesis 4.1, 4.1.1).
@@ -301,8 +309,9 @@ class HoleReach(Task):
         hits = planar.step_collisions_from_weights(cum.astype(np.float32).transpose(1, 0, 2), self._phi32,
                                                    self._lengths32, self.hole_x, self.hole_width, self.hole_depth,
                                                    self.obstacle)
-        frac = hits.view(np.uint8).sum(axis=1, dtype=np.int64) / hits.shape[1]  # hits.mean(axis=1), 2x faster
-        collision = hits.any(axis=1)
+        count = _row_counts(hits)
+        frac = count / hits.shape[1]  # the bits of hits.mean(axis=1)
+        collision = count > 0
         rows = w.reshape(n * N_LINKS, s)  # one row per sample and joint
         acc = rows @ self._gram
         acc *= rows

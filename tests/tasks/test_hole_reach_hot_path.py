@@ -212,3 +212,19 @@ def test_evaluate_is_reproducible_for_a_seed(task):
     for key in one:
         np.testing.assert_array_equal(one[key], two[key])
     assert not np.array_equal(one["reward"], other["reward"])
+
+
+@pytest.mark.parametrize("n_steps", [200, 60, 13])
+def test_row_counts_equal_bool_sums(n_steps):
+    from mpadapt.tasks.hole_reach import _row_counts
+
+    hits = np.random.default_rng(n_steps).random((37, n_steps)) < 0.3
+    np.testing.assert_array_equal(_row_counts(hits), hits.sum(axis=1))
+    np.testing.assert_array_equal(_row_counts(np.asfortranarray(hits)), hits.sum(axis=1))
+    task = tasks.make("hole_reach", n_steps=n_steps) if n_steps >= 10 else None
+    if task is not None:  # the task's fractions and flags from them
+        w = task.init_policy_w().sample(40, np.random.default_rng(1))
+        out = task.evaluate_weights(w)
+        ref = task.step_collisions(task.joint_trajectories(w))
+        np.testing.assert_allclose(out["collision_fraction"], ref.mean(axis=1), rtol=0, atol=1.0 / n_steps + 1e-12)
+        np.testing.assert_array_equal(out["collision"], out["collision_fraction"] > 0)
