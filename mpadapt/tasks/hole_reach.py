@@ -32,6 +32,8 @@ and projected onto the primitive, see :mod:`mpadapt.tasks.hole_reach_demos`
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from ..combination import ACTIVATION_KINDS, ActivationMap
@@ -81,6 +83,14 @@ __all__ = [
 
 #: The obstacle of the obstacle study (x_min, y_min, x_max, y_max), see the class docstring.
 DEFAULT_OBSTACLE = (2.5, 3.0, 3.5, 4.0)
+
+
+def _row_counts(hits):
+    """``hits.sum(axis=1)`` of a C-contiguous bool array (n, T), exact: by popcount of 8-byte words when T % 8 == 0
+    (each bool is one byte, 0 or 1), else by a uint8 sum (both 2-4x faster than summing bools)."""
+    if hits.shape[1] % 8 == 0 and hits.flags.c_contiguous:
+        return np.bitwise_count(hits.view(np.uint64)).sum(axis=1, dtype=np.int64)
+    return hits.view(np.uint8).sum(axis=1, dtype=np.int64)
 
 
 # ======================================================================= tasks
@@ -287,20 +297,31 @@ class HoleReach(Task):
             free and ``goal_distance <= goal_tolerance``).
         """
         w = self._physical(self.as_weights(w))
-        n = w.shape[0]
-        wj = w.reshape(n, N_LINKS, self.n_basis)
-        cum = np.cumsum(wj, axis=1)  # absolute link angles are linear in the weights: phi_k = Phi sum_{j<=k} w_j
+        n, s = w.shape[0], self.n_basis
+        wj = w.reshape(n, N_LINKS, s)
+        # absolute link angles are linear in the weights: phi_k = Phi sum_{j<=k} w_j.  The sums over the
+        # joints, links first, by the sequential additions of np.cumsum(wj, axis=1) (the same bits)
+        cum = np.empty((N_LINKS, n, s))
+        cum[0] = wj[:, 0]
+        for k in range(1, N_LINKS):
+            np.add(cum[k - 1], wj[:, k], out=cum[k])
         # float32 hot path: the rollout (S, T) basis product is fused into the collision chunks
-        hits = planar.step_collisions_from_weights(cum.astype(np.float32), self._phi32, self._lengths32, self.hole_x,
-                                                   self.hole_width, self.hole_depth, self.obstacle)
-        frac = hits.mean(axis=1)
-        collision = hits.any(axis=1)
-        acc = np.sum((wj @ self._gram) * wj, axis=(1, 2))  # 1/T sum_t ||qdd_t||^2 = sum_j w_j^T G w_j, exact
-        end = cum @ self.basis.phi[-1]  # (n, 5) absolute angles at the last step, float64
+        hits = planar.step_collisions_from_weights(cum.astype(np.float32).transpose(1, 0, 2), self._phi32,
+                                                   self._lengths32, self.hole_x, self.hole_width, self.hole_depth,
+                                                   self.obstacle)
+        count = _row_counts(hits)
+        frac = count / hits.shape[1]  # the bits of hits.mean(axis=1)
+        collision = count > 0
+        rows = w.reshape(n * N_LINKS, s)  # one row per sample and joint
+        acc = rows @ self._gram
+        acc *= rows
+        acc = acc.reshape(n, N_LINKS * s).sum(axis=1)  # 1/T sum_t ||qdd_t||^2 = sum_j w_j^T G w_j, exact
+        end = (cum.reshape(N_LINKS * n, s) @ self.basis.phi[-1]).reshape(N_LINKS, n).T  # (n, 5) at the last step
         tip = np.stack((np.cos(end) @ self.link_lengths, np.sin(end) @ self.link_lengths), axis=1)
         goal_dist = np.hypot(tip[:, 0] - self.goal[0], tip[:, 1] - self.goal[1])
-        q0 = wj @ self.basis.phi[0]  # (n, 5) joint angles at t = 0
-        start_dev = np.abs(q0 - self.start_mean).max(axis=1)
+        q0 = (rows @ self.basis.phi[0]).reshape(n, N_LINKS)  # joint angles at t = 0
+        dev = np.abs(q0 - self.start_mean)
+        start_dev = functools.reduce(np.maximum, dev.T)  # max over the joints (10x faster than .max(axis=1))
         reward = -(self.collision_penalty * collision + self.collision_step_cost * frac
                    + self.acc_weight * acc + self.goal_weight * goal_dist ** 2)
         return {"reward": reward, "collision": collision, "collision_fraction": frac, "acc_cost": acc,
