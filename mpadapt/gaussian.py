@@ -98,7 +98,7 @@ def _eigen_jitter(block, min_rcond):
     return float(floor - eig[0])
 
 
-def _clearly_well_conditioned(block, min_rcond):
+def _clearly_well_conditioned(block, min_rcond, anorm=None):
     """Whether a Cholesky attempt proves ``eig_min >= min_rcond * eig_max`` (no eigendecomposition needed).
 
     ``U = min(||block||_inf, ||block||_F) >= eig_max`` (:func:`_eig_max_upper`), so if ``block - c I`` with
@@ -106,7 +106,7 @@ def _clearly_well_conditioned(block, min_rcond):
     min_rcond eig_max``; the factor 2 covers the rounding of the factorisation.  A failed attempt proves
     nothing; the caller then decides with the eigenvalues.
     """
-    c = 2.0 * min_rcond * _eig_max_upper(block)
+    c = 2.0 * min_rcond * _eig_max_upper(block, anorm=anorm)
     if not c > 0.0:
         return False
     shifted = block - c * np.eye(block.shape[0])
@@ -114,11 +114,13 @@ def _clearly_well_conditioned(block, min_rcond):
     return info == 0
 
 
-def _eig_max_upper(a, psd=False):
+def _eig_max_upper(a, psd=False, anorm=None):
     """An upper bound of ``eig_max`` of a symmetric matrix: ``min(||a||_inf, ||a||_F)``, and ``tr(a)`` if
-    ``psd``.  For a spectrum dominated by a few eigenvalues (a collapsing covariance) the Frobenius norm is
-    within a few per cent of ``eig_max``."""
-    bound = min(float(np.abs(a).sum(axis=0).max()), math.sqrt(float(np.vdot(a, a))))
+    ``psd``; ``anorm``: ``||a||_inf`` if already known.  For a spectrum dominated by a few eigenvalues (a
+    collapsing covariance) the Frobenius norm is within a few per cent of ``eig_max``."""
+    if anorm is None:
+        anorm = _norm_inf(a)
+    bound = min(anorm, math.sqrt(float(np.vdot(a, a))))
     return min(bound, float(np.trace(a))) if psd else bound
 
 
@@ -163,10 +165,10 @@ def factor_or_repair(cov, min_rcond=1e-12, margin=1e3):
         If no jitter makes the matrix positive definite.
     """
     d = cov.shape[0]
-    chol, verdict = _factor_check(cov, min_rcond, margin)
-    if verdict == "fine" or (verdict == "unsure" and _clearly_well_conditioned(cov, min_rcond)):
+    chol, verdict, anorm = _factor_check(cov, min_rcond, margin)
+    if verdict == "fine" or (verdict == "unsure" and _clearly_well_conditioned(cov, min_rcond, anorm)):
         return cov, chol, PSDRepair("none")
-    jitter = 1.1 * min_rcond * _eig_max_upper(cov, psd=True)
+    jitter = 1.1 * min_rcond * _eig_max_upper(cov, psd=True, anorm=anorm)
     if jitter > 0.0:
         fixed = cov.copy()
         fixed.flat[:: d + 1] += jitter  # cov + jitter I
@@ -212,34 +214,40 @@ def factor_if_well_conditioned(cov, min_rcond=1e-12, margin=1e3):
     chol : array, shape (d, d) or None
         Lower triangular with ``chol chol^T = cov`` (the factor :class:`Gaussian` would compute).
     """
-    chol, verdict = _factor_check(cov, min_rcond, margin)
+    chol, verdict, _ = _factor_check(cov, min_rcond, margin)
     return chol if verdict == "fine" else None
 
 
 def _factor_check(cov, min_rcond, margin=1e3):
-    """``(chol, verdict)``: the lower Cholesky factor of ``cov`` (None if it failed) and what it shows.
+    """``(chol, verdict, anorm)``: the lower Cholesky factor of ``cov`` (None if it failed), what it shows,
+    and ``||cov||_inf`` (None if not computed).
 
     ``verdict`` is ``"fine"`` (no repair needed: :func:`factor_if_well_conditioned`), ``"repair"``
     (a repair is certainly needed) or ``"unsure"`` (the estimate cannot tell).
     """
     chol, info = _potrf(cov)
     if info != 0:
-        return None, "repair"  # not positive definite
+        return None, "repair", None  # not positive definite
     # L_ii^2 >= eig_min and max(diag) <= eig_max: a tiny pivot proves that a repair is needed
-    if float(np.min(np.diag(chol))) ** 2 < min_rcond * float(np.max(np.diag(cov))):
-        return chol, "repair"
-    anorm = float(np.abs(cov).sum(axis=0).max())
+    if float(chol.diagonal().min()) ** 2 < min_rcond * float(cov.diagonal().max()):
+        return chol, "repair", None
+    anorm = _norm_inf(cov)  # = ||cov||_1 (symmetric), as pocon needs it
     rcond, info = lapack.dpocon(chol, anorm, uplo="L")
     if info == 0 and rcond >= margin * min_rcond:
-        return chol, "fine"
+        return chol, "fine", anorm
     # pocon's estimate of ||cov^-1||_1 is a lower bound, so rcond >= 1 / cond_1 >= 1 / (d cond_2):
     # below min_rcond / d, eig_min / eig_max = 1 / cond_2 < min_rcond and a repair is certain
     if info == 0 and rcond < min_rcond / cov.shape[0]:
-        return chol, "repair"
+        return chol, "repair", anorm
     # eig_min <= (inverse-iteration bound) < min_rcond * (lower bound of eig_max): certain as well
     if _smallest_eigenvalue_bound(chol) < min_rcond * _largest_eigenvalue_bound(cov):
-        return chol, "repair"
-    return chol, "unsure"
+        return chol, "repair", anorm
+    return chol, "unsure", anorm
+
+
+def _norm_inf(a):
+    """``||a||_inf``, the largest absolute row sum (of a symmetric matrix: also ``||a||_1``)."""
+    return float(np.abs(a).sum(axis=0).max())
 
 
 #: seed of the start vectors of :func:`_smallest_eigenvalue_bound` and :func:`_largest_eigenvalue_bound`
