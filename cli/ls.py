@@ -46,7 +46,7 @@ def runs_table(store, filters=()):
     out = pd.DataFrame({
         "run_id": runs["run_id"].values,
         "experiment": runs["experiment"].fillna("").values if "experiment" in runs else "",
-        "task": runs["task.name"].values,
+        "task": _task_labels(runs),
         "algorithm": runs["algorithm.name"].values,
         "gamma": runs["gamma"].values,
         "epsilon": runs.get("epsilon", runs.get("epsilon_w")).values,
@@ -61,6 +61,16 @@ def runs_table(store, filters=()):
     out["final_kl"] = out["run_id"].map(last["kl_target"])
     out["free_rate"] = out["run_id"].map(free) if free is not None else float("nan")
     return out[COLUMNS].sort_values(["task", "algorithm", "gamma", "seed", "repeat"]).reset_index(drop=True)
+
+
+def _task_labels(runs):
+    """The task column: the task's name, and for ``task=custom`` its import path (``custom:my_tasks:Reach``)."""
+    names = runs["task.name"].astype(str)
+    if "task.target" not in runs:
+        return names.values
+    target = runs["task.target"]
+    custom = (names == "custom") & target.notna()
+    return names.where(~custom, "custom:" + target.astype(str)).values
 
 
 def main(argv):

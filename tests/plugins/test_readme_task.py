@@ -35,7 +35,8 @@ def test_readme_example_runs_and_is_listed(tmp_path):
     out = ""
     for line in commands:
         out = mpadapt(shlex.split(line)[1:], tmp_path, results).stdout
-    assert "custom" in out and out.count("complete") == 3  # mpadapt ls, the last command
+    # mpadapt ls, the last command: a custom task is listed by its import path
+    assert out.count("custom:my_tasks:CircleReach") == 3 and out.count("complete") == 3
     store = Store(results)
     runs = store.runs_frame()[["run_id", "gamma", "algorithm.name"]]
     ev = store.read_table("eval").merge(runs, on="run_id")
