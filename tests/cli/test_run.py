@@ -181,8 +181,11 @@ def test_two_identical_sweeps_into_one_store_make_each_run_once(results):
 def test_sweep_prints_overall_progress(results):
     proc = run_cli(["run", "-m", *FAST[:-1], "gamma=0,1,10", "repeats=2"], results)
     assert proc.returncode == 0, proc.stderr
-    counts = [int(m) for m in re.findall(r"sweep: (\d)/6 runs in the store", proc.stderr)]
-    assert sorted(counts) == [1, 2, 3, 4, 5, 6] and "sweep: 6/6 runs in the store, all done" in proc.stderr
+    counts = sorted(int(m) for m in re.findall(r"sweep: (\d)/6 runs in the store", proc.stderr))
+    # one line per run, each counted in the store after its run: the k-th count (in time) has seen at least k
+    # runs; two workers finishing together may both see the same count (e.g. 3 and 3, no 2)
+    assert len(counts) == 6 and all(k + 1 <= c <= 6 for k, c in enumerate(counts)), proc.stderr
+    assert "sweep: 6/6 runs in the store, all done" in proc.stderr
     assert re.search(r"sweep: [2-5]/6 runs in the store, ~\d+ s left", proc.stderr)
 
 
