@@ -70,6 +70,9 @@ def main(argv):
     parser.add_argument("--peer-python", default=os.environ.get("MPADAPT_PEER_PYTHON"),
                         help="interpreter with mushroom-rl 1.10.2 (and fancy_gym 0.3) for the peer columns "
                              "(default: $MPADAPT_PEER_PYTHON)")
+    parser.add_argument("--rounds", type=int, default=None,
+                        help="reps case with a peer: alternate the peer and ours this many times and give the "
+                             "median and range of the per-round ratios (default 3 with a peer, else 1)")
     parser.add_argument("--no-plot", action="store_true", help="do not draw scaling.png")
     argv, given = pop_results_dir(argv)
     args = parser.parse_args(argv)
@@ -95,8 +98,11 @@ def main(argv):
     if args.peer_python and not os.path.exists(args.peer_python):
         raise CliError(f"--peer-python {args.peer_python!r} does not exist; give an interpreter with mushroom-rl "
                        "1.10.2 installed (see README, Performance)")
+    rounds = args.rounds if args.rounds is not None else (3 if args.peer_python and not args.quick else 1)
+    if rounds < 1:
+        raise CliError(f"--rounds={rounds} must be >= 1")
     ctx = suite.Context(sizes=sizes, iterations=iterations, baseline_iterations=1 if args.quick else 2,
-                        quick=args.quick, peer_python=args.peer_python, hole_samples=samples,
+                        quick=args.quick, peer_python=args.peer_python, hole_samples=samples, rounds=rounds,
                         log=lambda m: print(m, file=sys.stderr))
     rows, skipped = [], []
     for name in chosen:

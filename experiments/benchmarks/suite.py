@@ -82,6 +82,7 @@ class Context:
     seed: int = 0
     hole_samples: int = 2500
     n_steps: int = 200
+    rounds: int = 1  # reps with a peer: peer and ours alternate this many times (paired ratios)
     log: callable = print
     notes: list = field(default_factory=list)
 
@@ -169,33 +170,28 @@ def _peer_fields(result, name):
 # -------------------------------------------------------------------- cases
 @case("reps", "REPS (gamma = 0 and gamma > 0): one iteration (ask + tell) and tell alone; peer MushroomRL REPS._update")
 def reps_rows(ctx):
-    from mpadapt import REPS, Gaussian
+    """REPS rows.  With a peer and ``ctx.rounds > 1``, the peer (all sizes) and ours alternate ``rounds`` times;
+    each row gives the medians over the rounds and the range of the per-round ratios ours / peer (a paired
+    comparison: the machine's slow and fast phases hit both sides of a round alike)."""
+    from mpadapt import Gaussian
 
     from .baselines import loop_reps_tell, loop_sample
 
-    peer = run_peer(ctx, [{"kind": "reps", "d": d, "n": n, "seed": ctx.seed, "iterations": ctx.iterations,
-                           "epsilon": EPSILON} for d, n in ctx.sizes])
+    peer_cases = [{"kind": "reps", "d": d, "n": n, "seed": ctx.seed, "iterations": ctx.iterations,
+                   "epsilon": EPSILON} for d, n in ctx.sizes]
+    rounds = ctx.rounds if ctx.peer_python else 1
+    ours, peers = {}, []  # (d, n, gamma) -> [(ask+tell, tell, wall, statuses)] per round; peer results per round
+    for _ in range(rounds):
+        peers.append(run_peer(ctx, peer_cases))
+        for d, n in ctx.sizes:
+            for gamma in (0.0, GAMMA):
+                ours.setdefault((d, n, gamma), []).append(_time_reps(ctx, d, n, gamma))
     rows = []
     for j, (d, n) in enumerate(ctx.sizes):
         x_star = _quadratic(d, ctx.seed)
         for gamma in (0.0, GAMMA):
             pd = Gaussian(np.zeros(d), np.eye(d))
-            opt = REPS(Gaussian(np.zeros(d), np.eye(d)), EPSILON, target=pd if gamma else None, gamma=gamma)
-            rng = np.random.default_rng(ctx.seed + 1)
-            statuses = []
-
-            def step(opt=opt, n=n, rng=rng, x_star=x_star, statuses=statuses):
-                t0 = clock()
-                x = opt.ask(n, rng)
-                t1 = clock()
-                r = -np.sum((x - x_star) ** 2, axis=1)
-                t2 = clock()
-                statuses.append(opt.tell(x, r)["update"])
-                return {"ask": t1 - t0, "tell": clock() - t2}
-
-            wall, cpu, parts = _median_times(step, ctx.iterations)
-            ask_tell = parts["ask"] + parts["tell"]
-            # baseline: the same iterations by per-sample loops, fewer of them
+            # baseline: the same iterations by per-sample loops, fewer of them (once)
             pol = Gaussian(np.zeros(d), np.eye(d))
             brng = np.random.default_rng(ctx.seed + 1)
             b_ask, b_tell = [], []
@@ -208,20 +204,53 @@ def reps_rows(ctx):
                 pol, _ = loop_reps_tell(pol, x, r, EPSILON, gamma, pd if gamma else None)
                 b_tell.append(clock() - t2)
                 b_ask.append(t1 - t0)
-            p_name, p_s, p_note = _peer_fields(None if peer is None else peer[j], "MushroomRL REPS._update")
+            per_round = ours[(d, n, gamma)]
+            fields = [_peer_fields(None if p is None else p[j], "MushroomRL REPS._update") for p in peers]
+            p_name, _, p_note = fields[0]
+            peer_times = np.array([f[1] for f in fields])
+            p_s = float(np.median(peer_times)) if np.all(np.isfinite(peer_times)) else float("nan")
             if gamma:
                 p_note = (p_note + "; " if p_note else "") + "peer has no KL-to-target term (plain REPS)"
-            jit = sum(s == "jitter" for s in statuses)
-            note = f"{jit}/{len(statuses)} updates needed the eigenvalue repair" if jit else ""
+            jit = sum(s == "jitter" for s in per_round[0][3])
+            note = f"{jit}/{len(per_round[0][3])} updates needed a covariance repair (jitter)" if jit else ""
             g = "0" if gamma == 0 else f"{gamma:g}"
             size = f"{d}x{n}"
-            rows.append(Row("reps", f"REPS gamma={g} ask+tell", size, ask_tell, wall,
-                            float(np.median(b_ask) + np.median(b_tell)), "per-sample loops",
-                            p_name, p_s, p_note))
-            rows.append(Row("reps", f"REPS gamma={g} tell", size, parts["tell"], float("nan"),
-                            float(np.median(b_tell)), "per-sample loops" + (f"; {note}" if note else ""),
-                            p_name, p_s, p_note))
+            for k, what in ((0, "ask+tell"), (1, "tell")):
+                ours_s = float(np.median([t[k] for t in per_round]))
+                row_note = p_note
+                if rounds > 1 and np.isfinite(p_s):
+                    ratios = np.array([t[k] for t in per_round]) / peer_times
+                    row_note = (row_note + "; " if row_note else "") + (
+                        f"ours / peer per round: {ratios.min():.2f}-{ratios.max():.2f} ({rounds} paired rounds)")
+                base = float(np.median(b_ask) + np.median(b_tell)) if k == 0 else float(np.median(b_tell))
+                b_note = "per-sample loops" + (f"; {note}" if note and k == 1 else "")
+                rows.append(Row("reps", f"REPS gamma={g} {what}", size, ours_s,
+                                float(np.median([t[2] for t in per_round])) if k == 0 else float("nan"),
+                                base, b_note, p_name, p_s, row_note))
     return rows
+
+
+def _time_reps(ctx, d, n, gamma):
+    """One round of a REPS row: (median ask+tell, median tell, median wall, update statuses) of a fresh run."""
+    from mpadapt import REPS, Gaussian
+
+    x_star = _quadratic(d, ctx.seed)
+    pd = Gaussian(np.zeros(d), np.eye(d))
+    opt = REPS(Gaussian(np.zeros(d), np.eye(d)), EPSILON, target=pd if gamma else None, gamma=gamma)
+    rng = np.random.default_rng(ctx.seed + 1)
+    statuses = []
+
+    def step():
+        t0 = clock()
+        x = opt.ask(n, rng)
+        t1 = clock()
+        r = -np.sum((x - x_star) ** 2, axis=1)
+        t2 = clock()
+        statuses.append(opt.tell(x, r)["update"])
+        return {"ask": t1 - t0, "tell": clock() - t2}
+
+    wall, _, parts = _median_times(step, ctx.iterations)
+    return parts["ask"] + parts["tell"], parts["tell"], wall, statuses
 
 
 @case("adapter", "Adapter (two sub-policies, joint dual): one iteration (ask + tell) and tell alone")

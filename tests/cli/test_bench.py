@@ -72,8 +72,39 @@ def test_peer_interpreter_without_the_peers_says_so(tmp_path, pinned, capsys):
         assert frame["peer_note"].str.contains("peer not installed: mushroom_rl").all()
 
 
+def test_paired_rounds_alternate_the_peer_and_give_the_median_and_range(tmp_path, pinned, capsys):
+    """--rounds 3 with a (fake) peer: the peer runs 3 times, 1, 2 and 4 ms per update; the row's peer time is
+    their median (2 ms) and its note gives the range of the per-round ratios ours / peer."""
+    import re
+
+    calls = tmp_path / "calls"
+    fake = tmp_path / "fake_peer.py"
+    fake.write_text(
+        "import json, sys, pathlib\n"
+        f"p = pathlib.Path({str(calls)!r}); k = len(p.read_text()) if p.exists() else 0; p.write_text('x' * (k + 1))\n"
+        "cases = json.loads(sys.argv[2])['cases']\n"
+        "t = [1e-3, 4e-3, 2e-3][k % 3]\n"
+        "print(json.dumps({'versions': {'mushroom_rl': 'fake'}, 'results': [{'times': [t] * 3} for _ in cases]}))\n")
+    peer = tmp_path / "peer-python"
+    peer.write_text(f"#!/bin/sh\nexec {sys.executable} {fake} \"$@\"\n")
+    peer.chmod(0o755)
+    code = main(["bench", "--case", "reps", "--sizes", "5x20", "--iterations", "2", "--rounds", "3",
+                 "--peer-python", str(peer), "--results-dir", str(tmp_path)])
+    assert code == 0
+    assert calls.read_text() == "xxx"  # one peer run per round
+    frame = pd.read_csv(tmp_path / "bench" / "bench.csv")
+    assert len(frame) == 4 and (frame["peer_s"] == 2e-3).all()
+    for _, row in frame.iterrows():
+        lo, hi = map(float, re.search(r"ours / peer per round: ([\d.]+)-([\d.]+) \(3 paired rounds\)",
+                                      row["peer_note"]).groups())
+        # the peer's 1-4 ms spread shows in the per-round ratios (ours varies far less at this size)
+        assert 1.5 < hi / lo < 8.0
+        assert row["ours_over_peer"] == pytest.approx(row["ours_s"] / 2e-3)
+
+
 @pytest.mark.parametrize("args, message", [
     (["--case", "nope"], "--case 'nope' is unknown; known: reps"),
+    (["--rounds", "0"], "--rounds=0 must be >= 1"),
     (["--sizes", "60by250"], "--sizes entry '60by250' is not PARAMSxSAMPLES"),
     (["--peer-python", "/no/such/python"], "--peer-python '/no/such/python' does not exist"),
     (["--iterations", "0"], "--iterations=0 must be >= 1"),
