@@ -19,7 +19,11 @@ def test_cmaes_minimises_a_quadratic_and_reports_the_info_keys():
         info = opt.tell(x, -np.sum((x - 1.0) ** 2, axis=1))
     assert np.allclose(opt.policy.mean, 1.0, atol=0.05)
     assert set(info) >= {"eta_w", "eta_a", "kl_step", "kl_step_sample", "kl_target", "ess", "update"}
-    assert info["kl_target"] == pytest.approx(opt.policy.kl(Gaussian(np.zeros(3), np.eye(3))))
+    # KL(N(m, S) || N(0, I)) in closed form, eq. A.5: (tr S + m.m - d - log det S) / 2
+    m, cov = opt.policy.mean, opt.policy.cov
+    closed = 0.5 * (np.trace(cov) + m @ m - 3 - np.linalg.slogdet(cov)[1])
+    assert info["kl_target"] == pytest.approx(closed, rel=1e-9)
+    assert info["kl_target"] > 1.4  # the mean at (1, 1, 1) alone gives about 3/2; the shrunken covariance more
 
 
 def test_cmaes_first_samples_follow_the_initial_policy_and_the_seed():
