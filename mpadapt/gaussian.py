@@ -200,8 +200,9 @@ def factor_if_well_conditioned(cov, min_rcond=1e-12, margin=1e3):
     asks with an eigendecomposition, ``eig_min >= min_rcond * eig_max``.  For a symmetric matrix
     ``eig_max / eig_min = cond_2 <= cond_1``, and ``pocon`` estimates ``1 / cond_1`` from above (its
     estimate of ``||cov^-1||_1`` is a lower bound, in practice within a factor of a few); the
-    estimate must clear the threshold by ``margin`` (1000), else the eigenvalues decide.  A pivot
-    ``L_ii^2 < min_rcond * max(diag)`` proves at once that a repair is needed (``L_ii^2 >= eig_min``).
+    estimate must clear the threshold by ``margin`` (1000), else None (:func:`factor_or_repair` then
+    decides with a shifted Cholesky or repairs).  A pivot ``L_ii^2 < min_rcond * max(diag)`` proves at
+    once that a repair is needed (``L_ii^2 >= eig_min``).
 
     Parameters
     ----------
