@@ -124,7 +124,7 @@ def _eig_max_upper(a, psd=False, anorm=None):
     return min(bound, float(np.trace(a))) if psd else bound
 
 
-def factor_or_repair(cov, min_rcond=1e-12, margin=1e3):
+def factor_or_repair(cov, min_rcond=1e-12, margin=1e3, suspect=False):
     """Cholesky factor of a covariance from :func:`weighted_moments`, with the cheapest repair that is safe.
 
     The fast path of :func:`mpadapt.reps.weighted_update`.  The matrix is accepted as it is when
@@ -144,12 +144,22 @@ def factor_or_repair(cov, min_rcond=1e-12, margin=1e3):
     :func:`weighted_moments` is (and its mix with a positive definite old covariance); if the jittered
     factorisation fails all the same, the eigenvalues decide (:func:`_eigen_jitter`).
 
+    With ``suspect`` (the previous covariance of the same optimiser needed a repair, as every step of a
+    REPS run with fewer effective samples than dimensions does), the jittered matrix is factorised first
+    and the repair proven from its factor: ``eig_min(cov) = eig_min(cov + c I) - c``, and six steps of
+    inverse iteration bound ``eig_min(cov + c I)`` from above (:func:`_smallest_eigenvalue_bound`).  That
+    skips the factorisation of ``cov`` itself and its condition estimate; the result is the same as
+    without ``suspect`` (a repair that is certain is made on every path, with the same jitter).  If the
+    bound proves nothing, the usual path decides, reusing the jittered factor.
+
     Parameters
     ----------
     cov : array, shape (d, d)
         Exactly symmetric, finite, full support.
     min_rcond, margin : float
         As :func:`factor_if_well_conditioned`.
+    suspect : bool
+        Try the repair first.
 
     Returns
     -------
@@ -165,22 +175,39 @@ def factor_or_repair(cov, min_rcond=1e-12, margin=1e3):
         If no jitter makes the matrix positive definite.
     """
     d = cov.shape[0]
+    jittered = None
+    if suspect:
+        anorm = _norm_inf(cov)
+        jittered = _jittered(cov, 1.1 * min_rcond * _eig_max_upper(cov, psd=True, anorm=anorm))
+        fixed, chol, info, jitter = jittered
+        # eig_min(cov) = eig_min(cov + c I) - c <= bound - c < min_rcond * (lower bound of eig_max): certain
+        if info == 0 and jitter > 0.0 and (_smallest_eigenvalue_bound(chol, iterations=6) - jitter
+                                           < min_rcond * _largest_eigenvalue_bound(cov)):
+            return fixed, chol, PSDRepair("jitter", jitter)
     chol, verdict, anorm = _factor_check(cov, min_rcond, margin)
     if verdict == "fine" or (verdict == "unsure" and _clearly_well_conditioned(cov, min_rcond, anorm)):
         return cov, chol, PSDRepair("none")
-    jitter = 1.1 * min_rcond * _eig_max_upper(cov, psd=True, anorm=anorm)
-    if jitter > 0.0:
-        fixed = cov.copy()
-        fixed.flat[:: d + 1] += jitter  # cov + jitter I
-        chol, info = _potrf(fixed)
-        if info == 0:
-            return fixed, chol, PSDRepair("jitter", jitter)
+    if jittered is None:
+        jittered = _jittered(cov, 1.1 * min_rcond * _eig_max_upper(cov, psd=True, anorm=anorm))
+    fixed, chol, info, jitter = jittered
+    if jitter > 0.0 and info == 0:
+        return fixed, chol, PSDRepair("jitter", jitter)
     jitter = _eigen_jitter(cov, min_rcond)  # indefinite beyond rounding: the eigenvalues decide
     fixed = cov + jitter * np.eye(d) if jitter > 0.0 else cov
     chol, info = _potrf(fixed)
     if info != 0:
         raise np.linalg.LinAlgError("covariance is not positive definite after the repair")
     return fixed, chol, PSDRepair("jitter", jitter) if jitter > 0.0 else PSDRepair("none")
+
+
+def _jittered(cov, jitter):
+    """``(cov + jitter I, its lower Cholesky factor, LAPACK's info, jitter)``; no factorisation if jitter <= 0."""
+    if not jitter > 0.0:
+        return cov, None, 1, jitter
+    fixed = cov.copy()
+    fixed.flat[:: cov.shape[0] + 1] += jitter
+    chol, info = _potrf(fixed)
+    return fixed, chol, info, jitter
 
 
 def _potrf(sym):
@@ -380,7 +407,7 @@ class Gaussian:
         symmetric, or the support block is not positive definite.
     """
 
-    __slots__ = ("_mean", "_cov", "_support", "_chol", "_logdet", "_prec", "_inv_chol")
+    __slots__ = ("_mean", "_cov", "_support", "_chol", "_logdet", "_prec", "_inv_chol", "_jitter")
 
     def __init__(self, mean: ArrayLike, cov: ArrayLike) -> None:
         mean = np.array(mean, dtype=float).reshape(-1)
@@ -409,13 +436,15 @@ class Gaussian:
         self._logdet = 2.0 * float(np.sum(np.log(np.diag(chol))))
         self._prec = None
         self._inv_chol = None
+        self._jitter = 0.0
 
     @classmethod
-    def _from_factor(cls, mean, cov, chol):
+    def _from_factor(cls, mean, cov, chol, jitter=0.0):
         """A full-support Gaussian from a checked factorisation (no validation; the fast path).
 
         ``cov`` must be exactly symmetric and finite and ``chol`` its lower Cholesky factor, e.g. from
-        :func:`factor_or_repair`.  The result equals ``Gaussian(mean, cov)``.  It takes ownership of the
+        :func:`factor_or_repair`; ``jitter`` is the repair it made (the next update then tries a repair
+        first: ``suspect``).  The result equals ``Gaussian(mean, cov)``.  It takes ownership of the
         arrays (no copies; they are made read-only): pass fresh ones.
         """
         self = cls.__new__(cls)
@@ -428,6 +457,7 @@ class Gaussian:
         self._logdet = 2.0 * float(np.sum(np.log(np.diag(chol))))
         self._prec = None
         self._inv_chol = None
+        self._jitter = float(jitter)
         return self
 
     def _precision(self):

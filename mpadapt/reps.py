@@ -351,11 +351,11 @@ def _weighted_update(old, samples, p, delta=0.0, support=None):
     if support is None:  # weighted_moments is exactly symmetric (syrk), and so is the limiter's mix
         # fast path: one Cholesky and its condition estimate show that no repair is needed, else a
         # bounded jitter without eigendecomposition (factor_or_repair); the factor is kept in the new Gaussian
-        try:
-            cov, chol, repair = factor_or_repair(cov)
+        try:  # after a repair the next covariance is likely to need one: try it first (same result)
+            cov, chol, repair = factor_or_repair(cov, suspect=old._jitter > 0.0)
         except (np.linalg.LinAlgError, ValueError):
             return old, "refused", 0.0
-        new = Gaussian._from_factor(mean, cov, chol)
+        new = Gaussian._from_factor(mean, cov, chol, repair.jitter)
         return new, ("ok" if repair.action == "none" else repair.action), repair.jitter
     try:
         cov, repair = repair_covariance(cov, support=support)

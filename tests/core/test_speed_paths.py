@@ -374,3 +374,47 @@ def test_adapter_kl_steps_from_the_normals_equal_the_gaussian_kls(estimator):
         info = opt.tell(w, a, -np.sum((w - 1) ** 2, 1) - np.sum(a ** 2, 1))
         assert info["kl_step"] == pytest.approx(opt.policy_w.kl(old_w), rel=1e-9)
         assert info["kl_step_a"] == pytest.approx(opt.policy_a.kl(old_a), rel=1e-9)
+
+
+def test_suspected_repair_is_proven_from_the_jittered_factor_and_changes_nothing(monkeypatch):
+    """factor_or_repair(suspect=True) gives exactly the result of the usual path; on a rank-deficient weighted
+    covariance it proves the repair from the jittered factor without factorising the matrix itself, and on
+    a well-conditioned one it falls back to the usual path (no jitter)."""
+    import mpadapt.gaussian as gaussian
+
+    rng = np.random.default_rng(8)
+    d, n = 60, 250
+    x = rng.standard_normal((n, d)) @ np.diag(np.geomspace(1.0, 1e-5, d))
+    _, deficient = weighted_moments(x, np.exp(12.0 * rng.standard_normal(n)))  # ESS far below d
+    _, fine = weighted_moments(rng.standard_normal((n, d)))
+    for cov in (deficient, fine):
+        ref = factor_or_repair(cov.copy())
+        got = factor_or_repair(cov.copy(), suspect=True)
+        assert got[2] == ref[2]
+        np.testing.assert_array_equal(got[0], ref[0])
+        np.testing.assert_array_equal(got[1], ref[1])
+    assert factor_or_repair(deficient)[2].action == "jitter" and factor_or_repair(fine)[2].action == "none"
+    monkeypatch.setattr(gaussian, "_factor_check", lambda *a, **k: pytest.fail("factorised the matrix itself"))
+    assert factor_or_repair(deficient.copy(), suspect=True)[2].action == "jitter"
+
+
+def test_reps_tries_the_repair_first_only_after_a_repair(monkeypatch):
+    """REPS passes suspect=True exactly when the previous update was jittered (Gaussian._jitter)."""
+    d = 40
+    opt = REPS(Gaussian(np.zeros(d), np.eye(d)), 0.5)
+    rng = np.random.default_rng(3)
+    seen = []
+    real = reps.factor_or_repair
+
+    def spy(cov, **kwargs):
+        seen.append(kwargs.get("suspect"))
+        return real(cov, **kwargs)
+
+    monkeypatch.setattr(reps, "factor_or_repair", spy)
+    statuses = []
+    for _ in range(4):
+        x = opt.ask(30, rng)  # 30 samples in 40 dimensions: every update is repaired
+        statuses.append(opt.tell(x, -np.sum((x - 1) ** 2, axis=1))["update"])
+    assert statuses == ["jitter"] * 4
+    assert seen == [False, True, True, True]
+    assert opt.policy._jitter > 0
