@@ -57,6 +57,8 @@ from scipy.optimize import minimize
 from .gaussian import Gaussian
 from .reps import (
     AskedNormals,
+    _dual_moments,
+    _dual_terms,
     check_hyperparameters,
     check_rewards,
     dual,
@@ -149,22 +151,15 @@ def joint_dual_log_tau(y, f_w, r_a, r_joint, epsilon_w, epsilon_a, gamma):
     hess : array, shape (2, 2)
     """
     tau1, eta2 = math.exp(y[0]), math.exp(y[1])
-    eta1 = tau1 - gamma
-    n = f_w.shape[0]
+    log_n = math.log(f_w.shape[0])
     fs, rs = f_w - f_w.max(), r_a - r_a.max()
     x = np.array([tau1, eta2])
     grad = np.empty(2)
     hess = np.zeros((2, 2))
-    g = 0.0
-    for k, (vals, temp, eps, lin) in enumerate(((fs, tau1, epsilon_w, eta1), (rs, eta2, epsilon_a, eta2))):
-        e = np.exp(vals / temp)  # the largest term is 1
-        total = float(e.sum())
-        m1, m2 = float(e @ vals) / total, float(e @ (vals * vals)) / total
-        lse = math.log(total / n)
-        g += lin * eps + temp * lse  # eq. 2.6, the REPS terms (without the shifts' constants, added below)
-        grad[k] = eps + lse - m1 / temp  # dA/dtau_1 (eq. A.26) and dB/deta_2
-        hess[k, k] = max(m2 - m1 * m1, 0.0) / temp ** 3
-    g += float(f_w.max()) + float(r_a.max())  # the shifts: tau log mean exp((f - k) / tau) + k
+    g = float(f_w.max()) + float(r_a.max())  # the shifts: tau log mean exp((f - k) / tau) + k
+    for k, (vals, tau, eta, eps) in enumerate(((fs, tau1, tau1 - gamma, epsilon_w), (rs, eta2, eta2, epsilon_a))):
+        value, grad[k], hess[k, k] = _dual_terms(tau, eta, _dual_moments(vals), log_n, eps)  # A and B, eq. A.26
+        g += value  # eq. 2.6, the REPS terms
     log_psi = fs / tau1 + rs / eta2  # eq. A.41
     psi = np.exp(log_psi - log_psi.max())
     psi /= psi.sum()
@@ -290,14 +285,8 @@ class Adapter:
         a, z_a = self.policy_a._sample_normals(n, rng)
         self._n = n
         # tell reuses the normals (log q, O(n d) KL steps) if the samples come back unchanged
-        if self._support is None:
-            self._asked_w.remember(z_w, self.policy_w, w)
-        else:
-            self._asked_w.forget()
-        if np.all(self.policy_a.support):
-            self._asked_a.remember(z_a, self.policy_a, a)
-        else:
-            self._asked_a.forget()
+        self._asked_w.remember(z_w, self.policy_w, w)
+        self._asked_a.remember(z_a, self.policy_a, a)
         if self.reward_estimator == "joint":
             return w, a
         mw = np.broadcast_to(self.policy_w.mean, w.shape)
@@ -331,10 +320,7 @@ class Adapter:
         else:
             r_joint, r_w, r_a = r[:n], r[n:2 * n], r[2 * n:]
         w, a = w[:n], a[:n]
-        z_w, z_a = self._asked_w.of(w, self.policy_w), self._asked_a.of(a, self.policy_a)
-        self._asked_w.forget()
-        self._asked_a.forget()
-        zz_w = None if z_w is None else np.einsum("ij,ij->i", z_w, z_w)
+        (z_w, zz_w), (z_a, zz_a) = self._asked_w.take(w, self.policy_w), self._asked_a.take(a, self.policy_a)
         log_ratio = 0.0
         if self.gamma > 0:
             log_ratio = log_density_ratio(self.target_w, self.policy_w, w, zz_w)
@@ -344,7 +330,7 @@ class Adapter:
         p_a = normalised_weights(r_a, eta_a)  # phi_a, Algorithm 1
         self.policy_w, status_w, kl_step = update_with_kl(self.policy_w, w, p_w, self.delta, self._support, z_w,
                                                           zz_w)  # eq. 2.9, eq. A.5
-        self.policy_a, status_a, kl_step_a = update_with_kl(self.policy_a, a, p_a, self.delta_a, None, z_a)
+        self.policy_a, status_a, kl_step_a = update_with_kl(self.policy_a, a, p_a, self.delta_a, None, z_a, zz_a)
         self.iteration += 1
         return {
             "eta_w": eta_w,

@@ -175,23 +175,25 @@ def factor_or_repair(cov, min_rcond=1e-12, margin=1e3, suspect=False):
         If no jitter makes the matrix positive definite.
     """
     d = cov.shape[0]
-    jittered = None
-    if suspect:
-        anorm = _norm_inf(cov)
-        jittered = _jittered(cov, 1.1 * min_rcond * _eig_max_upper(cov, psd=True, anorm=anorm))
-        fixed, chol, info, jitter = jittered
+    anorm = _norm_inf(cov)  # = ||cov||_1 (symmetric): pocon's norm, and a bound of eig_max
+    jittered = None  # (cov + jitter I, its factor, LAPACK's info), factorised at most once
+    jitter = _bounded_jitter(cov, min_rcond, anorm) if suspect else None
+    if suspect and jitter > 0.0:
+        jittered = _jittered(cov, jitter)
+        fixed, chol, info = jittered
         # eig_min(cov) = eig_min(cov + c I) - c <= bound - c < min_rcond * (lower bound of eig_max): certain
-        if info == 0 and jitter > 0.0 and (_smallest_eigenvalue_bound(chol, iterations=6) - jitter
-                                           < min_rcond * _largest_eigenvalue_bound(cov)):
+        if info == 0 and (_smallest_eigenvalue_bound(chol, iterations=6) - jitter
+                          < min_rcond * _largest_eigenvalue_bound(cov)):
             return fixed, chol, PSDRepair("jitter", jitter)
-    chol, verdict, anorm = _factor_check(cov, min_rcond, margin)
+    chol, verdict = _factor_check(cov, min_rcond, margin, anorm)
     if verdict == "fine" or (verdict == "unsure" and _clearly_well_conditioned(cov, min_rcond, anorm)):
         return cov, chol, PSDRepair("none")
-    if jittered is None:
-        jittered = _jittered(cov, 1.1 * min_rcond * _eig_max_upper(cov, psd=True, anorm=anorm))
-    fixed, chol, info, jitter = jittered
-    if jitter > 0.0 and info == 0:
-        return fixed, chol, PSDRepair("jitter", jitter)
+    if jitter is None:
+        jitter = _bounded_jitter(cov, min_rcond, anorm)
+    if jitter > 0.0:
+        fixed, chol, info = jittered if jittered is not None else _jittered(cov, jitter)
+        if info == 0:
+            return fixed, chol, PSDRepair("jitter", jitter)
     jitter = _eigen_jitter(cov, min_rcond)  # indefinite beyond rounding: the eigenvalues decide
     fixed = cov + jitter * np.eye(d) if jitter > 0.0 else cov
     chol, info = _potrf(fixed)
@@ -200,14 +202,17 @@ def factor_or_repair(cov, min_rcond=1e-12, margin=1e3, suspect=False):
     return fixed, chol, PSDRepair("jitter", jitter) if jitter > 0.0 else PSDRepair("none")
 
 
+def _bounded_jitter(cov, min_rcond, anorm):
+    """``1.1 min_rcond min(tr, ||cov||_inf, ||cov||_F)``, the repair of :func:`factor_or_repair`."""
+    return 1.1 * min_rcond * _eig_max_upper(cov, psd=True, anorm=anorm)
+
+
 def _jittered(cov, jitter):
-    """``(cov + jitter I, its lower Cholesky factor, LAPACK's info, jitter)``; no factorisation if jitter <= 0."""
-    if not jitter > 0.0:
-        return cov, None, 1, jitter
+    """``(cov + jitter I, its lower Cholesky factor, LAPACK's info)``."""
     fixed = cov.copy()
     fixed.flat[:: cov.shape[0] + 1] += jitter
     chol, info = _potrf(fixed)
-    return fixed, chol, info, jitter
+    return fixed, chol, info
 
 
 def _potrf(sym):
@@ -242,35 +247,35 @@ def factor_if_well_conditioned(cov, min_rcond=1e-12, margin=1e3):
     chol : array, shape (d, d) or None
         Lower triangular with ``chol chol^T = cov`` (the factor :class:`Gaussian` would compute).
     """
-    chol, verdict, _ = _factor_check(cov, min_rcond, margin)
+    chol, verdict = _factor_check(cov, min_rcond, margin)
     return chol if verdict == "fine" else None
 
 
-def _factor_check(cov, min_rcond, margin=1e3):
-    """``(chol, verdict, anorm)``: the lower Cholesky factor of ``cov`` (None if it failed), what it shows,
-    and ``||cov||_inf`` (None if not computed).
+def _factor_check(cov, min_rcond, margin=1e3, anorm=None):
+    """``(chol, verdict)``: the lower Cholesky factor of ``cov`` (None if it failed) and what it shows.
 
     ``verdict`` is ``"fine"`` (no repair needed: :func:`factor_if_well_conditioned`), ``"repair"``
-    (a repair is certainly needed) or ``"unsure"`` (the estimate cannot tell).
+    (a repair is certainly needed) or ``"unsure"`` (the estimate cannot tell).  ``anorm``: ``||cov||_1``
+    if the caller has it.
     """
     chol, info = _potrf(cov)
     if info != 0:
-        return None, "repair", None  # not positive definite
+        return None, "repair"  # not positive definite
     # L_ii^2 >= eig_min and max(diag) <= eig_max: a tiny pivot proves that a repair is needed
     if float(chol.diagonal().min()) ** 2 < min_rcond * float(cov.diagonal().max()):
-        return chol, "repair", None
-    anorm = _norm_inf(cov)  # = ||cov||_1 (symmetric), as pocon needs it
+        return chol, "repair"
+    anorm = _norm_inf(cov) if anorm is None else anorm  # = ||cov||_1 (symmetric), as pocon needs it
     rcond, info = lapack.dpocon(chol, anorm, uplo="L")
     if info == 0 and rcond >= margin * min_rcond:
-        return chol, "fine", anorm
+        return chol, "fine"
     # pocon's estimate of ||cov^-1||_1 is a lower bound, so rcond >= 1 / cond_1 >= 1 / (d cond_2):
     # below min_rcond / d, eig_min / eig_max = 1 / cond_2 < min_rcond and a repair is certain
     if info == 0 and rcond < min_rcond / cov.shape[0]:
-        return chol, "repair", anorm
+        return chol, "repair"
     # eig_min <= (inverse-iteration bound) < min_rcond * (lower bound of eig_max): certain as well
     if _smallest_eigenvalue_bound(chol) < min_rcond * _largest_eigenvalue_bound(cov):
-        return chol, "repair", anorm
-    return chol, "unsure", anorm
+        return chol, "repair"
+    return chol, "unsure"
 
 
 def _norm_inf(a):
@@ -314,8 +319,9 @@ def _smallest_eigenvalue_bound(chol, iterations=3):
 
     For any ``x``, ``x^T A^-1 x <= ||x||^2 / eig_min``, so ``eig_min <= ||x||^2 / ||L^-1 x||^2``; inverse
     iteration (``x <- A^-1 x``, two triangular solves) turns ``x`` towards the eigenvectors of the
-    smallest eigenvalues, where the bound is tight.  Together with ``max(diag) <= eig_max`` it can
-    prove that a matrix needs a repair, at a fraction of the cost of a factorisation.
+    smallest eigenvalues, where the bound is tight.  Together with a lower bound of ``eig_max``
+    (:func:`_largest_eigenvalue_bound`) it can prove that a matrix needs a repair, at a fraction of the
+    cost of a factorisation.
 
     Parameters
     ----------

@@ -177,29 +177,53 @@ def log_eta_bounds(f):
     return log_spread + LOG_ETA_SPAN[0], log_spread + LOG_ETA_SPAN[1]
 
 
-def _slope_and_curvature(x, fs, moments, log_n, epsilon, gamma, out=None):
+def _slope_and_curvature(x, moments, log_n, epsilon, gamma, out=None):
     """``dg/deta`` (eq. A.26) and ``d^2 g / deta^2`` at ``eta = exp(x)``, in one pass over the samples.
 
-    ``fs = f - max(f)`` (all <= 0) and ``moments``, the rows ``[1, fs, fs^2]`` of shape (3, n), are
-    computed once by the caller (:func:`_dual_moments`); ``out`` (n,) is an optional work buffer.  With
-    ``tau = gamma + eta`` and ``p = softmax(f / tau)``: ``dg/deta = epsilon + log(1/n sum exp(fs/tau))
-    - E_p[fs] / tau`` and ``d^2 g / deta^2 = Var_p(f) / tau^3`` (the dual is convex in eta).  The three
-    sums ``sum e, sum e fs, sum e fs^2`` (``e = exp(fs / tau)``) are one matrix-vector product.
+    ``moments``, the rows ``[1, fs, fs^2]`` (3, n) of ``fs = f - max(f)`` (all <= 0), are computed once by
+    the caller (:func:`_dual_moments`); ``out`` (n,) is an optional work buffer.  See :func:`_dual_terms`.
 
     Returns
     -------
     slope, curvature : float
     """
     try:
-        tau = gamma + math.exp(x)
+        eta = math.exp(x)
     except OverflowError:  # huge spreads: the weights are uniform
-        tau = math.inf
-    e = np.multiply(fs, 1.0 / tau, out=out)
+        eta = math.inf
+    return _dual_terms(gamma + eta, eta, moments, log_n, epsilon, out)[1:]
+
+
+def _dual_terms(tau, eta, moments, log_n, epsilon, out=None):
+    """The REPS dual less ``max(f)`` (eq. A.24), its slope in ``eta`` (eq. A.26) and its curvature, one pass.
+
+    With ``tau = gamma + eta``, ``fs = moments[1] = f - max(f)`` and ``p = softmax(f / tau)``: ``g - max(f) =
+    eta epsilon + tau lse``, ``lse = log(1/n sum exp(fs / tau))``; ``dg/deta = epsilon + lse - E_p[fs] / tau``
+    and ``d^2 g / deta^2 = Var_p(f) / tau^3`` (the dual is convex in eta).  The three sums ``sum e,
+    sum e fs, sum e fs^2`` (``e = exp(fs / tau)``) are one matrix-vector product.
+
+    Parameters
+    ----------
+    tau, eta : float
+        ``gamma + eta`` and ``eta`` (the caller keeps ``tau`` exact where ``eta << gamma``).
+    moments : array, shape (3, n)
+        :func:`_dual_moments` of ``fs``.
+    log_n, epsilon : float
+    out : array, shape (n,), optional
+        Work buffer.
+
+    Returns
+    -------
+    value, slope, curvature : float
+    """
+    e = np.multiply(moments[1], 1.0 / tau, out=out)
     np.exp(e, out=e)
     total, s1, s2 = (moments @ e).tolist()
     m1 = s1 / total
-    slope = epsilon + math.log(total) - log_n - m1 / tau  # eq. A.26
-    return slope, max(s2 / total - m1 * m1, 0.0) / tau / tau / tau  # stepwise: no overflow of tau^3
+    log_total = math.log(total)
+    value = eta * epsilon + tau * (log_total - log_n)
+    slope = epsilon + log_total - log_n - m1 / tau  # eq. A.26
+    return value, slope, max(s2 / total - m1 * m1, 0.0) / tau / tau / tau  # stepwise: no overflow of tau^3
 
 
 def _dual_moments(fs):
@@ -236,7 +260,7 @@ def _newton_log_eta(fs, epsilon, gamma, lo, hi, x0=None, max_iter=60):
     else:
         std = float(np.std(fs))
         x = min(max(math.log(max(std, 1e-300) / math.sqrt(2.0 * epsilon)), lo), hi)
-    s, c = _slope_and_curvature(x, fs, moments, log_n, epsilon, gamma, buf)
+    s, c = _slope_and_curvature(x, moments, log_n, epsilon, gamma, buf)
     if s == 0.0:
         return x, True
     # the root lies above x (s < 0) or below; the lower end's sign is checked only if the search ends there
@@ -250,7 +274,7 @@ def _newton_log_eta(fs, epsilon, gamma, lo, hi, x0=None, max_iter=60):
         elif abs(step) <= 1e-8 * (1.0 + abs(x)):
             return x_new, True  # a Newton step this small leaves an error of order step^2 (quadratic)
         x = x_new
-        s, c = _slope_and_curvature(x, fs, moments, log_n, epsilon, gamma, buf)
+        s, c = _slope_and_curvature(x, moments, log_n, epsilon, gamma, buf)
         if s == 0.0:
             return x, True
         if s < 0.0:
@@ -258,7 +282,7 @@ def _newton_log_eta(fs, epsilon, gamma, lo, hi, x0=None, max_iter=60):
         else:
             b = x
         if b - a <= 1e-12 * (1.0 + abs(x)):
-            if a == lo and _slope_and_curvature(lo, fs, moments, log_n, epsilon, gamma, buf)[0] >= 0.0:
+            if a == lo and _slope_and_curvature(lo, moments, log_n, epsilon, gamma, buf)[0] >= 0.0:
                 return lo, False  # positive down to the lower end: the KL constraint is inactive
             return x, True
     return None
@@ -402,8 +426,12 @@ class AskedNormals:
         self.forget()
 
     def remember(self, z, policy, samples):
-        """Keep the normals ``z`` (n, k) of ``samples`` (n, d), drawn from ``policy``."""
-        self._z, self._policy, self._pristine = z, policy, samples.copy()
+        """Keep the normals ``z`` (n, k) of ``samples`` (n, d), drawn from ``policy``; never for a pinned policy
+        (:func:`_kl_step_from_normals` is for full-support Gaussians)."""
+        if np.all(policy.support):
+            self._z, self._policy, self._pristine = z, policy, samples.copy()
+        else:
+            self.forget()
 
     def forget(self):
         self._z = self._policy = self._pristine = None
@@ -413,6 +441,12 @@ class AskedNormals:
         if self._z is None or self._policy is not policy:
             return None
         return self._z if np.array_equal(samples, self._pristine) else None
+
+    def take(self, samples, policy):
+        """``(z, ||z_i||^2)`` of :meth:`of` (or ``(None, None)``), and forget them: what ``tell`` uses."""
+        z = self.of(samples, policy)
+        self.forget()
+        return (None, None) if z is None else (z, np.einsum("ij,ij->i", z, z))
 
 
 def log_density_ratio(target, policy, samples, zz=None):
@@ -428,13 +462,11 @@ def log_density_ratio(target, policy, samples, zz=None):
 def update_with_kl(old, samples, p, delta=0.0, support=None, z=None, zz=None):
     """:func:`weighted_update` and its Gaussian ``KL(new || old)`` (eq. A.5): ``(new, status, kl_step)``.
 
-    With the normals ``z`` of the samples (and their squared norms ``zz``) the KL is O(n d)
-    (:func:`_kl_step_from_normals`); otherwise :meth:`Gaussian.kl`.
+    With the normals ``z`` of the samples and their squared norms ``zz`` (:meth:`AskedNormals.take`) the
+    KL is O(n d) (:func:`_kl_step_from_normals`); otherwise :meth:`Gaussian.kl`.
     """
     new, status, jitter = _weighted_update(old, samples, p, delta, support)
     if z is not None and status in ("ok", "jitter"):
-        if zz is None:
-            zz = np.einsum("ij,ij->i", z, z)
         return new, status, _kl_step_from_normals(new, old, z, zz, p, delta, jitter)  # eq. A.5, O(n d)
     return new, status, new.kl(old)  # eq. A.5
 
@@ -540,15 +572,8 @@ class REPS:
         if int(n) < 2:
             raise ValueError(f"n_samples={n!r} must be >= 2")
         x, z = self.policy._sample_normals(int(n), rng)
-        if self._support is None:  # tell reuses the normals (O(n d) KL, log q); never with pinned dimensions
-            self._asked.remember(z, self.policy, x)
-        else:
-            self._asked.forget()
+        self._asked.remember(z, self.policy, x)  # tell reuses the normals (O(n d) KL, log q)
         return x
-
-    def _normals_of(self, samples):
-        """The normals ``z`` of :meth:`ask` if ``samples`` are its unchanged, full-support output, else None."""
-        return self._asked.of(samples, self.policy)
 
     def log_ratio(self, samples: np.ndarray, z: np.ndarray | None = None) -> np.ndarray:
         """``log pi_d(w) - log q(w)`` per sample (0 without target or gamma); ``z``: the normals of ``samples``."""
@@ -576,9 +601,7 @@ class REPS:
         """
         samples = np.asarray(samples, dtype=float)
         rewards = check_rewards(rewards, samples.shape[0])
-        z = self._normals_of(samples)
-        self._asked.forget()
-        zz = None if z is None else np.einsum("ij,ij->i", z, z)  # ||z_i||^2, for log q and the KL step
+        z, zz = self._asked.take(samples, self.policy)  # the normals of ask, for log q and the KL step
         f = rewards + self.gamma * self._log_ratio(samples, zz)  # eq. A.24, numerator of s_i
         eta, active = solve_dual(f, self.epsilon, self.gamma, eta0=self._eta)
         self._eta = eta

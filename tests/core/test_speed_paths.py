@@ -68,7 +68,7 @@ def test_dual_slope_and_curvature_are_the_derivatives():
     fs = f - f.max()
     for gamma in (0.0, 0.7):
         x, h = np.log(0.8), 1e-5
-        s, c = reps._slope_and_curvature(x, fs, reps._dual_moments(fs), np.log(f.size), 0.5, gamma)
+        s, c = reps._slope_and_curvature(x, reps._dual_moments(fs), np.log(f.size), 0.5, gamma)
         assert s == pytest.approx(reps.dual(np.exp(x), f, 0.5, gamma)[1], rel=1e-12)
         num = (reps.dual(np.exp(x + h), f, 0.5, gamma)[1] - reps.dual(np.exp(x - h), f, 0.5, gamma)[1]) / (2 * h)
         assert np.exp(x) * c == pytest.approx(num, rel=1e-6)
@@ -183,7 +183,7 @@ def test_eigenvalue_bounds_bracket_the_spectrum():
 
 
 @pytest.mark.parametrize("d", [0, 1, 5, 64, 65, 130, 257])
-def test_lower_triangular_inverse_equals_lapack(d):
+def test_lower_triangular_inverse_equals_numpys(d):
     """The blocked trmm inverse equals numpy's inverse (relative 1e-12), lower triangular, Fortran order."""
     from mpadapt.gaussian import lower_triangular_inverse
 
@@ -324,7 +324,7 @@ def test_kl_step_from_the_normals_of_ask_equals_the_gaussian_kl(n, delta, gamma)
     opt = REPS(Gaussian(np.full(d, 0.1), _spd(rng, d, 10.0)), 0.5, target=pd, gamma=gamma, delta=delta)
     for _ in range(3):
         x = opt.ask(n, rng)
-        z = opt._normals_of(x)
+        z = opt._asked.of(x, opt.policy)
         assert z is not None
         np.testing.assert_allclose(opt.log_ratio(x, z), opt.log_ratio(x), rtol=1e-10, atol=1e-9)
         old = opt.policy
@@ -342,13 +342,13 @@ def test_samples_changed_after_ask_use_the_general_kl():
     opt = REPS(Gaussian(np.zeros(d), np.eye(d)), 0.5)
     x = opt.ask(50, rng)
     x[:, 0] += 1.0
-    assert opt._normals_of(x) is None
+    assert opt._asked.of(x, opt.policy) is None
     old = opt.policy
     info = opt.tell(x, -np.sum(x ** 2, axis=1))
     assert info["kl_step"] == pytest.approx(opt.policy.kl(old), rel=1e-12)
     y = opt.ask(50, rng)
-    assert opt._normals_of(y.copy()) is not None  # an unchanged copy: its normals still hold
-    assert opt._normals_of(y[:10]) is None  # a subset: general path
+    assert opt._asked.of(y.copy(), opt.policy) is not None  # an unchanged copy: its normals still hold
+    assert opt._asked.of(y[:10], opt.policy) is None  # a subset: general path
 
 
 @pytest.mark.parametrize("estimator", ["joint", "mean"])
