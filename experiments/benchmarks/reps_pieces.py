@@ -1,0 +1,150 @@
+"""Where a REPS ``tell`` spends its time at one size, piece by piece, and what the repair fast paths save.
+
+Run ``python experiments/benchmarks/reps_pieces.py [--size 400x500] [--rounds 6]``.  Pins BLAS to one thread.
+Prints (median CPU time of the 15 iterations of a fresh run, the bench's problem):
+
+- the pieces of ``tell`` in place (weighted moments, Cholesky, condition estimate, the repair's second
+  factorisation, the triangular inverse for ``tr(Sigma_old^-1)``), and the sums that make the floor of a
+  step with and without a repair;
+- ``tell`` with ``factor_or_repair(suspect=...)`` on and off, alternating ``--rounds`` times (paired);
+- LAPACK ``trtri`` against the blocked ``lower_triangular_inverse``, and ``trsm`` against ``trmm`` with
+  the inverse factor (whitening), at the size's dimension.
+
+Not a test; the README's Performance section quotes it.
+"""
+
+import os
+
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMEXPR_NUM_THREADS"):
+    os.environ[_var] = "1"
+
+import argparse  # noqa: E402
+import time  # noqa: E402
+
+import numpy as np  # noqa: E402
+from scipy.linalg import blas, lapack, solve_triangular  # noqa: E402
+
+from mpadapt import REPS, Gaussian  # noqa: E402
+from mpadapt import gaussian as G  # noqa: E402
+from mpadapt import reps as R  # noqa: E402
+
+clock = time.process_time
+
+
+def _problem(d, n):
+    """The bench's REPS problem: (optimiser, reward function, rng)."""
+    x_star = np.random.default_rng(0).standard_normal(d)
+    return REPS(Gaussian(np.zeros(d), np.eye(d)), 0.5), (lambda x: -np.sum((x - x_star) ** 2, axis=1)), \
+        np.random.default_rng(1)
+
+
+def pieces(d, n, iterations=15):
+    """Median CPU seconds of each piece of ``tell``, measured on the states of a real run."""
+    opt, reward, rng = _problem(d, n)
+    times = {}
+
+    def tick(key, t0):
+        t = clock()
+        times.setdefault(key, []).append(t - t0)
+        return t
+
+    for _ in range(iterations):
+        x = opt.ask(n, rng)
+        r = reward(x)
+        z = opt._asked.of(x, opt.policy)
+        p = R.normalised_weights(r, R.solve_dual(r, 0.5)[0])
+        t = clock()
+        mean, cov = G.weighted_moments(x, p)
+        t = tick("weighted moments (centring, scaling, syrk)", t)
+        chol, _ = G._potrf(cov)
+        t = tick("Cholesky (potrf)", t)
+        anorm = G._norm_inf(cov)
+        lapack.dpocon(chol, anorm, uplo="L")
+        t = tick("condition estimate (norm + pocon)", t)
+        G._smallest_eigenvalue_bound(chol, 6)
+        G._largest_eigenvalue_bound(cov)
+        t = tick("eigenvalue bounds (inverse + power iteration)", t)
+        G._jittered(cov, G._bounded_jitter(cov, 1e-12, anorm))
+        t = tick("jittered copy + its Cholesky", t)
+        G.lower_triangular_inverse(opt.policy._chol)
+        t = tick("triangular inverse (tr Sigma_old^-1)", t)
+        np.einsum("ij,ij->i", z, z)
+        np.array_equal(x, x.copy())
+        tick("normals: ||z||^2, pristine check", t)
+        opt.tell(x, r)
+    return {k: float(np.median(v)) for k, v in times.items()}
+
+
+def suspect_ab(d, n, rounds, iterations=15):
+    """Median ``tell`` CPU seconds with the suspect path and without, per round (alternating)."""
+    real = R.factor_or_repair
+    out = {"on": [], "off": []}
+    try:
+        for _ in range(rounds):
+            for mode in ("on", "off"):
+                R.factor_or_repair = real if mode == "on" else (lambda cov, **k: real(cov, **{**k, "suspect": False}))
+                opt, reward, rng = _problem(d, n)
+                tells = []
+                for _ in range(iterations):
+                    x = opt.ask(n, rng)
+                    r = reward(x)
+                    t0 = clock()
+                    opt.tell(x, r)
+                    tells.append(clock() - t0)
+                out[mode].append(float(np.median(tells)))
+    finally:
+        R.factor_or_repair = real
+    return np.array(out["on"]), np.array(out["off"])
+
+
+def kernels(d, n, repeats=30):
+    """Median CPU seconds of trtri vs the blocked inverse, and trsm vs trmm with the inverse, at (d, n)."""
+    rng = np.random.default_rng(2)
+    a = np.cov(rng.standard_normal((2 * d, d)).T)
+    chol = np.asfortranarray(np.linalg.cholesky(a))
+    inv = G.lower_triangular_inverse(chol)
+    diff = rng.standard_normal((n, d))
+
+    def med(fn):
+        ts = []
+        for _ in range(repeats):
+            t0 = clock()
+            fn()
+            ts.append(clock() - t0)
+        return float(np.median(ts))
+
+    return {
+        "LAPACK trtri": med(lambda: lapack.dtrtri(chol, lower=1)),
+        "blocked lower_triangular_inverse": med(lambda: G.lower_triangular_inverse(chol)),
+        "whitening by trsm (solve_triangular)": med(lambda: solve_triangular(chol, diff.T, lower=True)),
+        "whitening by trmm with L^-1": med(lambda: blas.dtrmm(1.0, inv, diff.T, side=0, lower=1)),
+    }
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--size", default="400x500", help="params x samples (default 400x500)")
+    parser.add_argument("--rounds", type=int, default=6, help="paired rounds of the suspect A/B (default 6)")
+    args = parser.parse_args(argv)
+    d, n = (int(v) for v in args.size.lower().split("x"))
+    print(f"REPS tell at {d} x {n}, one BLAS thread, median CPU time of 15 iterations")
+    part = pieces(d, n)
+    for k, v in part.items():
+        print(f"  {k:48s} {1e3 * v:7.3f} ms")
+    base = part["weighted moments (centring, scaling, syrk)"] + part["normals: ||z||^2, pristine check"]
+    # without repair: one Cholesky and the condition estimate; after a repaired step (suspect): the jittered
+    # Cholesky, the bounds that prove the repair, and the inverse for the KL step
+    fine = base + part["Cholesky (potrf)"] + part["condition estimate (norm + pocon)"]
+    repaired = base + part["jittered copy + its Cholesky"] + part["eigenvalue bounds (inverse + power iteration)"] \
+        + part["triangular inverse (tr Sigma_old^-1)"]
+    print(f"  floor of a step without repair: {1e3 * fine:.2f} ms; "
+          f"with a repair (suspect path): {1e3 * repaired:.2f} ms")
+    on, off = suspect_ab(d, n, args.rounds)
+    print(f"tell with suspect / without, per round: {', '.join(f'{v:.3f}' for v in on / off)} "
+          f"(median {np.median(on / off):.3f}; medians {1e3 * np.median(on):.2f} / {1e3 * np.median(off):.2f} ms)")
+    for k, v in kernels(d, n).items():
+        print(f"  {k:48s} {1e3 * v:7.3f} ms")
+
+
+if __name__ == "__main__":
+    main()
