@@ -8,7 +8,9 @@ Prints (median CPU time of the 15 iterations of a fresh run, the bench's problem
   step with and without a repair;
 - ``tell`` with ``factor_or_repair(suspect=...)`` on and off, alternating ``--rounds`` times (paired);
 - LAPACK ``trtri`` against the blocked ``lower_triangular_inverse``, and ``trsm`` against ``trmm`` with
-  the inverse factor (whitening), at the size's dimension.
+  the inverse factor (whitening), at the size's dimension;
+- how many dual evaluations a ``tell`` takes: REPS's Newton search, and the Adapter's joint Newton steps
+  on hole reaching.
 
 Not a test; the README's Performance section quotes it.
 """
@@ -121,6 +123,48 @@ def kernels(d, n, repeats=30):
     }
 
 
+def evaluations(d, n, iterations=15):
+    """Mean dual evaluations per ``tell``: REPS's Newton search (this size) and the Adapter's joint Newton
+    steps on hole reaching (250 samples, gamma 0.01), with the share of Adapter steps Newton decided."""
+    from mpadapt import Adapter, tasks
+    from mpadapt import adapter as A
+
+    counts = {"reps": 0, "joint": 0, "newton": 0, "adapter_tells": 0}
+    real_slope, real_joint, real_newton = R._slope_and_curvature, A.joint_dual_log_tau, A._projected_newton
+
+    def slope(*a, **k):
+        counts["reps"] += 1
+        return real_slope(*a, **k)
+
+    def joint(*a, **k):
+        counts["joint"] += 1
+        return real_joint(*a, **k)
+
+    def newton(*a, **k):
+        y = real_newton(*a, **k)
+        counts["newton"] += y is not None
+        return y
+
+    R._slope_and_curvature, A.joint_dual_log_tau, A._projected_newton = slope, joint, newton
+    try:
+        opt, reward, rng = _problem(d, n)
+        for _ in range(iterations):
+            x = opt.ask(n, rng)
+            opt.tell(x, reward(x))
+        counts["reps_per_tell"] = counts["reps"] / iterations  # the Adapter below solves REPS duals too
+        task = tasks.make("hole_reach")
+        ad = Adapter(task.init_policy_w(), task.init_policy_a(), task.demo_policy, gamma=0.01, epsilon_w=0.25,
+                     epsilon_a=0.25)
+        rng = np.random.default_rng(0)
+        for _ in range(30):
+            w, a = ad.ask(250, rng)
+            ad.tell(w, a, task.evaluate(w, a, rng)["reward"])
+            counts["adapter_tells"] += 1
+    finally:
+        R._slope_and_curvature, A.joint_dual_log_tau, A._projected_newton = real_slope, real_joint, real_newton
+    return counts
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--size", default="400x500", help="params x samples (default 400x500)")
@@ -144,6 +188,10 @@ def main(argv=None):
           f"(median {np.median(on / off):.3f}; medians {1e3 * np.median(on):.2f} / {1e3 * np.median(off):.2f} ms)")
     for k, v in kernels(d, n).items():
         print(f"  {k:48s} {1e3 * v:7.3f} ms")
+    c = evaluations(d, n)
+    print(f"REPS dual: {c['reps_per_tell']:.1f} evaluations per tell at {d} x {n}; Adapter on hole reaching: "
+          f"{c['joint'] / c['adapter_tells']:.1f} joint Newton evaluations per tell, Newton decided "
+          f"{c['newton']} of {c['adapter_tells']} tells")
 
 
 if __name__ == "__main__":
