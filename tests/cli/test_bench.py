@@ -61,15 +61,24 @@ def test_scaling_plot_and_the_guarded_cases(tmp_path, pinned, capsys):
 
 
 def test_peer_interpreter_without_the_peers_says_so(tmp_path, pinned, capsys):
-    """A peer interpreter without mushroom_rl gives 'peer not installed: mushroom_rl' in the row."""
-    code = main(["bench", "--case", "reps", "--sizes", "4x20", "--iterations", "1", "--peer-python", sys.executable,
+    """A peer interpreter without mushroom_rl gives 'peer not installed: mushroom_rl' in the row.
+
+    The peer is this interpreter behind a wrapper that hides mushroom_rl (a module that fails to import),
+    so the test asserts the same whether or not the peers are installed here.
+    """
+    hide = tmp_path / "hide"
+    hide.mkdir()
+    (hide / "mushroom_rl.py").write_text("raise ImportError('hidden by the test')\n")
+    peer = tmp_path / "peer-python"
+    peer.write_text(f'#!/bin/sh\nPYTHONPATH="{hide}" exec "{sys.executable}" "$@"\n')
+    peer.chmod(0o755)
+    code = main(["bench", "--case", "reps", "--sizes", "4x20", "--iterations", "1", "--peer-python", str(peer),
                  "--results-dir", str(tmp_path)])
     assert code == 0
     frame = pd.read_csv(tmp_path / "bench" / "bench.csv")
-    try:
-        import mushroom_rl  # noqa: F401
-    except ImportError:
-        assert frame["peer_note"].str.contains("peer not installed: mushroom_rl").all()
+    assert len(frame) == 4
+    assert frame["peer_note"].str.contains("peer not installed: mushroom_rl").all()
+    assert frame["peer_s"].isna().all()
 
 
 def test_paired_rounds_alternate_the_peer_and_give_the_median_and_range(tmp_path, pinned, capsys):
