@@ -120,8 +120,15 @@ def _eig_max_upper(a, psd=False, anorm=None):
     collapsing covariance) the Frobenius norm is within a few per cent of ``eig_max``."""
     if anorm is None:
         anorm = _norm_inf(a)
-    bound = min(anorm, math.sqrt(float(np.vdot(a, a))))
+    bound = min(anorm, math.sqrt(_sum_of_squares(a)))
     return min(bound, float(np.trace(a))) if psd else bound
+
+
+def _sum_of_squares(a):
+    """float: ``||a||_F^2`` in the array's own memory order (``np.vdot`` copies a Fortran-ordered matrix
+    into C order first, 40x slower than the sum itself at d = 400)."""
+    flat = a.ravel(order="K")  # a view for C- and Fortran-contiguous arrays
+    return float(np.dot(flat, flat))
 
 
 def factor_or_repair(cov, min_rcond=1e-12, margin=1e3, suspect=False):
@@ -502,8 +509,7 @@ class Gaussian:
 
     def _inverse_trace(self):
         """float: ``tr(Sigma^-1) = ||L^-1||_F^2`` of the support block."""
-        inv = self._inverse_factor()
-        return float(np.vdot(inv, inv))
+        return _sum_of_squares(self._inverse_factor())
 
     # ------------------------------------------------------------------ basics
     @property

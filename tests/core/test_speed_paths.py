@@ -182,6 +182,23 @@ def test_eigenvalue_bounds_bracket_the_spectrum():
     assert _largest_eigenvalue_bound(a) == pytest.approx(1.0, rel=1e-9)
 
 
+def test_sum_of_squares_in_any_memory_order_and_the_inverse_trace():
+    """``_sum_of_squares`` reads C, Fortran and strided arrays alike (relative 1e-14); ``tr(Sigma^-1)`` from the
+    (Fortran-ordered) inverse factor equals ``trace(inv(Sigma))``."""
+    from mpadapt.gaussian import _sum_of_squares
+
+    rng = np.random.default_rng(7)
+    a = rng.standard_normal((37, 23))
+    ref = float(np.sum(a * a))
+    for view in (a, np.asfortranarray(a), a[::2, 1::3], a.T, np.zeros((0, 4))):
+        assert _sum_of_squares(view) == pytest.approx(float(np.sum(view * view)), rel=1e-14, abs=0.0)
+    assert _sum_of_squares(a) == pytest.approx(ref, rel=1e-14)
+    cov = _spd(rng, 60, 1e6)
+    g = Gaussian(np.zeros(60), cov)
+    assert g._inverse_factor().flags.f_contiguous
+    assert g._inverse_trace() == pytest.approx(float(np.trace(np.linalg.inv(cov))), rel=1e-9)
+
+
 @pytest.mark.parametrize("d", [0, 1, 5, 64, 65, 130, 257])
 def test_lower_triangular_inverse_equals_numpys(d):
     """The blocked trmm inverse equals numpy's inverse (relative 1e-12), lower triangular, Fortran order."""
