@@ -125,10 +125,22 @@ def _eig_max_upper(a, psd=False, anorm=None):
 
 
 def _sum_of_squares(a):
-    """float: ``||a||_F^2`` in the array's own memory order (``np.vdot`` copies a Fortran-ordered matrix
-    into C order first, 40x slower than the sum itself at d = 400)."""
-    flat = a.ravel(order="K")  # a view for C- and Fortran-contiguous arrays
-    return float(np.dot(flat, flat))
+    """float: ``||a||_F^2`` (:func:`_frobenius_inner` of ``a`` with itself)."""
+    return _frobenius_inner(a, a)
+
+
+def _frobenius_inner(a, b):
+    """float: ``sum_ij a_ij b_ij = tr(a^T b)`` without a temporary, in the arrays' own memory order.
+
+    ``np.vdot`` copies a Fortran-ordered matrix into C order first (40x slower than the sum itself at
+    d = 400), and ``np.sum(a * b)`` makes a d x d temporary; when both arrays are C- or both
+    Fortran-contiguous their flat views line up and one dot product answers.
+    """
+    if a.shape == b.shape and ((a.flags.c_contiguous and b.flags.c_contiguous)
+                               or (a.flags.f_contiguous and b.flags.f_contiguous)):
+        order = "C" if a.flags.c_contiguous and b.flags.c_contiguous else "F"
+        return float(np.dot(a.ravel(order=order), b.ravel(order=order)))  # views, no copies
+    return float(np.sum(np.multiply(a, b)))
 
 
 def factor_or_repair(cov, min_rcond=1e-12, margin=1e3, suspect=False):
@@ -678,7 +690,7 @@ class Gaussian:
             prec = other._precision() if np.all(other._support) else None
             if prec is not None:  # eq. A.5 with the (cached) precision of other: O(d^2)
                 dm = other._mean - self._mean
-                tr = float(np.sum(prec * self._cov))  # tr(S2^-1 S1)
+                tr = _frobenius_inner(prec, self._cov)  # tr(S2^-1 S1), both symmetric
                 return 0.5 * (other._logdet - self._logdet + tr + float(dm @ prec @ dm) - self.dim)
             p, q = self, other
         else:

@@ -183,9 +183,10 @@ def test_eigenvalue_bounds_bracket_the_spectrum():
 
 
 def test_sum_of_squares_in_any_memory_order_and_the_inverse_trace():
-    """``_sum_of_squares`` reads C, Fortran and strided arrays alike (relative 1e-14); ``tr(Sigma^-1)`` from the
+    """``_sum_of_squares`` and ``_frobenius_inner`` read C, Fortran and strided arrays alike (relative 1e-13);
+    ``tr(Sigma^-1)`` from the
     (Fortran-ordered) inverse factor equals ``trace(inv(Sigma))``."""
-    from mpadapt.gaussian import _sum_of_squares
+    from mpadapt.gaussian import _frobenius_inner, _sum_of_squares
 
     rng = np.random.default_rng(7)
     a = rng.standard_normal((37, 23))
@@ -193,6 +194,9 @@ def test_sum_of_squares_in_any_memory_order_and_the_inverse_trace():
     for view in (a, np.asfortranarray(a), a[::2, 1::3], a.T, np.zeros((0, 4))):
         assert _sum_of_squares(view) == pytest.approx(float(np.sum(view * view)), rel=1e-14, abs=0.0)
     assert _sum_of_squares(a) == pytest.approx(ref, rel=1e-14)
+    b = rng.standard_normal((37, 23))
+    for x, y in ((a, b), (np.asfortranarray(a), np.asfortranarray(b)), (a, np.asfortranarray(b)), (a[::2], b[::2])):
+        assert _frobenius_inner(x, y) == pytest.approx(float(np.sum(x * y)), rel=1e-13)
     cov = _spd(rng, 60, 1e6)
     g = Gaussian(np.zeros(60), cov)
     assert g._inverse_factor().flags.f_contiguous
