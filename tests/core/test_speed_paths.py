@@ -184,8 +184,7 @@ def test_eigenvalue_bounds_bracket_the_spectrum():
 
 def test_sum_of_squares_in_any_memory_order_and_the_inverse_trace():
     """``_sum_of_squares`` and ``_frobenius_inner`` read C, Fortran and strided arrays alike (relative 1e-13);
-    ``tr(Sigma^-1)`` from the
-    (Fortran-ordered) inverse factor equals ``trace(inv(Sigma))``."""
+    ``tr(Sigma^-1)`` from the (Fortran-ordered) inverse factor equals ``trace(inv(Sigma))``."""
     from mpadapt.gaussian import _frobenius_inner, _sum_of_squares
 
     rng = np.random.default_rng(7)
