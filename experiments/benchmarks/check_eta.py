@@ -40,9 +40,20 @@ def measure(overrides):
     return [(it, total, eta, end - at) for it, total, at, eta in log]
 
 
+USAGE = """usage: python -m mpadapt.experiments.benchmarks.check_eta [KEY=VALUE ...]
+
+Runs one configuration of `mpadapt run` (the same KEY=VALUE overrides, e.g. task=hole_reach gamma=0.01) into
+a temporary store and prints, for some iterations, the ETA the progress line would show against the time
+the run really took to finish, and the verdict at 20 % of the iterations (the bar: within 30 %)."""
+
+
 def main(argv=None):
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if any(a in ("-h", "--help") for a in argv):
+        print(USAGE)
+        return
     limit_blas_threads()  # as every mpadapt command does
-    rows = measure(sys.argv[1:] if argv is None else argv)
+    rows = measure(argv)
     total = rows[-1][1]
     at_20 = next(r for r in rows if r[0] >= 0.2 * total)
     print(f"{'iteration':>10} {'ETA s':>8} {'true s':>8} {'ETA/true':>9}")

@@ -83,7 +83,13 @@ def hole_reach_case(n_rollouts, n_steps, seed):
 
 
 def main(argv):
-    spec = json.loads(argv[1]) if len(argv) > 1 else {"cases": []}
+    if len(argv) > 1 and argv[1] in ("-h", "--help"):
+        print("\n\n".join(__doc__.split("\n\n")[1:3]))  # the usage paragraphs of the module docstring
+        return
+    try:
+        spec = json.loads(argv[1]) if len(argv) > 1 else {"cases": []}
+    except json.JSONDecodeError as exc:
+        sys.exit(f"peers.py: the argument must be a JSON object of cases ({exc}); see --help")
     vers = versions()
     results = []
     for case in spec.get("cases", []):

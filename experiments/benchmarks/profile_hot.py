@@ -11,6 +11,7 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUME
     os.environ[_var] = "1"
 
 import argparse  # noqa: E402
+import sys  # noqa: E402
 
 import numpy as np  # noqa: E402
 
@@ -62,12 +63,14 @@ def hole_case(n, iterations):
 
 
 def main(argv=None):
-    from pyinstrument import Profiler
-
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--iterations", type=int, default=30)
-    parser.add_argument("--top", type=int, default=3)
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0] + " Needs pyinstrument.")
+    parser.add_argument("--iterations", type=int, default=30, help="iterations per case (default 30)")
+    parser.add_argument("--top", type=int, default=3, help="functions listed per case (default 3)")
     args = parser.parse_args(argv)
+    try:
+        from pyinstrument import Profiler
+    except ImportError:
+        sys.exit("profile_hot.py needs pyinstrument, which mpadapt does not install: pip install pyinstrument")
     cases = [(f"REPS gamma=0 {d}x{n}", reps_case(d, n, args.iterations, 0.0)) for d, n in
              ((60, 250), (400, 500), (50, 2500))]
     cases.append(("REPS gamma=0.1 60x250", reps_case(60, 250, args.iterations, 0.1)))

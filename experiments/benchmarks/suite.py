@@ -336,7 +336,7 @@ def hole_reach_rows(ctx):
                           "fancy_gym HoleReacherEnv", n_steps=ctx.n_steps)]
 
 
-@case("table_wipe", "table wiping: task evaluation throughput (rollouts/s at 200 steps)")
+@case("table_wipe", "table wiping: task evaluation throughput (rollouts/s at 200 steps) and one fig4_5 iteration")
 def table_wipe_rows(ctx):
     from mpadapt import tasks
 
