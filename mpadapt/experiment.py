@@ -31,7 +31,7 @@ from pathlib import Path
 from . import tasks
 from .adapter import Adapter
 from .cmaes import CMAES
-from .reps import REPS
+from .reps import GAMMA_MAX, REPS
 from .runner import ALGORITHMS, build_optimizer, execute
 from .store import Store, run_id_of
 
@@ -88,7 +88,8 @@ def _range_text(low, high, low_open, high_open, integer):
 
 #: the top-level keys of a run config (besides the groups ``task`` and ``algorithm``), in conf/config.yaml's order
 KEYS = {
-    "gamma": _num("weight of KL(pi || pi_d) in the objective (eq. 2.3); 0 = REPS without the penalty", low=0),
+    "gamma": _num("weight of KL(pi || pi_d) in the objective (eq. 2.3); 0 = REPS without the penalty", low=0,
+                  high=GAMMA_MAX),
     "epsilon": _num("KL step bound of both sub-policies (sets epsilon_w and epsilon_a)", low=0, low_open=True),
     "epsilon_w": _num("KL step bound of pi(w) alone", low=0, low_open=True),
     "epsilon_a": _num("KL step bound of lambda(a) alone (not used by algorithm=reps)", low=0, low_open=True),

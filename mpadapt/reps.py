@@ -471,10 +471,15 @@ def update_with_kl(old, samples, p, delta=0.0, support=None, z=None, zz=None):
     return new, status, new.kl(old)  # eq. A.5
 
 
+#: the largest gamma: ``gamma * log(pi_d(w) / q(w))`` (log ratios of up to about 1e200) stays finite in float64,
+#: and so do the squares and cubes of the temperature ``gamma + eta`` in the duals' derivatives
+GAMMA_MAX = 1e100
+
+
 def check_hyperparameters(**values):
     """Validate optimiser hyper-parameters by name; raise ValueError naming key, value and range.
 
-    Known keys: ``epsilon*`` (> 0), ``gamma`` (>= 0), ``delta*`` (in [0, 1)); a key may carry the
+    Known keys: ``epsilon*`` (> 0), ``gamma`` (in [0, :data:`GAMMA_MAX`]), ``delta*`` (in [0, 1)); a key may carry the
     prefix of its config group (``algorithm.delta_a``), which is kept in the message.
     """
     for key, value in values.items():
@@ -489,8 +494,8 @@ def check_hyperparameters(**values):
             raise ValueError(f"{key}={value!r} must be finite")
         if name.startswith("epsilon") and not v > 0:
             raise ValueError(f"{key}={value!r} must be > 0")
-        if name == "gamma" and not v >= 0:
-            raise ValueError(f"{key}={value!r} must be >= 0")
+        if name == "gamma" and not 0 <= v <= GAMMA_MAX:
+            raise ValueError(f"{key}={value!r} must lie in [0, {GAMMA_MAX:g}]")
         if name.startswith("delta") and not 0 <= v < 1:
             raise ValueError(f"{key}={value!r} must lie in [0, 1)")
 

@@ -76,7 +76,8 @@ BAD = [
     (["gamma=0,1"], r"gamma=0,1 is a sweep; add -m"),
     (["task=nope"], r"task='nope' is unknown; known: .*toy_gamma"),
     (["+experiment=nope"], r"experiment='nope' is unknown; known: .*fig3_3"),
-    (["gamma=-1"], r"gamma=-1 is out of range; allowed: a number >= 0"),
+    (["gamma=-1"], r"gamma=-1 is out of range; allowed: a number in \[0, 1e\+100\]"),
+    (["gamma=1e300"], r"gamma=1e\+300 is out of range; allowed: a number in \[0, 1e\+100\]"),
     (["gamma=abc"], r"gamma='abc' is not a number"),
     (["epsilon=0"], r"epsilon=0 is out of range; allowed: a number > 0"),
     (["delta=1"], r"delta=1 is out of range; allowed: a number in \[0, 1\)"),
@@ -131,7 +132,7 @@ def test_help_has_one_line_per_key_with_meaning_allowed_and_default(env_results,
     for key, spec in KEYS.items():
         (line,) = [ln for ln in lines if ln.strip().startswith(f"{key}:") and "default " in ln]
         assert spec.meaning in line and spec.allowed in line, line
-    assert any("gamma:" in ln and "[a number >= 0; default 0.0]" in ln for ln in lines)
+    assert any("gamma:" in ln and "[a number in [0, 1e+100]; default 0.0]" in ln for ln in lines)
     assert any(ln.strip().startswith("task: ") and "toy_gamma" in ln for ln in lines)
     assert any(ln.strip().startswith("experiment: ") and "fig3_3" in ln for ln in lines)
     assert any("algorithm.reward_estimator:" in ln and "joint | mean" in ln for ln in lines)

@@ -14,7 +14,8 @@ PD = Gaussian([0.0], [[1.0]])
     ({"reward_estimator": None}, r"^algorithm\.reward_estimator=None is unknown; known: joint, mean$"),
     ({"expectation_term": "maybe"}, r"^algorithm\.expectation_term='maybe' is not allowed; allowed: true or false$"),
     ({"delta_a": 1.5}, r"^algorithm\.delta_a=1\.5 must lie in \[0, 1\)$"),
-    ({"gamma": -1.0}, r"^gamma=-1\.0 must be >= 0$"),
+    ({"gamma": -1.0}, r"^gamma=-1\.0 must lie in \[0, 1e\+100\]$"),
+    ({"gamma": 1e101}, r"^gamma=1e\+101 must lie in \[0, 1e\+100\]$"),
     ({"epsilon_a": 0.0}, r"^epsilon_a=0\.0 must be > 0$"),
 ])
 def test_adapter_errors(kwargs, match):

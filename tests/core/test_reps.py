@@ -148,7 +148,7 @@ def test_forced_zero_dimensions_stay_zero():
 
 @pytest.mark.parametrize("kwargs, match", [
     ({"epsilon": 0.0}, "epsilon=0.0 must be > 0"),
-    ({"epsilon": 0.5, "gamma": -1.0}, "gamma=-1.0 must be >= 0"),
+    ({"epsilon": 0.5, "gamma": -1.0}, r"gamma=-1.0 must lie in \[0, 1e\+100\]"),
     ({"epsilon": 0.5, "delta": 1.0}, r"delta=1.0 must lie in \[0, 1\)"),
     ({"epsilon": 0.5, "gamma": 1.0}, "needs a target"),
 ])
