@@ -193,7 +193,7 @@ class Adapter:
         Initial ``lambda(a)``.
     target_w : Gaussian
         ``pi_d``.
-    gamma : float, >= 0
+    gamma : float in [0, 1e100] (:data:`mpadapt.reps.GAMMA_MAX`)
     epsilon_w, epsilon_a : float, > 0
         ``epsilon_1``, ``epsilon_2`` of eq. 2.3.
     delta : float in [0, 1)

@@ -528,7 +528,7 @@ class REPS:
         Bound on ``KL(pi_new || q)`` per step.
     target : Gaussian, optional
         ``pi_d``; required when ``gamma > 0``; used for ``kl_target`` in ``info``.
-    gamma : float, >= 0
+    gamma : float in [0, 1e100] (:data:`GAMMA_MAX`)
         Weight of ``KL(pi || pi_d)`` in the objective; 0 is plain REPS.
     delta : float in [0, 1)
         Covariance limiter ``Sigma_new = delta Sigma_old + (1 - delta) Sigma_fit``.
