@@ -39,7 +39,8 @@ def check_float(key: str, value: Any, lo: float | None = None, hi: float | None 
     Raises
     ------
     ValueError
-        ``task.<key>=<value> must be a number`` or ``... must be a finite number in [lo, hi]``.
+        ``task.<key>=<value> must be a number``, ``... must be a number in [lo, hi]`` or ``... must be a
+        finite number > lo`` (an unbounded side).
     """
     try:
         v = float(value)
@@ -51,10 +52,19 @@ def check_float(key: str, value: Any, lo: float | None = None, hi: float | None 
     if hi is not None:
         bad |= v > hi
     if bad:
-        left = "(" if lo_open else "["
-        allowed = f"{left}{'-inf' if lo is None else lo}, {'inf' if hi is None else hi}]"
-        raise ValueError(f"task.{key}={value!r} must be a finite number in {allowed}")
+        raise ValueError(f"task.{key}={value!r} must be {_float_range(lo, hi, lo_open)}")
     return v
+
+
+def _float_range(lo, hi, lo_open):
+    """``"a number in [lo, hi]"``, ``"a number > lo"``, ``"a finite number"`` ...: what check_float allows."""
+    if lo is not None and hi is not None:
+        return f"a number in {'(' if lo_open else '['}{lo}, {hi}]"
+    if lo is not None:
+        return f"a finite number {'>' if lo_open else '>='} {lo}"
+    if hi is not None:
+        return f"a finite number <= {hi}"
+    return "a finite number"
 
 
 def check_vector(key: str, value: Any, n: int, positive: bool = False) -> np.ndarray:

@@ -12,8 +12,8 @@ from mpadapt.tasks import checks
     (lambda: checks.check_int("n", 7, 0, 4), r"task\.n=7 must be an integer in \[0, 4\]"),
     (lambda: checks.check_int("n", -1, 0), r"task\.n=-1 must be an integer >= 0"),
     (lambda: checks.check_float("x", "a"), r"task\.x='a' must be a number"),
-    (lambda: checks.check_float("x", 0.0, 0.0, lo_open=True), r"task\.x=0\.0 must be a finite number in \(0\.0, inf\]"),
-    (lambda: checks.check_float("x", float("nan")), r"task\.x=nan must be a finite number in \[-inf, inf\]"),
+    (lambda: checks.check_float("x", 0.0, 0.0, lo_open=True), r"task\.x=0\.0 must be a finite number > 0\.0$"),
+    (lambda: checks.check_float("x", float("nan")), r"task\.x=nan must be a finite number$"),
     (lambda: checks.check_vector("v", [1, 2, 3], 2), r"task\.v=\[1, 2, 3\] must be a list of 2 numbers"),
     (lambda: checks.check_vector("v", [1, -2], 2, positive=True), r"task\.v=\[1, -2\] must be a list of 2 positive"),
     (lambda: checks.check_choice("k", "c", ("a", "b")), r"task\.k='c' is unknown; allowed: a, b"),
@@ -36,7 +36,7 @@ def test_checks_return_converted_values():
 
 
 @pytest.mark.parametrize("kwargs, match", [
-    ({"target_std": 0.0}, r"task\.target_std=0\.0 must be a finite number in \(0\.0, inf\]"),
+    ({"target_std": 0.0}, r"task\.target_std=0\.0 must be a finite number > 0\.0"),
     ({"disc_radius": -1}, r"task\.disc_radius=-1 must be"),
     ({"init_std": "wide"}, r"task\.init_std='wide' must be a number"),
     ({"disc_penalty": float("inf")}, r"task\.disc_penalty=inf must be a finite number"),

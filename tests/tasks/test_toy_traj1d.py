@@ -140,10 +140,10 @@ def test_optimisers_clear_the_rectangle():
     ("n_basis", 3, r"task.n_basis=3 must be an integer >= 5"),
     ("obstacle", [0.6, 0.7, 0.3, 2.0], r"task.obstacle=.* must have x_min < x_max"),
     ("activation_init_std", [0.1, 0.0], r"task.activation_init_std=.* must be a list of 2 positive numbers"),
-    ("activation_steepness", 0, r"task.activation_steepness=0 must be a finite number in \(0.0, inf\]"),
+    ("activation_steepness", 0, r"task.activation_steepness=0 must be a finite number > 0.0"),
     ("pin_ends", "middle", r"task.pin_ends='middle' is not allowed"),
     ("prior", "magic", r"task.prior='magic' is unknown; allowed: "),
-    ("init_scale", 0.5, r"task.init_scale=0.5 must be a finite number in \[1.0, inf\]"),
+    ("init_scale", 0.5, r"task.init_scale=0.5 must be a finite number >= 1.0"),
 ])
 def test_bad_values_name_key_value_and_range(key, value, match):
     with pytest.raises(ValueError, match=match):
