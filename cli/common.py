@@ -60,6 +60,8 @@ def check_folder_writable(folder, option):
 
     from .errors import CliError
 
+    if Path(folder).exists() and not Path(folder).is_dir():
+        raise CliError(f"{option} {folder}: is a file, not a folder")
     try:
         Path(folder).mkdir(parents=True, exist_ok=True)
         with tempfile.NamedTemporaryFile(dir=folder, prefix=".mpadapt-probe-"):

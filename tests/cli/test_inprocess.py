@@ -322,3 +322,12 @@ def test_an_unwritable_output_folder_is_refused_before_any_work(tmp_path, capsys
     code, out, err = cli([*args, str(blocker / "sub")], capsys)
     assert code == 2 and len(err) == 1 and err[0].startswith(f"mpadapt: error: {option} {blocker / 'sub'}")
     assert "cannot write there" in err[0] and out == ""
+
+
+def test_an_output_folder_that_is_a_file_says_so(tmp_path, capsys):
+    """report --out FILE: 'is a file, not a folder' (not the OS's 'File exists'), exit 2, the file untouched."""
+    blocker = tmp_path / "a-file"
+    blocker.write_text("keep")
+    code, out, err = cli(["report", "--out", str(blocker)], capsys)
+    assert code == 2 and err == [f"mpadapt: error: --out {blocker}: is a file, not a folder"] and out == ""
+    assert blocker.read_text() == "keep"
