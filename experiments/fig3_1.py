@@ -175,6 +175,7 @@ def fig3_1(store):
         act.set_ylim(-0.1, 1.15)
         act.set_xlabel("phase t (markers: basis centres)")
         act.set_ylabel("activation")
+        act.set_title(f"{title.split(')')[0]}) the activations over time", fontsize=8)
         act.legend(fontsize=7, loc="center right")
     fig.suptitle("Figure 3.1: combination of a primitive moving up and one moving right (star: the upper right "
                  "corner)")

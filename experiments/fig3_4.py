@@ -20,7 +20,7 @@ from matplotlib.patches import Patch
 from . import figure, table
 from .fig2_1 import draw_rectangle, policy_moments
 from .hole_reach_store import stored_basis, task_of
-from .stats import mean_std
+from .stats import mean_std, repeats_label
 from .sweeps import load_sweep, select_sweep
 
 NAME = "fig3_4"
@@ -91,9 +91,9 @@ def fig3_4(store):
         ax.set_xlabel("time t (s)")
         ax.set_ylabel("position y (m)")
         ax.grid(alpha=0.3)
-    n = int(frame.groupby("gamma").size().min())
+    n = repeats_label(frame.groupby("gamma").size())
     axes[0].legend(handles=[Patch(facecolor="C0", alpha=0.4, label="pi_d (target), mean +- 2 sigma"),
-                            Patch(facecolor="C2", alpha=0.4, label=f"pi*, mean +- 2 sigma ({n}+ repeats)"),
+                            Patch(facecolor="C2", alpha=0.4, label=f"pi*, mean +- 2 sigma ({n})"),
                             Patch(facecolor="0.6", edgecolor="0.3", label="restricted area")],
                    loc="lower center", fontsize=8)
     ax = axes[len(gammas)]
@@ -116,7 +116,7 @@ def fig3_4(store):
     h1, l1 = ax.get_legend_handles_labels()
     h2, l2 = ax2.get_legend_handles_labels()
     ax.legend(h1 + h2, l1 + l2, loc="lower left", fontsize=8)
-    ax.set_title(f"{letters[len(gammas)]}) final KL and collision-free rate ({n}+ repeats, mean +- std)", fontsize=10)
+    ax.set_title(f"{letters[len(gammas)]}) final KL and collision-free rate ({n}, mean +- std)", fontsize=10)
     for extra in axes[n_panels:]:
         extra.set_visible(False)
     fig.suptitle("Figure 3.4: the effect of gamma on pi* (lambda(a) neglected; REPS with the KL penalty)")

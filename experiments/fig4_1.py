@@ -23,7 +23,7 @@ from matplotlib.figure import Figure
 from . import MissingRuns, figure, table
 from .hole_reach_plots import arm_legend_handles, draw_arm, draw_scene, draw_tip_paths
 from .hole_reach_store import joint_mean_and_std, task_of
-from .stats import mean_std, paired_difference
+from .stats import mean_std, paired_difference, repeats_label
 from .sweeps import load_sweep, select_sweep
 
 FIG, GAMMA_SWEEP, ESTIMATORS, CMAES = "fig4_1", "fig4_1_gamma", "fig4_1_estimators", "fig4_1_cmaes"
@@ -261,10 +261,10 @@ def fig4_1_tradeoff(store):
         ax.grid(alpha=0.3)
     axes[0].set_ylabel("rate of 500 samples of pi+ (%)")
     axes[0].legend(loc="lower right", fontsize=8)
-    n = int(frame.groupby("gamma").size().min())
+    n = repeats_label(frame.groupby("gamma").size())
     same = bool(np.allclose(summary["success_%_mean"], summary["collision_free_%_mean"]))
     fig.suptitle(f"Obstacle study: the higher gamma, the closer pi* stays to pi_d -- and the fewer samples succeed "
-                 f"(labels: gamma; {n}+ repeats each)"
+                 f"(labels: gamma; {n} each)"
                  + ("\nsuccess and collision-free rates are equal at every gamma here (the squares hide behind the "
                     "dots): every collision-free sample reaches the hole" if same else ""))
     return fig

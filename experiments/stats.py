@@ -57,3 +57,17 @@ def paired_difference(treated, control, level=0.95):
         return {"mean": mean, "lo": float("nan"), "hi": float("nan"), "n": 1}
     half = float(stats.t.ppf(0.5 + level / 2, n - 1) * d.std(ddof=1) / np.sqrt(n))
     return {"mean": mean, "lo": mean - half, "hi": mean + half, "n": n}
+
+
+def repeats_label(counts):
+    """``"3 repeats"`` if every setting has as many runs, else ``"3-5 repeats"``: for legends and titles.
+
+    Parameters
+    ----------
+    counts : iterable of int
+        Runs per setting (e.g. ``frame.groupby("gamma").size()``).
+    """
+    counts = [int(c) for c in counts]
+    lo, hi = min(counts), max(counts)
+    n = f"{lo}" if lo == hi else f"{lo}-{hi}"
+    return f"{n} repeat" + ("" if hi == 1 else "s")

@@ -185,3 +185,11 @@ def test_table3_3_holds_the_stored_final_kls(tiny, drawn):
     m = store.read_table("metrics", list(runs["run_id"])).sort_values("iteration").groupby("run_id").tail(1)
     m = m.merge(runs[["run_id", "gamma"]], on="run_id").groupby("gamma")["kl_target"].mean()
     np.testing.assert_allclose(table["kl_target"], m.sort_index().to_numpy(), rtol=1e-3)
+
+
+def test_repeats_label_gives_the_count_or_the_range():
+    from mpadapt.experiments.stats import repeats_label
+
+    assert repeats_label([3, 3, 3]) == "3 repeats"
+    assert repeats_label([5, 3, 4]) == "3-5 repeats"
+    assert repeats_label([1]) == "1 repeat"
