@@ -97,4 +97,4 @@ def main(argv):
     else:
         with pd.option_context("display.max_rows", None, "display.width", 200):
             print(table.to_string(index=False, float_format=lambda x: f"{x:.4g}"))
-        print(f"{len(table)} runs in {root}")
+        print(f"{len(table)} run{'' if len(table) == 1 else 's'} in {root}")

@@ -101,7 +101,9 @@ class Progress:
         else:
             free = res.get("free")
             free_txt = "" if free is None or free != free else f", collision free {100 * free:.1f} %"
-            what = (f"done in {res['wall_s']:.1f} s: reward {res['reward']:.4g}, "
+            wall = res["wall_s"]
+            took = f"{wall:.1f} s" if wall >= 0.1 else f"{1e3 * wall:.0f} ms"
+            what = (f"done in {took}: reward {res['reward']:.4g}, "
                     f"KL(pi||pi_d) {res['kl_target']:.4g}{free_txt}")
             if res.get("damaged"):
                 what = f"was damaged ({res['damaged']}); moved to {res['quarantined']} and recomputed: " + what

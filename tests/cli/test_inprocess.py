@@ -156,7 +156,7 @@ def test_ls_shows_algorithm_n_samples_experiment_and_filters_by_short_form(small
     assert sorted(table["n_samples"]) == [20, 20, 20, 200]
     assert list(table["experiment"].dropna()) == ["fig3_3"]
     code, out, _ = cli(["ls", f"results_dir={small_store}", "algorithm=reps"], capsys)
-    assert code == 0 and "1 runs in" in out and " reps " in out and "adapter" not in out
+    assert code == 0 and "1 run in" in out and " reps " in out and "adapter" not in out
     code, out, _ = cli(["ls", "--results-dir", str(small_store), "algorithm=adapter", "gamma=0", "--csv"], capsys)
     assert len(pd.read_csv(StringIO(out))) == 2
 
