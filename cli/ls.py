@@ -23,7 +23,7 @@ def runs_table(store, filters=()):
     runs = store.runs_frame()
     if runs.empty:
         return pd.DataFrame(columns=COLUMNS)
-    for flt in filters:
+    for i, flt in enumerate(filters):
         if "=" not in flt:
             raise CliError(f"filter {flt!r} is not key=value (e.g. task=toy_gamma gamma=0.1)")
         key, value = flt.split("=", 1)
@@ -36,6 +36,13 @@ def runs_table(store, filters=()):
             mask = col.astype(float) == float(value)
         except (TypeError, ValueError):
             mask = col.astype(str) == value
+        if not mask.any():  # say which filter emptied the selection, and what the runs left have instead
+            have = sorted({str(v) for v in col.dropna().unique()})
+            shown = ", ".join(have[:8]) + (f", ... ({len(have)} values)" if len(have) > 8 else "")
+            empty = pd.DataFrame(columns=COLUMNS)
+            empty.attrs["hint"] = (f"{flt} matches none of the {len(runs)} runs{' left' if i else ''}"
+                                   + (f" ({key} there: {shown})" if have else f" (none of them has {key})"))
+            return empty
         runs = runs[mask]
     if runs.empty:
         return pd.DataFrame(columns=COLUMNS)
@@ -90,7 +97,9 @@ def main(argv):
     finally:
         warn_damaged(store)
     if table.empty:
-        print(f"no runs in {root}" + (" matching " + " ".join(filters) if filters else ""))
+        hint = table.attrs.get("hint")
+        print(f"no runs in {root}" + (" matching " + " ".join(filters) if filters else "")
+              + (f": {hint}" if hint else ""))
         return
     if args.csv:
         print(table.to_csv(index=False), end="")

@@ -166,6 +166,14 @@ def test_ls_unknown_filter_key_suggests_the_nearest(small_store, capsys):
     assert code == 2 and len(err) == 1 and "did you mean algorithm?" in err[0]
 
 
+def test_ls_says_which_filter_matched_nothing_and_what_the_store_has(small_store, capsys):
+    code, out, _ = cli(["ls", f"results_dir={small_store}", "task=nosuch"], capsys)
+    assert code == 0 and out.strip() == (f"no runs in {small_store} matching task=nosuch: task=nosuch matches none "
+                                         "of the 4 runs (task.name there: toy_gamma)")
+    code, out, _ = cli(["ls", f"results_dir={small_store}", "algorithm=adapter", "seed=99"], capsys)
+    assert re.search(r": seed=99 matches none of the 3 runs left \(seed there: [\d, ]+\)$", out.strip()), out
+
+
 @pytest.mark.parametrize("command", ["ls", "report"])
 def test_ls_and_report_on_a_missing_folder_or_a_file_name_the_path(tmp_path, capsys, command):
     missing = tmp_path / "nope"
