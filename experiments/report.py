@@ -28,7 +28,7 @@ import pandas as pd
 from mpadapt.store import StoreError, write_atomic
 
 from . import SOURCES, MissingRuns, registry
-from .tables import markdown
+from .tables import format_cell, markdown
 from .thesis_numbers import CAPTIONS, claims, comparisons
 
 __all__ = ["Outcome", "build", "entry_key", "incomplete", "index_html", "CACHE", "DPI"]
@@ -301,8 +301,9 @@ def _tables_in(folder, entries):
 
 
 def _fmt(v, digits=4):
+    """An HTML table cell: a float as the Markdown tables write it (:func:`.tables.format_cell`), else escaped text."""
     if isinstance(v, float):
-        return "" if v != v else f"{v:.{digits}g}"
+        return format_cell(v, digits)
     return html.escape(str(v))
 
 

@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import numbers
 
-__all__ = ["markdown"]
+__all__ = ["format_cell", "markdown"]
 
 
-def _cell(value, digits):
+def format_cell(value, digits):
     if isinstance(value, numbers.Real) and not isinstance(value, (bool, numbers.Integral)):
-        return "" if value != value else f"{value:.{digits}g}"  # NaN -> empty
+        return "" if value != value else f"{value + 0.0:.{digits}g}"  # NaN -> empty; -0.0 (a rounded -1e-11) -> 0
     return str(value)
 
 
@@ -26,7 +26,7 @@ def markdown(df, digits=None):
     -------
     str
     """
-    fmt = (lambda v: str(v)) if digits is None else (lambda v: _cell(v, digits))
+    fmt = (lambda v: str(v)) if digits is None else (lambda v: format_cell(v, digits))
     head = "| " + " | ".join(map(str, df.columns)) + " |"
     sep = "| " + " | ".join("---" for _ in df.columns) + " |"
     rows = ["| " + " | ".join(fmt(v) for v in row) + " |" for row in df.itertuples(index=False)]
