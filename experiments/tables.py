@@ -8,6 +8,7 @@ __all__ = ["format_cell", "markdown"]
 
 
 def format_cell(value, digits):
+    """A table cell: a float with ``digits`` significant digits (NaN empty, -0.0 as 0), anything else as ``str``."""
     if isinstance(value, numbers.Real) and not isinstance(value, (bool, numbers.Integral)):
         return "" if value != value else f"{value + 0.0:.{digits}g}"  # NaN -> empty; -0.0 (a rounded -1e-11) -> 0
     return str(value)
