@@ -109,7 +109,8 @@ def _clearly_well_conditioned(block, min_rcond, anorm=None):
     c = 2.0 * min_rcond * _eig_max_upper(block, anorm=anorm)
     if not c > 0.0:
         return False
-    shifted = block - c * np.eye(block.shape[0])
+    shifted = block.copy()
+    shifted.flat[:: block.shape[0] + 1] -= c  # block - c I (the same numbers, without an identity matrix)
     _, info = lapack.dpotrf(shifted.T, lower=1, clean=0, overwrite_a=1)  # the same matrix, Fortran order: no copy
     return info == 0
 
@@ -165,7 +166,7 @@ def factor_or_repair(cov, min_rcond=1e-12, margin=1e3, suspect=False):
 
     With ``suspect`` (the previous covariance of the same optimiser needed a repair, as every step of a
     REPS run with fewer effective samples than dimensions does), the jittered matrix is factorised first
-    and the repair proven from its factor: ``eig_min(cov) = eig_min(cov + c I) - c``, and six steps of
+    and the repair proven from its factor: ``eig_min(cov) = eig_min(cov + c I) - c``, and up to six steps of
     inverse iteration bound ``eig_min(cov + c I)`` from above (:func:`_smallest_eigenvalue_bound`).  That
     skips the factorisation of ``cov`` itself and its condition estimate; the result is the same as
     without ``suspect`` (a repair that is certain is made on every path, with the same jitter).  If the
@@ -201,9 +202,10 @@ def factor_or_repair(cov, min_rcond=1e-12, margin=1e3, suspect=False):
         jittered = _jittered(cov, jitter)
         fixed, chol, info = jittered
         # eig_min(cov) = eig_min(cov + c I) - c <= bound - c < min_rcond * (lower bound of eig_max): certain
-        if info == 0 and (_smallest_eigenvalue_bound(chol, iterations=6) - jitter
-                          < min_rcond * _largest_eigenvalue_bound(cov)):
-            return fixed, chol, PSDRepair("jitter", jitter)
+        if info == 0:
+            below = jitter + min_rcond * _largest_eigenvalue_bound(cov)
+            if _smallest_eigenvalue_bound(chol, iterations=6, below=below) < below:
+                return fixed, chol, PSDRepair("jitter", jitter)
     chol, verdict = _factor_check(cov, min_rcond, margin, anorm)
     if verdict == "fine" or (verdict == "unsure" and _clearly_well_conditioned(cov, min_rcond, anorm)):
         return cov, chol, PSDRepair("none")
@@ -292,7 +294,8 @@ def _factor_check(cov, min_rcond, margin=1e3, anorm=None):
     if info == 0 and rcond < min_rcond / cov.shape[0]:
         return chol, "repair"
     # eig_min <= (inverse-iteration bound) < min_rcond * (lower bound of eig_max): certain as well
-    if _smallest_eigenvalue_bound(chol) < min_rcond * _largest_eigenvalue_bound(cov):
+    below = min_rcond * _largest_eigenvalue_bound(cov)
+    if _smallest_eigenvalue_bound(chol, below=below) < below:
         return chol, "repair"
     return chol, "unsure"
 
@@ -333,7 +336,7 @@ def _largest_eigenvalue_bound(a, iterations=3):
     return bound
 
 
-def _smallest_eigenvalue_bound(chol, iterations=3):
+def _smallest_eigenvalue_bound(chol, iterations=3, below=None):
     """An upper bound of ``eig_min(L L^T)`` from a few steps of inverse iteration, O(d^2) each.
 
     For any ``x``, ``x^T A^-1 x <= ||x||^2 / eig_min``, so ``eig_min <= ||x||^2 / ||L^-1 x||^2``; inverse
@@ -347,6 +350,9 @@ def _smallest_eigenvalue_bound(chol, iterations=3):
     chol : array, shape (d, d)
         Lower Cholesky factor of ``A``.
     iterations : int
+    below : float, optional
+        Stop as soon as the bound is below this (what the caller wants to prove), saving the
+        remaining iterations; the answer to ``bound < below`` is the same.
 
     Returns
     -------
@@ -360,6 +366,8 @@ def _smallest_eigenvalue_bound(chol, iterations=3):
         if not uu > 0.0 or not np.isfinite(uu):
             break
         bound = min(bound, float(x @ x) / uu)
+        if below is not None and bound < below:
+            break
         x = blas.dtrsv(chol, u, lower=1, trans=1)  # A^-1 x = L^-T L^-1 x
         x /= np.sqrt(float(x @ x))
     return bound
