@@ -65,15 +65,16 @@ def pieces(d, n, iterations=15):
         t = tick("condition estimate (norm + pocon)", t)
         G._smallest_eigenvalue_bound(chol, 6)
         G._largest_eigenvalue_bound(cov)
-        t = tick("eigenvalue bounds (inverse + power iteration)", t)
+        t = tick("eigenvalue bounds (<= 6 inverse, 3 power steps)", t)
         G._jittered(cov, G._bounded_jitter(cov, 1e-12, anorm))
         t = tick("jittered copy + its Cholesky", t)
-        G.lower_triangular_inverse(opt.policy._chol)
-        t = tick("triangular inverse (tr Sigma_old^-1)", t)
+        G._sum_of_squares(G.lower_triangular_inverse(opt.policy._chol))
+        t = tick("tr(Sigma_old^-1): triangular inverse, ||.||_F^2", t)
         np.einsum("ij,ij->i", z, z)
         np.array_equal(x, x.copy())
-        tick("normals: ||z||^2, pristine check", t)
-        opt.tell(x, r)
+        t = tick("normals: ||z||^2, pristine check", t)
+        status = opt.tell(x, r)["update"]
+        tick(f"the whole tell, steps with update {status!r}", t)
     return {k: float(np.median(v)) for k, v in times.items()}
 
 
@@ -120,6 +121,8 @@ def kernels(d, n, repeats=30):
         "blocked lower_triangular_inverse": med(lambda: G.lower_triangular_inverse(chol)),
         "whitening by trsm (solve_triangular)": med(lambda: solve_triangular(chol, diff.T, lower=True)),
         "whitening by trmm with L^-1": med(lambda: blas.dtrmm(1.0, inv, diff.T, side=0, lower=1)),
+        "||L^-1||_F^2 by np.vdot (copies to C order)": med(lambda: np.vdot(inv, inv)),
+        "||L^-1||_F^2 by _sum_of_squares (flat view)": med(lambda: G._sum_of_squares(inv)),
     }
 
 
@@ -174,20 +177,20 @@ def main(argv=None):
     print(f"REPS tell at {d} x {n}, one BLAS thread, median CPU time of 15 iterations")
     part = pieces(d, n)
     for k, v in part.items():
-        print(f"  {k:48s} {1e3 * v:7.3f} ms")
+        print(f"  {k:52s} {1e3 * v:7.3f} ms")
     base = part["weighted moments (centring, scaling, syrk)"] + part["normals: ||z||^2, pristine check"]
     # without repair: one Cholesky and the condition estimate; after a repaired step (suspect): the jittered
     # Cholesky, the bounds that prove the repair, and the inverse for the KL step
     fine = base + part["Cholesky (potrf)"] + part["condition estimate (norm + pocon)"]
-    repaired = base + part["jittered copy + its Cholesky"] + part["eigenvalue bounds (inverse + power iteration)"] \
-        + part["triangular inverse (tr Sigma_old^-1)"]
+    repaired = base + part["jittered copy + its Cholesky"] + part["eigenvalue bounds (<= 6 inverse, 3 power steps)"] \
+        + part["tr(Sigma_old^-1): triangular inverse, ||.||_F^2"]
     print(f"  floor of a step without repair: {1e3 * fine:.2f} ms; "
           f"with a repair (suspect path): {1e3 * repaired:.2f} ms")
     on, off = suspect_ab(d, n, args.rounds)
     print(f"tell with suspect / without, per round: {', '.join(f'{v:.3f}' for v in on / off)} "
           f"(median {np.median(on / off):.3f}; medians {1e3 * np.median(on):.2f} / {1e3 * np.median(off):.2f} ms)")
     for k, v in kernels(d, n).items():
-        print(f"  {k:48s} {1e3 * v:7.3f} ms")
+        print(f"  {k:52s} {1e3 * v:7.3f} ms")
     c = evaluations(d, n)
     print(f"REPS dual: {c['reps_per_tell']:.1f} evaluations per tell at {d} x {n}; Adapter on hole reaching: "
           f"{c['joint'] / c['adapter_tells']:.1f} joint Newton evaluations per tell, Newton decided "
