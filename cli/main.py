@@ -58,12 +58,16 @@ def main(argv=None):
         from .bench import pin_threads
 
         pin_threads()
-    from mpadapt.store import StoreError
-
     from .errors import CliError
 
     try:
-        limit_blas_threads()
+        limit_blas_threads()  # before anything loads numpy (mpadapt's own __init__ does not)
+    except CliError as exc:
+        print(exc.line, file=sys.stderr)
+        return exc.code
+    from mpadapt.store import StoreError
+
+    try:
         if command == "run":
             from .run import main as run_main
 

@@ -5,20 +5,40 @@ Gaussians (A.1-A.6), radial-basis primitives learned from demonstrations (2.1),
 KL-regularised REPS (A.12-A.26) and the two-sub-policy Adapter (Algorithm 1,
 eq. 2.3-2.9, A.27-A.41), the linear combination of primitives (2.10) and ProMP
 blending (A.10-A.11).
+
+The names below are imported on first use (PEP 562), so that ``import mpadapt.cli.main``
+does not load numpy: the command line pins BLAS to one thread through the environment
+before numpy's OpenBLAS starts (a pool limited afterwards keeps a spinning thread).
 """
 
-from . import tasks
-from .adapter import Adapter
-from .combination import ActivationMap, blend, combine
-from .gaussian import Gaussian, pin_dimensions, repair_covariance, scale_variances, weighted_moments
-from .primitives import RBFBasis, fit_weights, learn_demo_policy
-from .reps import REPS
+from __future__ import annotations
+
+import importlib
 
 __version__ = "0.1.0"
 
-__all__ = [
-    "Gaussian", "pin_dimensions", "repair_covariance", "scale_variances", "weighted_moments",
-    "RBFBasis", "fit_weights", "learn_demo_policy",
-    "ActivationMap", "blend", "combine",
-    "REPS", "Adapter", "tasks",
-]
+#: public name -> the submodule that defines it
+_EXPORTS = {
+    "Gaussian": "gaussian", "pin_dimensions": "gaussian", "repair_covariance": "gaussian",
+    "scale_variances": "gaussian", "weighted_moments": "gaussian",
+    "RBFBasis": "primitives", "fit_weights": "primitives", "learn_demo_policy": "primitives",
+    "ActivationMap": "combination", "blend": "combination", "combine": "combination",
+    "REPS": "reps", "Adapter": "adapter",
+}
+
+__all__ = [*_EXPORTS, "tasks"]
+
+
+def __getattr__(name):
+    if name == "tasks":
+        return importlib.import_module(".tasks", __name__)
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f".{module}", __name__), name)
+    globals()[name] = value  # later lookups skip __getattr__
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))

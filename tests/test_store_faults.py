@@ -154,7 +154,7 @@ def test_the_issue_scenario_ls_verify_and_a_rerun_repair_exactly_the_three(sweep
     garbage_manifest(store.runs / bad[1])
     flip_byte(store.runs / bad[2])
     code, out, err = cli(["ls", f"results_dir={store.root}"], capsys)
-    assert code == 0 and good in out and "1 runs in" in out
+    assert code == 0 and good in out and "1 run in" in out
     assert len(err) == 3 and all("mpadapt verify" in line for line in err)
     assert sorted(line.split()[3] for line in err) == sorted(bad)
     code, out, err = cli(["verify", f"results_dir={store.root}"], capsys)

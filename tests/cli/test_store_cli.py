@@ -25,7 +25,7 @@ def test_ls_verify_and_a_rerun_of_the_sweep_repair_exactly_the_damaged_runs(resu
     flip_byte(store.runs / bad[2])
 
     ls = run_cli(["ls"], results)
-    assert ls.returncode == 0 and good in ls.stdout and "1 runs in" in ls.stdout
+    assert ls.returncode == 0 and good in ls.stdout and "1 run in" in ls.stdout
     warnings = ls.stderr.splitlines()
     assert len(warnings) == 3 and all("mpadapt verify" in w for w in warnings)
     assert sorted(w.split()[3] for w in warnings) == sorted(bad)
