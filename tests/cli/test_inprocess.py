@@ -307,6 +307,25 @@ def test_version_is_printed(capsys):
     assert capsys.readouterr().out.strip() == f"mpadapt {__version__}"
 
 
+def test_the_cli_pins_blas_through_the_environment_before_numpy_loads(tmp_path):
+    """A fresh `mpadapt ls` (no thread variables set): numpy is not loaded until the variables are set, so
+    OpenBLAS starts with one thread (a pool limited at run time keeps a spinning thread)."""
+    import subprocess
+    import sys
+
+    code = ("import sys, os\n"
+            "import mpadapt.cli.main as m\n"
+            "assert 'numpy' not in sys.modules, 'importing the CLI loaded numpy'\n"
+            f"m.main(['ls', '--results-dir', {str(tmp_path)!r}])\n"
+            "from threadpoolctl import threadpool_info\n"
+            "print(os.environ['OPENBLAS_NUM_THREADS'], 'numpy' in sys.modules,\n"
+            "      sorted({p['num_threads'] for p in threadpool_info() if p['user_api'] == 'blas'}))\n")
+    env = {k: v for k, v in os.environ.items() if not k.endswith("_NUM_THREADS") and k != "MPADAPT_BLAS_THREADS"}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip().splitlines()[-1] == "1 True [1]"
+
+
 def test_the_cli_runs_with_one_blas_thread_unless_told_otherwise(monkeypatch, capsys):
     """limit_blas_threads: 1 by default, $MPADAPT_BLAS_THREADS otherwise; a bad value is one line, exit 2."""
     from threadpoolctl import threadpool_info
