@@ -125,6 +125,19 @@ def _is_multirun(argv):
     return any(a in ("-m", "--multirun") for a in argv)
 
 
+def _refuse_repeated_keys(overrides):
+    """CliError if a key is given twice (``gamma=1 gamma=2``: Hydra would silently take the last)."""
+    seen = {}
+    for ov in overrides:
+        key, sep, _ = ov.partition("=")
+        if not sep:
+            continue
+        name = key.lstrip("+~")
+        if name in seen:
+            raise CliError(f"{name} is given twice ({seen[name]}, {ov}); give it once (a sweep: {name}=a,b with -m)")
+        seen[name] = ov
+
+
 def prevalidate(argv, conf_dir):
     """Validate every job of ``argv``; raise CliError on the first bad one.
 
@@ -134,6 +147,7 @@ def prevalidate(argv, conf_dir):
         The normalised configs of the jobs.
     """
     overrides = overrides_of(argv)
+    _refuse_repeated_keys(overrides)
     if not _is_multirun(argv):
         for ov in overrides:
             if len(_expand_or_explain([ov])) > 1:

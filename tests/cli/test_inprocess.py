@@ -79,6 +79,8 @@ BAD = [
     (["gamma=-1"], r"gamma=-1 is out of range; allowed: a number in \[0, 1e\+100\]"),
     (["gamma=1e300"], r"gamma=1e\+300 is out of range; allowed: a number in \[0, 1e\+100\]"),
     (["gamma=abc"], r"gamma='abc' is not a number"),
+    (["gamma=1", "gamma=2"], r"gamma is given twice \(gamma=1, gamma=2\); give it once"),
+    (["-m", "seed=0,1", "+seed=2"], r"seed is given twice \(seed=0,1, \+seed=2\)"),
     (["epsilon=0"], r"epsilon=0 is out of range; allowed: a number > 0"),
     (["delta=1"], r"delta=1 is out of range; allowed: a number in \[0, 1\)"),
     (["n_samples=1"], r"n_samples=1 is out of range; allowed: an integer >= 2"),
