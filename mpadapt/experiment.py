@@ -123,7 +123,8 @@ def _number(cfg, key, spec, prefix=""):
     value = cfg[key]
     name = prefix + key
     if isinstance(value, bool) or value is None:
-        raise ConfigError(f"{name}={value!r} is not a number; allowed: {spec.allowed}")
+        shown = "null" if value is None else str(value).lower()  # as it was typed (YAML / Hydra spelling)
+        raise ConfigError(f"{name}={shown} is not a number; allowed: {spec.allowed}")
     if spec.integer and isinstance(value, int):
         x = value  # exact, also beyond 2**53
     else:
