@@ -107,7 +107,8 @@ class Progress:
                     f"KL(pi||pi_d) {res['kl_target']:.4g}{free_txt}")
             if res.get("damaged"):
                 what = f"was damaged ({res['damaged']}); moved to {res['quarantined']} and recomputed: " + what
-        print(f"[{done}/{total}] {label} run {res['run_id']} {what}"
+        count = f"[{done}/{total}] " if total > 1 else ""  # the job's repeats; a single run needs no count
+        print(f"{count}{label} run {res['run_id']} {what}"
               + (f" (~{left:.0f} s left)" if done < total else ""), file=sys.stderr, flush=True)
 
 
