@@ -36,10 +36,10 @@ def limit_blas_threads():
 
         raise CliError(f"{BLAS_THREADS_ENV}={value!r} must be a whole number >= 1")
     for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-        os.environ.setdefault(var, value)
+        os.environ[var] = value  # over a value the shell may have: BLAS reads it when numpy loads, after this
     from threadpoolctl import threadpool_limits
 
-    threadpool_limits(limits=int(value), user_api="blas")
+    threadpool_limits(limits=int(value), user_api="blas")  # for callers that loaded numpy already (tests)
 
 
 def main(argv=None):

@@ -311,23 +311,35 @@ def test_version_is_printed(capsys):
     assert capsys.readouterr().out.strip() == f"mpadapt {__version__}"
 
 
-def test_the_cli_pins_blas_through_the_environment_before_numpy_loads(tmp_path):
-    """A fresh `mpadapt ls` (no thread variables set): numpy is not loaded until the variables are set, so
-    OpenBLAS starts with one thread (a pool limited at run time keeps a spinning thread)."""
+_AT_NUMPY_IMPORT = """
+import importlib.abc, os, sys
+seen = []
+class Spy(importlib.abc.MetaPathFinder):  # records the BLAS variable when numpy is first imported
+    def find_spec(self, name, path=None, target=None):
+        if name == "numpy" and not seen:
+            seen.append(os.environ.get("OPENBLAS_NUM_THREADS"))
+        return None
+sys.meta_path.insert(0, Spy())
+import mpadapt.cli.main as m
+assert "numpy" not in sys.modules, "importing the CLI loaded numpy"
+m.main(["ls", "--results-dir", sys.argv[1]])
+print(seen)
+"""
+
+
+@pytest.mark.parametrize("preset, wanted", [({}, "1"), ({"OPENBLAS_NUM_THREADS": "2"}, "1"),
+                                            ({"OPENBLAS_NUM_THREADS": "1", "MPADAPT_BLAS_THREADS": "2"}, "2")])
+def test_the_cli_sets_the_blas_threads_before_numpy_loads(tmp_path, preset, wanted):
+    """In a fresh interpreter, OpenBLAS sees $MPADAPT_BLAS_THREADS (default 1) when numpy loads, whatever the shell
+    had set: a pool limited after numpy loaded keeps a spinning thread, so the CLI must set it first."""
     import subprocess
     import sys
 
-    code = ("import sys, os\n"
-            "import mpadapt.cli.main as m\n"
-            "assert 'numpy' not in sys.modules, 'importing the CLI loaded numpy'\n"
-            f"m.main(['ls', '--results-dir', {str(tmp_path)!r}])\n"
-            "from threadpoolctl import threadpool_info\n"
-            "print(os.environ['OPENBLAS_NUM_THREADS'], 'numpy' in sys.modules,\n"
-            "      sorted({p['num_threads'] for p in threadpool_info() if p['user_api'] == 'blas'}))\n")
     env = {k: v for k, v in os.environ.items() if not k.endswith("_NUM_THREADS") and k != "MPADAPT_BLAS_THREADS"}
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120)
+    out = subprocess.run([sys.executable, "-c", _AT_NUMPY_IMPORT, str(tmp_path)], capture_output=True, text=True,
+                         env={**env, **preset}, timeout=120)
     assert out.returncode == 0, out.stderr
-    assert out.stdout.strip().splitlines()[-1] == "1 True [1]"
+    assert out.stdout.strip().splitlines()[-1] == repr([wanted])
 
 
 def test_the_cli_runs_with_one_blas_thread_unless_told_otherwise(monkeypatch, capsys):
