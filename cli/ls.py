@@ -23,7 +23,8 @@ def runs_table(store, filters=()):
     runs = store.runs_frame()
     if runs.empty:
         return pd.DataFrame(columns=COLUMNS)
-    for i, flt in enumerate(filters):
+    parsed = []
+    for flt in filters:  # every filter's syntax and key first, so that a typo is reported whatever matches
         if "=" not in flt:
             raise CliError(f"filter {flt!r} is not key=value (e.g. task=toy_gamma gamma=0.1)")
         key, value = flt.split("=", 1)
@@ -31,17 +32,17 @@ def runs_table(store, filters=()):
         if key not in runs.columns:
             known = sorted(set(runs.columns) | set(SHORT))
             raise CliError(f"filter key {key!r} is unknown{suggest(key, known)}; known: {', '.join(known)}")
+        parsed.append((flt, key, value))
+    for i, (flt, key, value) in enumerate(parsed):
         col = runs[key]
         try:
             mask = col.astype(float) == float(value)
         except (TypeError, ValueError):
             mask = col.astype(str) == value
         if not mask.any():  # say which filter emptied the selection, and what the runs left have instead
-            have = sorted({str(v) for v in col.dropna().unique()})
-            shown = ", ".join(have[:8]) + (f", ... ({len(have)} values)" if len(have) > 8 else "")
             empty = pd.DataFrame(columns=COLUMNS)
-            empty.attrs["hint"] = (f"{flt} matches none of the {len(runs)} runs{' left' if i else ''}"
-                                   + (f" ({key} there: {shown})" if have else f" (none of them has {key})"))
+            empty.attrs["hint"] = f"{flt} matches none of the {len(runs)} runs{' left' if i else ''}" + _values_there(
+                key, col)
             return empty
         runs = runs[mask]
     if runs.empty:
@@ -68,6 +69,18 @@ def runs_table(store, filters=()):
     out["final_kl"] = out["run_id"].map(last["kl_target"])
     out["free_rate"] = out["run_id"].map(free) if free is not None else float("nan")
     return out[COLUMNS].sort_values(["task", "algorithm", "gamma", "seed", "repeat"]).reset_index(drop=True)
+
+
+def _values_there(key, col):
+    """`` (KEY there: a, b, ...)``: the distinct values of a config column (lists too), numbers in numeric order."""
+    values = {str(v) for v in col.dropna()}  # str: list-valued keys (task.obstacle) are not hashable
+    if not values:
+        return f" (none of them has {key})"
+    try:
+        have = sorted(values, key=float)
+    except ValueError:
+        have = sorted(values)
+    return f" ({key} there: {', '.join(have[:8])}" + (f", ... ({len(have)} values))" if len(have) > 8 else ")")
 
 
 def _task_labels(runs):

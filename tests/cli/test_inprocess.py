@@ -176,6 +176,21 @@ def test_ls_says_which_filter_matched_nothing_and_what_the_store_has(small_store
                                          "of the 4 runs (task.name there: toy_gamma)")
     code, out, _ = cli(["ls", f"results_dir={small_store}", "algorithm=adapter", "seed=99"], capsys)
     assert re.search(r": seed=99 matches none of the 3 runs left \(seed there: [\d, ]+\)$", out.strip()), out
+    code, _, err = cli(["ls", f"results_dir={small_store}", "task=nosuch", "gammma=1"], capsys)  # every key checked
+    assert code == 2 and "did you mean gamma?" in err[0]
+
+
+def test_ls_hint_lists_numbers_in_numeric_order_and_list_valued_keys():
+    """The values of a key in the hint: numbers sorted as numbers, lists (task.obstacle) as text, no crash."""
+    from mpadapt.cli.ls import _values_there
+
+    gammas = pd.Series([10.0, 0.001, 0.1, 1e-05, None])
+    assert _values_there("gamma", gammas) == " (gamma there: 1e-05, 0.001, 0.1, 10.0)"
+    lists = pd.Series([[0.3, 0.5], [0.3, 0.5], [0.1, 0.2]], dtype=object)
+    assert _values_there("task.obstacle", lists) == " (task.obstacle there: [0.1, 0.2], [0.3, 0.5])"
+    assert _values_there("task.x", pd.Series([None, None], dtype=object)) == " (none of them has task.x)"
+    many = pd.Series(range(12))
+    assert _values_there("seed", many).endswith("7, ... (12 values))")
 
 
 @pytest.mark.parametrize("command", ["ls", "report"])
