@@ -14,6 +14,15 @@ before numpy's OpenBLAS starts (a pool limited afterwards keeps a spinning threa
 from __future__ import annotations
 
 import importlib
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # what type checkers and IDEs see; at run time the names load on first use
+    from . import tasks
+    from .adapter import Adapter
+    from .combination import ActivationMap, blend, combine
+    from .gaussian import Gaussian, pin_dimensions, repair_covariance, scale_variances, weighted_moments
+    from .primitives import RBFBasis, fit_weights, learn_demo_policy
+    from .reps import REPS
 
 __version__ = "0.1.0"
 
@@ -26,18 +35,27 @@ _EXPORTS = {
     "REPS": "reps", "Adapter": "adapter",
 }
 
-__all__ = [*_EXPORTS, "tasks"]
+__all__ = [  # the names of _EXPORTS and tasks (a literal, so that linters see the TYPE_CHECKING imports used)
+    "Gaussian", "pin_dimensions", "repair_covariance", "scale_variances", "weighted_moments",
+    "RBFBasis", "fit_weights", "learn_demo_policy",
+    "ActivationMap", "blend", "combine",
+    "REPS", "Adapter", "tasks",
+]
 
 
 def __getattr__(name):
-    if name == "tasks":
-        return importlib.import_module(".tasks", __name__)
     module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(f".{module}", __name__), name)
-    globals()[name] = value  # later lookups skip __getattr__
-    return value
+    if module is not None:
+        value = getattr(importlib.import_module(f".{module}", __name__), name)
+        globals()[name] = value  # later lookups skip __getattr__
+        return value
+    if not name.startswith("_"):  # a submodule (``mpadapt.reps``, ``mpadapt.tasks``), as an eager package has them
+        try:
+            return importlib.import_module(f".{name}", __name__)
+        except ModuleNotFoundError as exc:
+            if exc.name != f"{__name__}.{name}":
+                raise  # the submodule exists but imports something missing
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def __dir__():

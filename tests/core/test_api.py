@@ -39,3 +39,21 @@ def test_version_and_exports():
     assert isinstance(mpadapt.__version__, str) and mpadapt.__version__
     for name in PUBLIC:
         assert name in mpadapt.__all__
+
+
+def test_the_lazy_package_exposes_every_name_and_submodule_and_nothing_else():
+    """``mpadapt/__init__`` loads names on first use: every name of __all__ resolves to its module's object,
+    submodules are attributes as in an eager package, an unknown name is an AttributeError."""
+    import importlib
+
+    import pytest
+
+    assert set(mpadapt.__all__) == set(mpadapt._EXPORTS) | {"tasks"}
+    for name in mpadapt.__all__:
+        obj = getattr(mpadapt, name)
+        if name != "tasks":
+            assert obj is getattr(importlib.import_module(f"mpadapt.{mpadapt._EXPORTS[name]}"), name)
+        assert name in dir(mpadapt)
+    assert mpadapt.reps.GAMMA_MAX == 1e100 and mpadapt.gaussian.Gaussian is mpadapt.Gaussian
+    with pytest.raises(AttributeError, match="module 'mpadapt' has no attribute 'nosuch'"):
+        mpadapt.nosuch  # noqa: B018
