@@ -102,7 +102,7 @@ class Progress:
             free = res.get("free")
             free_txt = "" if free is None or free != free else f", collision free {100 * free:.1f} %"
             wall = res["wall_s"]
-            took = f"{wall:.1f} s" if wall >= 0.1 else f"{1e3 * wall:.0f} ms"
+            took = f"{wall:.1f} s" if not round(wall, 1) < 0.1 else f"{1e3 * wall:.0f} ms"  # 0.09996 s: "0.1 s"
             what = (f"done in {took}: reward {res['reward']:.4g}, "
                     f"KL(pi||pi_d) {res['kl_target']:.4g}{free_txt}")
             if res.get("damaged"):

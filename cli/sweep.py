@@ -130,12 +130,14 @@ def _refuse_repeated_keys(overrides):
     seen = {}
     for ov in overrides:
         key, sep, _ = ov.partition("=")
-        if not sep:
+        if not sep or key.startswith("~"):  # ~key deletes: ~key +key=v (Hydra's delete-then-add) is legal
             continue
-        name = key.lstrip("+~")
+        name = key.lstrip("+")
+        shown = ov[2:] if ov.startswith("++") else ov  # force_params adds ++ to task.params.*; show what was typed
         if name in seen:
-            raise CliError(f"{name} is given twice ({seen[name]}, {ov}); give it once (a sweep: {name}=a,b with -m)")
-        seen[name] = ov
+            raise CliError(f"{name} is given twice ({seen[name]}, {shown}); give it once (a sweep: {name}=a,b "
+                           "with -m)")
+        seen[name] = shown
 
 
 def prevalidate(argv, conf_dir):

@@ -13,14 +13,15 @@ import sys
 import tempfile
 import time
 
-from mpadapt.cli import progress as progress_module
-from mpadapt.cli.main import limit_blas_threads
-from mpadapt.cli.run import CONF_DIR, run_repeat
-from mpadapt.cli.sweep import prevalidate
+from mpadapt.cli.main import limit_blas_threads  # loads no numpy: the BLAS variables are set first (main)
 
 
 def measure(overrides):
     """list of (iteration, n_iterations, eta_s, true_s) for one run of ``overrides``."""
+    from mpadapt.cli import progress as progress_module
+    from mpadapt.cli.run import CONF_DIR, run_repeat
+    from mpadapt.cli.sweep import prevalidate
+
     with tempfile.TemporaryDirectory() as folder:
         (cfg,) = prevalidate([*overrides, f"results_dir={folder}"], CONF_DIR)
         log = []

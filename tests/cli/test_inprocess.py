@@ -11,6 +11,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from mpadapt.cli.errors import CliError
 from mpadapt.cli.main import main
 from mpadapt.cli.run import CONF_DIR
 from mpadapt.cli.sweep import jobs
@@ -389,3 +390,25 @@ def test_an_output_folder_that_is_a_file_says_so(tmp_path, capsys):
     code, out, err = cli(["report", "--out", str(blocker)], capsys)
     assert code == 2 and err == [f"mpadapt: error: --out {blocker}: is a file, not a folder"] and out == ""
     assert blocker.read_text() == "keep"
+
+
+def test_repeated_keys_are_refused_but_hydras_delete_then_add_is_not():
+    from mpadapt.cli.sweep import _refuse_repeated_keys
+
+    for ok in (["~gamma", "+gamma=1"], ["~gamma=0.0", "+gamma=1"], ["task=hole_reach", "task.hole_width=0.5"],
+               ["hydra/launcher=joblib", "hydra.launcher.n_jobs=2"], ["+experiment=fig3_3", "gamma=1"]):
+        _refuse_repeated_keys(ok)
+    with pytest.raises(CliError, match=r"^task.params.x is given twice \(task.params.x=1, \+task.params.x=2\)"):
+        _refuse_repeated_keys(["++task.params.x=1", "+task.params.x=2"])
+
+
+@pytest.mark.parametrize("wall, total, line", [
+    (0.005, 1, "t run abc done in 5 ms: reward"), (0.09996, 1, "t run abc done in 0.1 s: reward"),
+    (2.34, 2, "[1/2] t run abc done in 2.3 s: reward")])
+def test_a_finished_run_says_its_time_and_counts_only_several_runs(capsys, wall, total, line):
+    from mpadapt.cli.progress import Progress
+
+    res = {"run_id": "abc", "wall_s": wall, "reward": -1.0, "kl_target": 2.0}
+    Progress.run_done("t", res, 1, total, 0.0, verbose=1)
+    assert capsys.readouterr().err.startswith(line)
+

@@ -202,6 +202,26 @@ def test_sum_of_squares_in_any_memory_order_and_the_inverse_trace():
     assert g._inverse_trace() == pytest.approx(float(np.trace(np.linalg.inv(cov))), rel=1e-9)
 
 
+def test_inverse_iteration_stopping_early_answers_the_same_question():
+    """``_smallest_eigenvalue_bound(..., below=b) < b`` equals the full run's answer, and the early bound is one
+    of the full run's (the bound only falls), on 200 random spectra around the threshold."""
+    from mpadapt.gaussian import _smallest_eigenvalue_bound
+
+    rng = np.random.default_rng(11)
+    agree = 0
+    for _ in range(200):
+        d = int(rng.integers(2, 40))
+        a = _spd(rng, d, 10 ** rng.uniform(0, 14))
+        chol = np.linalg.cholesky(a)
+        full = _smallest_eigenvalue_bound(chol, iterations=6)
+        below = full * 10 ** rng.uniform(-0.3, 0.3)
+        early = _smallest_eigenvalue_bound(chol, iterations=6, below=below)
+        assert (early < below) == (full < below)
+        assert early >= full
+        agree += early == full
+    assert 0 < agree < 200  # both outcomes occur: some runs stopped early
+
+
 @pytest.mark.parametrize("d", [0, 1, 5, 64, 65, 130, 257])
 def test_lower_triangular_inverse_equals_numpys(d):
     """The blocked trmm inverse equals numpy's inverse (relative 1e-12), lower triangular, Fortran order."""

@@ -193,3 +193,14 @@ def test_repeats_label_gives_the_count_or_the_range():
     assert repeats_label([3, 3, 3]) == "3 repeats"
     assert repeats_label([5, 3, 4]) == "3-5 repeats"
     assert repeats_label([1]) == "1 repeat"
+
+
+def test_format_cell_prints_a_rounded_negative_zero_as_zero():
+    import pandas as pd
+
+    from mpadapt.experiments.tables import format_cell, markdown
+
+    assert [format_cell(v, 4) for v in (-0.0, round(-1e-11, 4), float("nan"), 1.23456, 7, True)] == [
+        "0", "0", "", "1.235", "7", "True"]
+    assert "| -0 |" not in markdown(pd.DataFrame({"r": [-0.0]}), digits=4)
+
