@@ -42,6 +42,37 @@ def limit_blas_threads():
     threadpool_limits(limits=int(value), user_api="blas")  # for callers that loaded numpy already (tests)
 
 
+#: glibc malloc settings of every mpadapt process (a value already in the environment wins)
+MALLOC_ENV = {"MALLOC_MMAP_THRESHOLD_": 64 << 20, "MALLOC_TRIM_THRESHOLD_": 128 << 20}
+
+
+def tune_malloc():
+    """Keep arrays of up to 64 MiB on the heap (glibc ``mallopt``), for this process and its children.
+
+    An optimiser iteration allocates the same few arrays of 1-2 MB again and again (samples, normals,
+    weighted covariances). glibc serves blocks above its mmap threshold (128 KiB, raised dynamically as
+    blocks are freed) with fresh pages that fault in on first touch, so whether an iteration pays for them
+    depends on the history of the heap: in one bench run the 50 x 2500 REPS iteration took 3.4-3.7 ms, and
+    2.7 ms with these settings (400 x 500 tell 3-8 % less, a table-wiping iteration 5-15 % less). A fixed
+    threshold of 64 MiB reuses freed blocks instead, and a trim threshold of 128 MiB keeps freed memory for
+    the next iteration rather than returning it to the system. Worker processes read the variables when they
+    start; this process applies them with ``mallopt``. Elsewhere than glibc, nothing happens.
+    """
+    for var, value in MALLOC_ENV.items():
+        os.environ.setdefault(var, str(value))
+    if not sys.platform.startswith("linux"):
+        return
+    import ctypes
+
+    try:
+        mallopt = ctypes.CDLL("libc.so.6").mallopt
+        values = {var: int(os.environ[var]) for var in MALLOC_ENV}
+    except (OSError, AttributeError, ValueError):  # not glibc, or a value that glibc would ignore as well
+        return
+    mallopt(-3, values["MALLOC_MMAP_THRESHOLD_"])  # M_MMAP_THRESHOLD
+    mallopt(-1, values["MALLOC_TRIM_THRESHOLD_"])  # M_TRIM_THRESHOLD
+
+
 def main(argv=None):
     """Console entry point."""
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -60,6 +91,7 @@ def main(argv=None):
         pin_threads()
     from .errors import CliError
 
+    tune_malloc()
     try:
         limit_blas_threads()  # before anything loads numpy (mpadapt's own __init__ does not)
     except CliError as exc:

@@ -412,3 +412,16 @@ def test_a_finished_run_says_its_time_and_counts_only_several_runs(capsys, wall,
     Progress.run_done("t", res, 1, total, 0.0, verbose=1)
     assert capsys.readouterr().err.startswith(line)
 
+
+
+def test_malloc_settings_go_to_the_environment_and_a_preset_value_wins(monkeypatch):
+    """tune_malloc: the glibc thresholds (64 MiB mmap, 128 MiB trim) for the workers, unless already set."""
+    from mpadapt.cli.main import MALLOC_ENV, tune_malloc
+
+    monkeypatch.delenv("MALLOC_MMAP_THRESHOLD_", raising=False)
+    monkeypatch.setenv("MALLOC_TRIM_THRESHOLD_", "1048576")
+    tune_malloc()
+    assert os.environ["MALLOC_MMAP_THRESHOLD_"] == str(64 * 2**20) == str(MALLOC_ENV["MALLOC_MMAP_THRESHOLD_"])
+    assert os.environ["MALLOC_TRIM_THRESHOLD_"] == "1048576"
+    monkeypatch.setenv("MALLOC_MMAP_THRESHOLD_", "not-a-number")  # glibc would ignore it; so do we, silently
+    tune_malloc()
