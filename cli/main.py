@@ -56,8 +56,11 @@ def tune_malloc():
     2.7 ms with these settings (400 x 500 tell 3-8 % less, a table-wiping iteration 5-15 % less). A fixed
     threshold of 64 MiB reuses freed blocks instead, and a trim threshold of 128 MiB keeps freed memory for
     the next iteration rather than returning it to the system. Worker processes read the variables when they
-    start; this process applies them with ``mallopt``. Elsewhere than glibc, nothing happens.
+    start; this process applies them with ``mallopt``. Elsewhere than glibc, nothing happens; with
+    ``MPADAPT_MALLOC=default``, neither (glibc keeps its dynamic thresholds).
     """
+    if os.environ.get("MPADAPT_MALLOC") == "default":  # the opt-out: glibc's own (dynamic) thresholds
+        return
     for var, value in MALLOC_ENV.items():
         os.environ.setdefault(var, str(value))
     if not sys.platform.startswith("linux"):

@@ -425,3 +425,7 @@ def test_malloc_settings_go_to_the_environment_and_a_preset_value_wins(monkeypat
     assert os.environ["MALLOC_TRIM_THRESHOLD_"] == "1048576"
     monkeypatch.setenv("MALLOC_MMAP_THRESHOLD_", "not-a-number")  # glibc would ignore it; so do we, silently
     tune_malloc()
+    monkeypatch.delenv("MALLOC_MMAP_THRESHOLD_")
+    monkeypatch.setenv("MPADAPT_MALLOC", "default")  # the opt-out sets nothing
+    tune_malloc()
+    assert "MALLOC_MMAP_THRESHOLD_" not in os.environ
