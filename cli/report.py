@@ -148,9 +148,17 @@ def main(argv):
     folder = args.out or f"{root}/report"
     print(f"report: {counts['drawn']} drawn, {counts['cached']} unchanged, {counts['missing']} missing, "
           f"{counts['failed']} failed in {time.perf_counter() - start:.0f} s; open {folder}/index.html")
+    missing = {}  # the command that makes the runs -> the entries waiting for them (one line per sweep)
     for o in outcomes:
         if o.status == "missing":
-            print(f"{o.name}: no runs yet; make them with: {entries[o.name].command}", file=sys.stderr)
+            missing.setdefault(entries[o.name].command, []).append(o.name)
+    if missing:
+        n = sum(map(len, missing.values()))
+        print(f"{n} entr{'y has' if n == 1 else 'ies have'} no runs yet; make them with "
+              f"`mpadapt report --run-missing`, or sweep by sweep:", file=sys.stderr)
+        width = max(map(len, missing))
+        for command, names in missing.items():
+            print(f"  {command:<{width}}  # {', '.join(names)}", file=sys.stderr)
     failed = [o for o in outcomes if o.status == "failed"]
     if failed:
         raise CliError(f"{len(failed)} of {len(outcomes)} entries failed: "

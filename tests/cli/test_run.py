@@ -89,7 +89,7 @@ def test_named_experiment_and_report(results):
     assert rep.returncode == 0, rep.stderr
     png = results / "report" / "fig3_3.png"
     assert png.stat().st_size > 20_000 and (results / "report" / "fig3_3.pdf").is_file()
-    assert "fig4_1" not in rep.stdout or "no runs yet" in rep.stderr
+    assert "fig4_1" not in rep.stdout or "have no runs yet" in rep.stderr
 
 
 def _sweep_ids(results, overrides):

@@ -92,8 +92,10 @@ def test_missing_runs_are_listed_with_their_command(tmp_path, capsys):
         assert f"<b>{entry.name}</b>: missing runs; make them with <code>{entry.command}</code>" in html
     main(["--results-dir", str(root), "--out", str(tmp_path / "r2"), "--only", "fig3_3", "fig4_2"])
     err = capsys.readouterr().err
-    assert "fig3_3: no runs yet; make them with: mpadapt run -m +experiment=fig3_3" in err
-    assert "fig4_2: no runs yet; make them with: mpadapt run -m +experiment=fig4_2" in err
+    lines = err.splitlines()
+    head = lines.index("2 entries have no runs yet; make them with `mpadapt report --run-missing`, or sweep by sweep:")
+    assert lines[head + 1:head + 3] == ["  mpadapt run -m +experiment=fig3_3  # fig3_3",
+                                        "  mpadapt run -m +experiment=fig4_2  # fig4_2"]
 
 
 def test_run_missing_lists_the_incomplete_sweeps(tiny):
