@@ -146,6 +146,22 @@ def _results_dir_option(argv):
     return out
 
 
+#: Hydra's own command-line flags that ``mpadapt run`` passes on (short and long forms)
+HYDRA_FLAGS = ("-m", "--multirun", "-h", "--help", "--hydra-help", "--version", "-c", "--cfg", "--resolve", "-p",
+               "--package", "-r", "--run", "-sc", "--shell-completion", "-i", "--info")
+
+
+def _refuse_unknown_options(argv):
+    """CliError (one line) for an option that is neither Hydra's nor ours (Hydra would print its usage)."""
+    from .sweep import _CONFIG_OPTIONS
+
+    for arg in argv:
+        flag = arg.split("=", 1)[0]
+        if arg.startswith("-") and arg != "-" and flag not in HYDRA_FLAGS and flag not in _CONFIG_OPTIONS:
+            raise CliError(f"option {arg} is unknown; known: -m/--multirun (a sweep), --results-dir PATH, --help, "
+                           "--cfg job|hydra|all, --resolve, --info, --hydra-help")
+
+
 def main(argv):
     """Entry for ``mpadapt run ARGS``: validate every job of the sweep first, then hand over to Hydra."""
     from .sweep import prevalidate
@@ -154,6 +170,7 @@ def main(argv):
         raise CliError(f"the config folder {CONF_DIR} has no config.yaml; install mpadapt from its source "
                        "checkout with `pip install -e .`, or point $MPADAPT_CONF at a copy of conf/")
     argv = force_params(_results_dir_option(argv))
+    _refuse_unknown_options(argv)
     if any(a in ("--help", "-h") for a in argv):
         from .help import run_help
 

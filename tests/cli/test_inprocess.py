@@ -82,6 +82,8 @@ BAD = [
     (["gamma=abc"], r"gamma='abc' is not a number"),
     (["gamma=null"], r"gamma=null is not a number; allowed: a number in \[0, 1e\+100\]"),
     (["n_samples=true"], r"n_samples=true is not a number; allowed: an integer >= 2"),
+    (["-x"], r"option -x is unknown; known: -m/--multirun \(a sweep\), --results-dir PATH, --help"),
+    (["--multi-run", "gamma=0,1"], r"option --multi-run is unknown"),
     (["gamma=1", "gamma=2"], r"gamma is given twice \(gamma=1, gamma=2\); give it once"),
     (["-m", "seed=0,1", "+seed=2"], r"seed is given twice \(seed=0,1, \+seed=2\)"),
     (["epsilon=0"], r"epsilon=0 is out of range; allowed: a number > 0"),
