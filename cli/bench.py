@@ -41,7 +41,7 @@ def main(argv):
         # numpy (and its BLAS) was loaded before the variables were set: run again in a fresh interpreter
         import subprocess
 
-        env = dict(os.environ, MPADAPT_BENCH_CHILD="1", **{v: "1" for v in THREAD_VARS})
+        env = dict(os.environ, MPADAPT_BENCH_CHILD="1", MPADAPT_BLAS_THREADS="1", **{v: "1" for v in THREAD_VARS})
         return subprocess.run([sys.executable, "-m", "mpadapt.cli.main", "bench", *argv], env=env).returncode
     import argparse
     import io

@@ -88,10 +88,6 @@ def main(argv=None):
         print(f"mpadapt {__version__}")
         return 0
     command, rest = argv[0], argv[1:]
-    if command == "bench":  # BLAS threads are pinned before numpy is imported (one core)
-        from .bench import pin_threads
-
-        pin_threads()
     from .errors import CliError
 
     tune_malloc()

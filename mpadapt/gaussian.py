@@ -109,8 +109,7 @@ def _clearly_well_conditioned(block, min_rcond, anorm=None):
     c = 2.0 * min_rcond * _eig_max_upper(block, anorm=anorm)
     if not c > 0.0:
         return False
-    shifted = block.copy()
-    shifted.flat[:: block.shape[0] + 1] -= c  # block - c I (the same numbers, without an identity matrix)
+    shifted = _shifted(block, -c)
     _, info = lapack.dpotrf(shifted.T, lower=1, clean=0, overwrite_a=1)  # the same matrix, Fortran order: no copy
     return info == 0
 
@@ -194,7 +193,6 @@ def factor_or_repair(cov, min_rcond=1e-12, margin=1e3, suspect=False):
     numpy.linalg.LinAlgError
         If no jitter makes the matrix positive definite.
     """
-    d = cov.shape[0]
     anorm = _norm_inf(cov)  # = ||cov||_1 (symmetric): pocon's norm, and a bound of eig_max
     jittered = None  # (cov + jitter I, its factor, LAPACK's info), factorised at most once
     jitter = _bounded_jitter(cov, min_rcond, anorm) if suspect else None
@@ -216,7 +214,7 @@ def factor_or_repair(cov, min_rcond=1e-12, margin=1e3, suspect=False):
         if info == 0:
             return fixed, chol, PSDRepair("jitter", jitter)
     jitter = _eigen_jitter(cov, min_rcond)  # indefinite beyond rounding: the eigenvalues decide
-    fixed = cov + jitter * np.eye(d) if jitter > 0.0 else cov
+    fixed = _shifted(cov, jitter) if jitter > 0.0 else cov
     chol, info = _potrf(fixed)
     if info != 0:
         raise np.linalg.LinAlgError("covariance is not positive definite after the repair")
@@ -228,10 +226,16 @@ def _bounded_jitter(cov, min_rcond, anorm):
     return 1.1 * min_rcond * _eig_max_upper(cov, psd=True, anorm=anorm)
 
 
+def _shifted(a, c):
+    """``a + c I`` as a new array: ``c`` added to a copy's diagonal (no identity matrix)."""
+    out = a.copy()
+    out.flat[:: a.shape[0] + 1] += c
+    return out
+
+
 def _jittered(cov, jitter):
     """``(cov + jitter I, its lower Cholesky factor, LAPACK's info)``."""
-    fixed = cov.copy()
-    fixed.flat[:: cov.shape[0] + 1] += jitter
+    fixed = _shifted(cov, jitter)
     chol, info = _potrf(fixed)
     return fixed, chol, info
 
@@ -501,7 +505,7 @@ class Gaussian:
         triangular solves.
         """
         if self._prec is None:
-            anorm = float(np.max(np.sum(np.abs(self._cov), axis=0))) if self.dim else 0.0
+            anorm = _norm_inf(self._cov) if self.dim else 0.0
             rcond, info = lapack.dpocon(self._chol, anorm, uplo="L") if self.dim else (1.0, 0)
             if info != 0 or not rcond >= 1e-6:
                 self._prec = False
@@ -629,7 +633,7 @@ class Gaussian:
         x = np.atleast_2d(np.asarray(x, dtype=float))
         u = self._whiten(x)
         k = self._chol.shape[0]
-        logp = -0.5 * (np.einsum("ij,ij->i", u, u) + self._logdet + k * _LOG_2PI)
+        logp = -0.5 * (squared_norms(u) + self._logdet + k * _LOG_2PI)
         if not np.all(self._support):
             off = np.any(x[:, ~self._support] != self._mean[~self._support], axis=1)
             logp = np.where(off, -np.inf, logp)
@@ -752,6 +756,11 @@ class Gaussian:
         mean, cov = weighted_moments(x, weights, support=support)
         cov, _ = repair_covariance(cov, support=support)
         return cls(mean, cov)
+
+
+def squared_norms(z):
+    """``||z_i||^2`` of the rows of ``z`` (n, k): array (n,)."""
+    return np.einsum("ij,ij->i", z, z)
 
 
 def unbiased_normaliser(p, min_ess=1.0 + 1e-9):

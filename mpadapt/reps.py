@@ -57,6 +57,7 @@ from .gaussian import (
     factor_or_repair,
     pin_dimensions,
     repair_covariance,
+    squared_norms,
     unbiased_normaliser,
     weighted_moments,
 )
@@ -446,7 +447,7 @@ class AskedNormals:
         """``(z, ||z_i||^2)`` of :meth:`of` (or ``(None, None)``), and forget them: what ``tell`` uses."""
         z = self.of(samples, policy)
         self.forget()
-        return (None, None) if z is None else (z, np.einsum("ij,ij->i", z, z))
+        return (None, None) if z is None else (z, squared_norms(z))
 
 
 def log_density_ratio(target, policy, samples, zz=None):
@@ -582,7 +583,7 @@ class REPS:
 
     def log_ratio(self, samples: np.ndarray, z: np.ndarray | None = None) -> np.ndarray:
         """``log pi_d(w) - log q(w)`` per sample (0 without target or gamma); ``z``: the normals of ``samples``."""
-        return self._log_ratio(samples, None if z is None else np.einsum("ij,ij->i", z, z))
+        return self._log_ratio(samples, None if z is None else squared_norms(z))
 
     def _log_ratio(self, samples, zz):
         """:meth:`log_ratio` from the squared norms ``zz`` of the normals of ``samples`` (or None)."""

@@ -9,6 +9,7 @@ Prints (median CPU time of the 15 iterations of a fresh run, the bench's problem
 - ``tell`` with ``factor_or_repair(suspect=...)`` on and off, alternating ``--rounds`` times (paired);
 - LAPACK ``trtri`` against the blocked ``lower_triangular_inverse``, and ``trsm`` against ``trmm`` with
   the inverse factor (whitening), at the size's dimension;
+- what the repair checks decided at each step, against the eigenvalues (:func:`verdicts`);
 - how many dual evaluations a ``tell`` takes: REPS's Newton search, and the Adapter's joint Newton steps
   on hole reaching.
 
@@ -29,6 +30,7 @@ from scipy.linalg import blas, lapack, solve_triangular  # noqa: E402
 from mpadapt import REPS, Gaussian  # noqa: E402
 from mpadapt import gaussian as G  # noqa: E402
 from mpadapt import reps as R  # noqa: E402
+from mpadapt.experiments.benchmarks.timing import samples  # noqa: E402
 
 clock = time.process_time
 
@@ -109,12 +111,7 @@ def kernels(d, n, repeats=30):
     diff = rng.standard_normal((n, d))
 
     def med(fn):
-        ts = []
-        for _ in range(repeats):
-            t0 = clock()
-            fn()
-            ts.append(clock() - t0)
-        return float(np.median(ts))
+        return float(np.median(samples(fn, repeats)[1]))  # CPU seconds
 
     return {
         "LAPACK trtri": med(lambda: lapack.dtrtri(chol, lower=1)),
@@ -124,6 +121,43 @@ def kernels(d, n, repeats=30):
         "||L^-1||_F^2 by np.vdot (copies to C order)": med(lambda: np.vdot(inv, inv)),
         "||L^-1||_F^2 by _sum_of_squares (flat view)": med(lambda: G._sum_of_squares(inv)),
     }
+
+
+def verdicts(d, n, iterations=15):
+    """What the repair checks decided at each step of the bench's run, against the eigenvalues.
+
+    Returns
+    -------
+    list of (iteration, update status, LAPACK's 1-norm reciprocal condition estimate or None, the true 2-norm
+    ratio eig_min / eig_max, whether a shifted Cholesky was needed)
+    """
+    real_check, real_shifted = G._factor_check, G._clearly_well_conditioned
+    step = {}
+
+    def check(cov, min_rcond, margin=1e3, anorm=None):
+        chol, verdict = real_check(cov, min_rcond, margin, anorm)
+        if chol is not None:
+            step["rcond"] = lapack.dpocon(chol, G._norm_inf(cov), uplo="L")[0]
+        eig = np.linalg.eigvalsh(cov)
+        step["true"] = eig[0] / eig[-1]
+        return chol, verdict
+
+    def shifted(*a, **k):
+        step["shifted"] = True
+        return real_shifted(*a, **k)
+
+    G._factor_check, G._clearly_well_conditioned = check, shifted
+    out = []
+    try:
+        opt, reward, rng = _problem(d, n)
+        for it in range(1, iterations + 1):
+            step.clear()
+            x = opt.ask(n, rng)
+            status = opt.tell(x, reward(x))["update"]
+            out.append((it, status, step.get("rcond"), step.get("true"), step.get("shifted", False)))
+    finally:
+        G._factor_check, G._clearly_well_conditioned = real_check, real_shifted
+    return out
 
 
 def evaluations(d, n, iterations=15):
@@ -191,6 +225,12 @@ def main(argv=None):
           f"(median {np.median(on / off):.3f}; medians {1e3 * np.median(on):.2f} / {1e3 * np.median(off):.2f} ms)")
     for k, v in kernels(d, n).items():
         print(f"  {k:52s} {1e3 * v:7.3f} ms")
+    print("the repair checks per step (1-norm estimate of LAPACK's pocon, true 2-norm ratio; a step after a "
+          "repair is proven from the jittered factor and shows neither):")
+    for it, status, rcond, true, shift in verdicts(d, n):
+        seen = "" if true is None else f": pocon {rcond:.2e}, eig_min / eig_max {true:.2e}" if rcond else \
+            f": not positive definite, eig_min / eig_max {true:.2e}"
+        print(f"  {it:2d} {status}{seen}" + (" (decided by a shifted Cholesky)" if shift else ""))
     c = evaluations(d, n)
     print(f"REPS dual: {c['reps_per_tell']:.1f} evaluations per tell at {d} x {n}; Adapter on hole reaching: "
           f"{c['joint'] / c['adapter_tells']:.1f} joint Newton evaluations per tell, Newton decided "
