@@ -76,6 +76,16 @@ def tune_malloc():
     mallopt(-1, values["MALLOC_TRIM_THRESHOLD_"])  # M_TRIM_THRESHOLD
 
 
+def prepare_process():
+    """What every ``mpadapt`` command does before it loads numpy: :func:`tune_malloc` and :func:`limit_blas_threads`.
+
+    For scripts that time mpadapt outside the CLI (``experiments/benchmarks/``), so that they measure the
+    process the CLI runs: call it before the first ``import numpy``.
+    """
+    tune_malloc()
+    limit_blas_threads()
+
+
 def main(argv=None):
     """Console entry point."""
     argv = list(sys.argv[1:] if argv is None else argv)

@@ -1,7 +1,7 @@
 """Benchmark: rollouts per second of the hole-reaching reward on one core.
 
 Run ``python experiments/benchmarks/bench_hole_reach.py [--samples 2500] [--repeats 7]``.
-Pins BLAS/OpenMP to one thread before numpy is imported, times
+Pins BLAS to one thread (and sets the CLI's malloc) before numpy is imported, times
 ``task.evaluate(w, a, rng)`` (combination + rollout + exact collision checks +
 reward terms) on a batch of samples of the initial policies, and compares with
 a naive baseline measured in the same run: a straightforward per-sample,
@@ -9,10 +9,9 @@ per-step Python loop (forward kinematics and segment tests with ``math``), on a
 few samples, extrapolated.  Not a test; prints a small table.
 """
 
-import os
+from mpadapt.cli.main import prepare_process
 
-for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMEXPR_NUM_THREADS"):
-    os.environ[_var] = "1"
+prepare_process()  # one BLAS thread and the CLI's malloc settings, before numpy loads
 
 import argparse  # noqa: E402
 import time  # noqa: E402

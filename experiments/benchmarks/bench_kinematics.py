@@ -1,7 +1,7 @@
 """Benchmark: forward kinematics of the KUKA LBR iiwa 14 on a (n_samples, n_steps, 7) batch, one core.
 
 Run ``python experiments/benchmarks/bench_kinematics.py [--samples 500] [--n-steps 200] [--repeats 15]``.
-Pins BLAS/OpenMP to one thread before numpy is imported and times, in the same
+Pins BLAS to one thread (and sets the CLI's malloc) before numpy is imported and times, in the same
 run on the same random configurations:
 
 - ``iiwa14_flange(q)``: the float64 closed-form kernel (the reference path);
@@ -19,12 +19,12 @@ other jobs on a shared machine), rollouts/s (one rollout = one sample's
 against float64.  Not a test.
 """
 
-import os
+from mpadapt.cli.main import prepare_process
 
-for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMEXPR_NUM_THREADS"):
-    os.environ[_var] = "1"
+prepare_process()  # one BLAS thread and the CLI's malloc settings, before numpy loads
 
 import argparse  # noqa: E402
+import os  # noqa: E402
 
 import numpy as np  # noqa: E402
 

@@ -1,7 +1,7 @@
 """Benchmark: one optimiser iteration of the table-wiping task (500 samples, 400 parameters) on one core.
 
 Run ``python experiments/benchmarks/bench_table_wipe.py [--samples 500] [--repeats 7]``.
-Pins BLAS/OpenMP to one thread before numpy is imported and times one full
+Pins BLAS to one thread (and sets the CLI's malloc) before numpy is imported and times one full
 iteration of the Adapter: ``ask`` (500 weight and activation samples),
 ``task.evaluate(w, a, rng)`` (combination with fresh pi_d samples, end-state
 pins, float32 FK of the sponge at every step, collision, contact, joint-limit
@@ -13,10 +13,9 @@ few samples, extrapolated.  Not a test; prints a small table.  The target is
 < 0.3 s per iteration.
 """
 
-import os
+from mpadapt.cli.main import prepare_process
 
-for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMEXPR_NUM_THREADS"):
-    os.environ[_var] = "1"
+prepare_process()  # one BLAS thread and the CLI's malloc settings, before numpy loads
 
 import argparse  # noqa: E402
 import time  # noqa: E402

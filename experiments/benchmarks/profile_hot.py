@@ -5,12 +5,12 @@ thread, runs each case for ``--iterations`` ask+tell steps (or evaluate calls) u
 prints the hottest functions by self time.  Needs ``pip install pyinstrument``.  Not a test.
 """
 
-import os
+from mpadapt.cli.main import prepare_process
 
-for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMEXPR_NUM_THREADS"):
-    os.environ[_var] = "1"
+prepare_process()  # one BLAS thread and the CLI's malloc settings, before numpy loads
 
 import argparse  # noqa: E402
+import os  # noqa: E402
 import sys  # noqa: E402
 
 import numpy as np  # noqa: E402

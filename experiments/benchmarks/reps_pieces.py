@@ -16,10 +16,9 @@ Prints (median CPU time of the 15 iterations of a fresh run, the bench's problem
 Not a test; the README's Performance section quotes it.
 """
 
-import os
+from mpadapt.cli.main import prepare_process
 
-for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMEXPR_NUM_THREADS"):
-    os.environ[_var] = "1"
+prepare_process()  # one BLAS thread and the CLI's malloc settings, before numpy loads
 
 import argparse  # noqa: E402
 import time  # noqa: E402

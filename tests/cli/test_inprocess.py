@@ -6,6 +6,7 @@ Messages that come from the library are matched on the key and the value, not on
 import os
 import re
 import stat
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -358,6 +359,42 @@ def test_the_cli_sets_the_blas_threads_before_numpy_loads(tmp_path, preset, want
                          env={**env, **preset}, timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip().splitlines()[-1] == repr([wanted])
+
+
+_SCRIPT_AT_NUMPY_IMPORT = """
+import importlib.abc, os, runpy, sys
+seen = []
+class Spy(importlib.abc.MetaPathFinder):  # the BLAS and malloc variables when numpy is first imported
+    def find_spec(self, name, path=None, target=None):
+        if name == "numpy" and not seen:
+            seen.append((os.environ.get("OPENBLAS_NUM_THREADS"), os.environ.get("MALLOC_MMAP_THRESHOLD_")))
+        return None
+sys.meta_path.insert(0, Spy())
+sys.argv = [sys.argv[1], "--help"]
+try:
+    runpy.run_path(sys.argv[0], run_name="__main__")
+except SystemExit:
+    pass
+print(seen)
+"""
+
+
+@pytest.mark.parametrize("script", ["bench_hole_reach", "bench_kinematics", "bench_table_wipe", "profile_hot",
+                                    "reps_pieces"])
+def test_benchmark_scripts_prepare_the_process_as_the_cli_does(script):
+    """Each timing script outside the CLI sets one BLAS thread (over the shell's 3) and the CLI's malloc threshold
+    before numpy loads, so it measures the process that ``mpadapt`` runs."""
+    import subprocess
+    import sys
+
+    from mpadapt.cli.main import MALLOC_ENV
+
+    path = Path(__file__).resolve().parents[2] / "experiments" / "benchmarks" / f"{script}.py"
+    env = {k: v for k, v in os.environ.items() if not k.startswith("MALLOC_") and k != "MPADAPT_BLAS_THREADS"}
+    out = subprocess.run([sys.executable, "-c", _SCRIPT_AT_NUMPY_IMPORT, str(path)], capture_output=True, text=True,
+                         env={**env, "OPENBLAS_NUM_THREADS": "3"}, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip().splitlines()[-1] == repr([("1", str(MALLOC_ENV["MALLOC_MMAP_THRESHOLD_"]))])
 
 
 def test_the_cli_runs_with_one_blas_thread_unless_told_otherwise(monkeypatch, capsys):
