@@ -125,7 +125,7 @@ def build_optimizer(task, algorithm, gamma, epsilon_w, epsilon_a, delta):
                        delta=delta, forced_zero=task.forced_zero, **opts)
     if name == "cmaes":  # ignores pi_d, epsilon and delta while optimising; the runner still records the KLs
         if gamma != 0:
-            raise ValueError(f"gamma={gamma!r} is not allowed with algorithm=cmaes (CMA-ES has no KL penalty); "
+            raise ValueError(f"gamma={gamma:g} is not allowed with algorithm=cmaes (CMA-ES has no KL penalty); "
                              "allowed: gamma=0")
         return CMAES(task.init_policy_w(), task.init_policy_a(), task.demo_policy, forced_zero=task.forced_zero,
                      **opts)

@@ -63,8 +63,10 @@ def test_cmaes_config_keys_are_checked():
     assert normalise(_cfg())["algorithm"] == {"name": "cmaes"}
     with pytest.raises(ConfigError, match="did you mean sigma0"):
         normalise(_cfg(algorithm={"name": "cmaes", "sigma": 1.0}))
-    with pytest.raises(ConfigError, match="gamma=0"):
+    with pytest.raises(ConfigError, match=r"^gamma=0.1 is not allowed with algorithm=cmaes .*; allowed: gamma=0$"):
         normalise(_cfg(gamma=0.1))
+    with pytest.raises(ConfigError, match=r"^gamma=1 is not allowed"):  # as typed: 1, not 1.0
+        normalise(_cfg(gamma=1))
     with pytest.raises(ConfigError, match="algorithm.search"):
         normalise(_cfg(algorithm={"name": "cmaes", "search": "both"}))
 
