@@ -7,6 +7,8 @@ Prints (median CPU time of the 15 iterations of a fresh run, the bench's problem
   factorisation, the triangular inverse for ``tr(Sigma_old^-1)``), and the sums that make the floor of a
   step with and without a repair;
 - ``tell`` with ``factor_or_repair(suspect=...)`` on and off, alternating ``--rounds`` times (paired);
+- ``tell`` as it is and with the exact ``kl_step``'s ``tr(Sigma_old^-1)`` term left out (paired the same way):
+  what the exact KL after a repair costs;
 - LAPACK ``trtri`` against the blocked ``lower_triangular_inverse``, and ``trsm`` against ``trmm`` with
   the inverse factor (whitening), at the size's dimension;
 - what the repair checks decided at each step, against the eigenvalues (:func:`verdicts`);
@@ -79,14 +81,29 @@ def pieces(d, n, iterations=15):
     return {k: float(np.median(v)) for k, v in times.items()}
 
 
-def suspect_ab(d, n, rounds, iterations=15):
-    """Median ``tell`` CPU seconds with the suspect path and without, per round (alternating)."""
+def _no_suspect_path():
+    """Patch: ``factor_or_repair`` without its suspect path; returns the undo."""
     real = R.factor_or_repair
-    out = {"on": [], "off": []}
-    try:
-        for _ in range(rounds):
-            for mode in ("on", "off"):
-                R.factor_or_repair = real if mode == "on" else (lambda cov, **k: real(cov, **{**k, "suspect": False}))
+    R.factor_or_repair = lambda cov, **k: real(cov, **{**k, "suspect": False})
+    return lambda: setattr(R, "factor_or_repair", real)
+
+
+def _no_inverse_trace():
+    """Patch: ``tr(Sigma_old^-1)`` taken as 0, i.e. ``kl_step`` without its exact term after a repair (wrong by
+    ``jitter tr(Sigma_old^-1)``; only ``info`` changes, not the step); returns the undo."""
+    real = Gaussian._inverse_trace
+    Gaussian._inverse_trace = lambda self: 0.0
+    return lambda: setattr(Gaussian, "_inverse_trace", real)
+
+
+def paired_tells(d, n, rounds, variant, iterations=15):
+    """Median ``tell`` CPU seconds of fresh runs as they are and with ``variant`` (a patch that returns its undo),
+    alternating ``rounds`` times: ``(as is, variant)``, arrays of shape (rounds,)."""
+    out = {"as is": [], "variant": []}
+    for _ in range(rounds):
+        for mode in out:
+            undo = variant() if mode == "variant" else (lambda: None)
+            try:
                 opt, reward, rng = _problem(d, n)
                 tells = []
                 for _ in range(iterations):
@@ -95,10 +112,15 @@ def suspect_ab(d, n, rounds, iterations=15):
                     t0 = clock()
                     opt.tell(x, r)
                     tells.append(clock() - t0)
-                out[mode].append(float(np.median(tells)))
-    finally:
-        R.factor_or_repair = real
-    return np.array(out["on"]), np.array(out["off"])
+            finally:
+                undo()
+            out[mode].append(float(np.median(tells)))
+    return np.array(out["as is"]), np.array(out["variant"])
+
+
+def _print_pair(label, on, off):
+    print(f"{label}, per round: {', '.join(f'{v:.3f}' for v in on / off)} "
+          f"(median {np.median(on / off):.3f}; medians {1e3 * np.median(on):.2f} / {1e3 * np.median(off):.2f} ms)")
 
 
 def kernels(d, n, repeats=30):
@@ -204,7 +226,7 @@ def evaluations(d, n, iterations=15):
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--size", default="400x500", help="params x samples (default 400x500)")
-    parser.add_argument("--rounds", type=int, default=6, help="paired rounds of the suspect A/B (default 6)")
+    parser.add_argument("--rounds", type=int, default=6, help="paired rounds of each A/B (default 6)")
     args = parser.parse_args(argv)
     d, n = (int(v) for v in args.size.lower().split("x"))
     print(f"REPS tell at {d} x {n}, one BLAS thread, median CPU time of 15 iterations")
@@ -219,9 +241,9 @@ def main(argv=None):
         + part["tr(Sigma_old^-1): triangular inverse, ||.||_F^2"]
     print(f"  floor of a step without repair: {1e3 * fine:.2f} ms; "
           f"with a repair (suspect path): {1e3 * repaired:.2f} ms")
-    on, off = suspect_ab(d, n, args.rounds)
-    print(f"tell with suspect / without, per round: {', '.join(f'{v:.3f}' for v in on / off)} "
-          f"(median {np.median(on / off):.3f}; medians {1e3 * np.median(on):.2f} / {1e3 * np.median(off):.2f} ms)")
+    _print_pair("tell with suspect / without", *paired_tells(d, n, args.rounds, _no_suspect_path))
+    _print_pair("tell with the exact kl_step / without its tr(Sigma_old^-1) term (what exactness after a repair "
+                "costs)", *paired_tells(d, n, args.rounds, _no_inverse_trace))
     for k, v in kernels(d, n).items():
         print(f"  {k:52s} {1e3 * v:7.3f} ms")
     print("the repair checks per step (1-norm estimate of LAPACK's pocon, true 2-norm ratio; a step after a "
