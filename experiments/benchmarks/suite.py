@@ -466,17 +466,28 @@ def scaling_figure(rows):
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
     fig, axes = plt.subplots(1, 2, figsize=(10, 4))
     ax = axes[0]
+    ticks = set()
     for series, marker in (("samples", "o"), ("steps", "s")):
         pts = sorted((r.x, r.ours_s) for r in rows if r.series == series)
         if not pts:
             continue
         xs, ys = np.array(pts).T
+        ticks.update(xs.tolist())
         ax.loglog(xs, ys * 1e3, marker + "-", label=f"{series} varied")
         if series == "samples":
             ax.loglog(xs, ys[-1] * 1e3 * xs / xs[-1], "k:", label="linear in samples x steps")
+    # plain numbers on the log axes (ms: 2, 5, 10; samples x steps at the measured points: 50k, 100k)
+    ax.yaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+    ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+    ax.yaxis.set_minor_formatter(NullFormatter())
+    if ticks:
+        ax.set_xticks(sorted(ticks))
+        ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v / 1e3:g}k"))
+        ax.xaxis.set_minor_formatter(NullFormatter())
     ax.set_xlabel("samples x steps")
     ax.set_ylabel("iteration time [ms]")
     ax.set_title("Adapter + hole reaching: one iteration")
