@@ -81,10 +81,15 @@ def test_peer_interpreter_without_the_peers_says_so(tmp_path, pinned, capsys):
     assert frame["peer_s"].isna().all()
 
 
-def test_paired_rounds_alternate_the_peer_and_give_the_median_and_range(tmp_path, pinned, capsys):
-    """--rounds 3 with a (fake) peer: the peer runs 3 times, 1, 2 and 4 ms per update; the row's peer time is
-    their median (2 ms) and its note gives the range of the per-round ratios ours / peer."""
+def test_paired_rounds_alternate_the_peer_and_give_the_median_and_range(tmp_path, pinned, capsys, monkeypatch):
+    """--rounds 3 with a (fake) peer: the peer runs 3 times, 1, 4 and 2 ms per update; the row's peer time is
+    their median (2 ms) and its note gives the range of the per-round ratios ours / peer.  Our side is fixed
+    too (1 ms per iteration, 0.5 ms per tell), so the ratios are exact, not timing noise."""
     import re
+
+    from mpadapt.experiments.benchmarks import suite
+
+    monkeypatch.setattr(suite, "_time_reps", lambda ctx, d, n, gamma: (1e-3, 5e-4, 1e-3, ["ok"] * ctx.iterations))
 
     calls = tmp_path / "calls"
     fake = tmp_path / "fake_peer.py"
@@ -106,9 +111,10 @@ def test_paired_rounds_alternate_the_peer_and_give_the_median_and_range(tmp_path
     for _, row in frame.iterrows():
         lo, hi = map(float, re.search(r"ours / peer per round: ([\d.]+)-([\d.]+) \(3 paired rounds\)",
                                       row["peer_note"]).groups())
-        # the peer's 1-4 ms spread shows in the per-round ratios (ours varies far less at this size)
-        assert 1.5 < hi / lo < 8.0
-        assert row["ours_over_peer"] == pytest.approx(row["ours_s"] / 2e-3)
+        ours = 1e-3 if row["what"].endswith("ask+tell") else 5e-4
+        assert row["ours_s"] == ours
+        assert (lo, hi) == (round(ours / 4e-3, 2), round(ours / 1e-3, 2))  # each round's ours / that round's peer
+        assert row["ours_over_peer"] == pytest.approx(ours / 2e-3)
 
 
 @pytest.mark.parametrize("args, message", [
