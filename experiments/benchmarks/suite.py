@@ -480,8 +480,8 @@ def scaling_figure(rows):
         ax.loglog(xs, ys * 1e3, marker + "-", label=f"{series} varied")
         if series == "samples":
             ax.loglog(xs, ys[-1] * 1e3 * xs / xs[-1], "k:", label="linear in samples x steps")
-    # plain numbers on the log axes (ms: 2, 5, 10; samples x steps at the measured points: 50k, 100k)
-    ax.yaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+    # plain numbers on the log axes (ms: 2, 3, 5, 10; samples x steps at the measured points: 50k, 100k)
+    ax.yaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 3.0, 5.0)))
     ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
     ax.yaxis.set_minor_formatter(NullFormatter())
     if ticks:
