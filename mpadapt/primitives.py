@@ -348,9 +348,9 @@ def trajectory_kl(phi: np.ndarray, p: Gaussian, q: Gaussian, n_dofs: int) -> flo
     At step ``t`` the joint positions ``y_t = Phi_t W`` of ``w ~ N(mu, Sigma)``
     are Gaussian with mean ``Phi_t mu_j`` and covariance
     ``C_t[j, k] = phi_t^T Sigma_jk phi_t`` (eq. A.3 with M = Phi_t); the result is
-    ``1/T sum_t KL(N_p,t || N_q,t)`` (eq. A.5 per step).  It is in the units of the
-    joints (rad for the hole-reaching arm), and does not grow with the number of
-    basis functions as the weight-space KL does.
+    ``1/T sum_t KL(N_p,t || N_q,t)`` (eq. A.5 per step).  It is measured in joint
+    space (nats per step, between distributions over joint positions), and does not
+    grow with the number of basis functions as the weight-space KL does.
 
     A joint whose weights are all pinned in ``p`` (a broken joint) is a point
     mass in every step; as in :meth:`Gaussian.kl`, ``q`` is then conditioned on

@@ -13,7 +13,7 @@ import sys
 import tempfile
 import time
 
-from mpadapt.cli.main import limit_blas_threads  # loads no numpy: the BLAS variables are set first (main)
+from mpadapt.cli.main import prepare_process  # loads no numpy: the process is set up first (main)
 
 
 def measure(overrides):
@@ -53,7 +53,7 @@ def main(argv=None):
     if any(a in ("-h", "--help") for a in argv):
         print(USAGE)
         return
-    limit_blas_threads()  # as every mpadapt command does
+    prepare_process()  # one BLAS thread and the malloc settings, as every mpadapt command has
     rows = measure(argv)
     total = rows[-1][1]
     at_20 = next(r for r in rows if r[0] >= 0.2 * total)

@@ -379,8 +379,8 @@ print(seen)
 """
 
 
-@pytest.mark.parametrize("script", ["bench_hole_reach", "bench_kinematics", "bench_table_wipe", "profile_hot",
-                                    "reps_pieces"])
+@pytest.mark.parametrize("script", ["bench_hole_reach", "bench_kinematics", "bench_store", "bench_table_wipe",
+                                    "profile_hot", "reps_pieces"])
 def test_benchmark_scripts_prepare_the_process_as_the_cli_does(script):
     """Each timing script outside the CLI sets one BLAS thread (over the shell's 3) and the CLI's malloc threshold
     before numpy loads, so it measures the process that ``mpadapt`` runs."""
