@@ -245,9 +245,9 @@ def fig4_1_tradeoff(store):
                                           ("collision_free_%", "s", "collision free", "none")):
             ax.errorbar(x, summary[f"{rate}_mean"], xerr=xerr, yerr=summary[f"{rate}_std"], fmt=marker,
                         mfc=face, ms=7, capsize=3, label=label, color="C3" if rate == "success_%" else "C0", lw=1)
-        for _, row in summary.iterrows():
-            ax.annotate(f"{row['gamma']:g}", (row[f"{kl}_mean"], row["success_%_mean"]), textcoords="offset points",
-                        xytext=(6, 6), fontsize=8)
+        for i, (_, row) in enumerate(summary.sort_values("gamma").iterrows()):  # above and below in turn:
+            ax.annotate(f"{row['gamma']:g}", (row[f"{kl}_mean"], row["success_%_mean"]),  # neighbours cluster
+                        textcoords="offset points", xytext=(6, 6) if i % 2 == 0 else (6, -13), fontsize=8)
         if ours is not None:
             r = summary[np.isclose(summary["gamma"], ours)].iloc[0]
             ax.plot(r[f"{kl}_mean"], r["success_%_mean"], "o", ms=18, mfc="none", mec="k", mew=1.5,
