@@ -20,6 +20,7 @@ from matplotlib.patches import Patch
 from . import figure, table
 from .fig2_1 import draw_rectangle, policy_moments
 from .hole_reach_store import stored_basis, task_of
+from .plot_style import plain_log_ticks
 from .stats import mean_std, repeats_label
 from .sweeps import load_sweep, select_sweep
 
@@ -104,6 +105,7 @@ def fig3_4(store):
     ax.errorbar(x, summ["kl_traj_mean"], yerr=summ["kl_traj_std"], fmt="s--", color="0.4", capsize=3,
                 label="final KL, trajectories")
     ax.set_yscale("log")
+    plain_log_ticks(ax.yaxis)
     ax.set_xticks(x, [f"{g:g}" for g in summ["gamma"]])
     ax.set_xlabel("gamma")
     ax.set_ylabel("KL(pi* || pi_d) (nats)")

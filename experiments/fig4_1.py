@@ -23,6 +23,7 @@ from matplotlib.figure import Figure
 from . import MissingRuns, figure, table
 from .hole_reach_plots import arm_legend_handles, draw_arm, draw_scene, draw_tip_paths
 from .hole_reach_store import joint_mean_and_std, task_of
+from .plot_style import plain_log_ticks
 from .stats import mean_std, paired_difference, repeats_label
 from .sweeps import load_sweep, select_sweep
 
@@ -257,6 +258,7 @@ def fig4_1_tradeoff(store):
                         fmt="*", ms=13, color="k", capsize=3, lw=1,
                         label=f"CMA-ES (pycma), success; same rollouts, {len(cmaes)} repeats")
         ax.set_xscale("log")
+        plain_log_ticks(ax.xaxis)
         ax.set_xlabel(xlabel)
         ax.grid(alpha=0.3)
     axes[0].set_ylabel("rate of 500 samples of pi+ (%)")

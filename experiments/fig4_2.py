@@ -16,6 +16,7 @@ from matplotlib.figure import Figure
 from . import MissingRuns, figure, table
 from .hole_reach_plots import arm_legend_handles, draw_arm, draw_scene, draw_tip_paths
 from .hole_reach_store import joint_mean_and_std, task_of
+from .plot_style import plain_log_ticks
 from .stats import mean_std
 from .sweeps import load_sweep, select_sweep
 
@@ -193,6 +194,7 @@ def fig4_4(store):
             mean, std = per_it.mean(), per_it.std().fillna(0.0)
             ax.semilogy(mean.index, mean, color=color, lw=2, label=f"{label}, mean +- std of {len(ids)} runs")
             ax.fill_between(mean.index, np.maximum(mean - std, 1e-3), mean + std, color=color, alpha=0.2, lw=0)
+        plain_log_ticks(ax.yaxis)
         ax.set_xlabel("iteration")
         ax.set_ylabel(ylabel)
         ax.grid(alpha=0.3, which="both")

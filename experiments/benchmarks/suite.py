@@ -466,7 +466,9 @@ def scaling_figure(rows):
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+    from matplotlib.ticker import FuncFormatter, NullFormatter
+
+    from ..plot_style import plain_log_ticks
 
     fig, axes = plt.subplots(1, 2, figsize=(10, 4))
     ax = axes[0]
@@ -481,9 +483,7 @@ def scaling_figure(rows):
         if series == "samples":
             ax.loglog(xs, ys[-1] * 1e3 * xs / xs[-1], "k:", label="linear in samples x steps")
     # plain numbers on the log axes (ms: 2, 3, 5, 10; samples x steps at the measured points: 50k, 100k)
-    ax.yaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 3.0, 5.0)))
-    ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
-    ax.yaxis.set_minor_formatter(NullFormatter())
+    plain_log_ticks(ax.yaxis)
     if ticks:
         ax.set_xticks(sorted(ticks))
         ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v / 1e3:g}k"))
