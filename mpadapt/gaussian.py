@@ -147,7 +147,7 @@ def factor_or_repair(cov, min_rcond=1e-12, margin=1e3, suspect=False):
     """Cholesky factor of a covariance from :func:`weighted_moments`, with the cheapest repair that is safe.
 
     The fast path of :func:`mpadapt.reps.weighted_update`.  The matrix is accepted as it is when
-    :func:`factor_if_well_conditioned` shows that it needs no repair, or, if that estimate is not
+    :func:`_factor_check` shows that it needs no repair, or, if that estimate is not
     conclusive, when a shifted Cholesky factorisation proves it (:func:`_clearly_well_conditioned`).
     Otherwise it gets the jitter
 
@@ -176,7 +176,7 @@ def factor_or_repair(cov, min_rcond=1e-12, margin=1e3, suspect=False):
     cov : array, shape (d, d)
         Exactly symmetric, finite, full support.
     min_rcond, margin : float
-        As :func:`factor_if_well_conditioned`.
+        As :func:`_factor_check`.
     suspect : bool
         Try the repair first.
 
@@ -249,39 +249,32 @@ def _potrf(sym):
     return lapack.dpotrf(sym.T.copy(order="F"), lower=1, clean=1, overwrite_a=1)
 
 
-def factor_if_well_conditioned(cov, min_rcond=1e-12, margin=1e3):
-    """Cholesky factor of a symmetric matrix if it shows that the matrix needs no repair, else None.
+def _factor_check(cov, min_rcond, margin=1e3, anorm=None):
+    """``(chol, verdict)``: the lower Cholesky factor of ``cov`` (None if it failed) and what it shows.
 
-    The fast path of :func:`mpadapt.reps.weighted_update`: one Cholesky factorisation (LAPACK ``potrf``)
-    and LAPACK's condition estimate from it (``pocon``, O(d^2)) answer what :func:`repair_covariance`
-    asks with an eigendecomposition, ``eig_min >= min_rcond * eig_max``.  For a symmetric matrix
-    ``eig_max / eig_min = cond_2 <= cond_1``, and ``pocon`` estimates ``1 / cond_1`` from above (its
-    estimate of ``||cov^-1||_1`` is a lower bound, in practice within a factor of a few); the
-    estimate must clear the threshold by ``margin`` (1000), else None (:func:`factor_or_repair` then
-    decides with a shifted Cholesky or repairs).  A pivot ``L_ii^2 < min_rcond * max(diag)`` proves at
-    once that a repair is needed (``L_ii^2 >= eig_min``).
+    One Cholesky factorisation (LAPACK ``potrf``) and LAPACK's condition estimate from it (``pocon``,
+    O(d^2)) answer what :func:`repair_covariance` asks with an eigendecomposition, ``eig_min >= min_rcond *
+    eig_max``.  For a symmetric matrix ``eig_max / eig_min = cond_2 <= cond_1``, and ``pocon`` estimates
+    ``1 / cond_1`` from above (its estimate of ``||cov^-1||_1`` is a lower bound, in practice within a
+    factor of a few); the estimate must clear the threshold by ``margin`` (1000) for ``"fine"``.  A pivot
+    ``L_ii^2 < min_rcond * max(diag)`` proves at once that a repair is needed (``L_ii^2 >= eig_min``).
 
     Parameters
     ----------
     cov : array, shape (d, d)
         Exactly symmetric, finite.
     min_rcond, margin : float
+    anorm : float, optional
+        ``||cov||_1`` if the caller has it.
 
     Returns
     -------
     chol : array, shape (d, d) or None
-        Lower triangular with ``chol chol^T = cov`` (the factor :class:`Gaussian` would compute).
-    """
-    chol, verdict = _factor_check(cov, min_rcond, margin)
-    return chol if verdict == "fine" else None
-
-
-def _factor_check(cov, min_rcond, margin=1e3, anorm=None):
-    """``(chol, verdict)``: the lower Cholesky factor of ``cov`` (None if it failed) and what it shows.
-
-    ``verdict`` is ``"fine"`` (no repair needed: :func:`factor_if_well_conditioned`), ``"repair"``
-    (a repair is certainly needed) or ``"unsure"`` (the estimate cannot tell).  ``anorm``: ``||cov||_1``
-    if the caller has it.
+        Lower triangular with ``chol chol^T = cov`` (Fortran order, the factor :class:`Gaussian` would
+        compute); None if the factorisation failed.
+    verdict : str
+        ``"fine"`` (no repair needed), ``"repair"`` (a repair is certainly needed) or ``"unsure"`` (the
+        estimate cannot tell; :func:`factor_or_repair` then decides with a shifted Cholesky).
     """
     chol, info = _potrf(cov)
     if info != 0:

@@ -21,7 +21,7 @@ from mpadapt.experiments.benchmarks.baselines import (
 )
 from mpadapt.gaussian import (
     _eigen_jitter,
-    factor_if_well_conditioned,
+    _factor_check,
     factor_or_repair,
     repair_covariance,
     weighted_moments,
@@ -132,7 +132,7 @@ def test_cholesky_first_checks_agree_with_eigenvalues(cond):
         assert eig_jitter <= rep2.jitter <= 1.1 * np.sqrt(d) * 1e-12 * eig[-1] * (1 + 1e-9)
         np.testing.assert_array_equal(cov, a + rep2.jitter * np.eye(d))
     assert _meets_floor(cov)
-    if factor_if_well_conditioned(a.copy()) is not None:  # the estimate cleared the threshold by 1000
+    if _factor_check(a.copy(), 1e-12)[1] == "fine":  # the estimate cleared the threshold by 1000
         assert cond <= 1e9
 
 
