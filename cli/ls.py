@@ -7,6 +7,7 @@ import argparse
 import pandas as pd
 
 from mpadapt.experiment import suggest
+from mpadapt.experiments.stats import counted
 from mpadapt.store import StoreError
 
 from .common import add_results_dir, open_store, split_results_dir, warn_damaged
@@ -119,4 +120,4 @@ def main(argv):
     else:
         with pd.option_context("display.max_rows", None, "display.width", 200):
             print(table.to_string(index=False, float_format=lambda x: f"{x:.4g}"))
-        print(f"{len(table)} run{'' if len(table) == 1 else 's'} in {root}")
+        print(f"{counted(len(table), 'run')} in {root}")

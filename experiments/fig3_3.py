@@ -14,6 +14,7 @@ from scipy.stats import chi2
 
 from . import figure, table
 from .selection import task_of
+from .stats import counted
 from .sweeps import load_sweep, select_sweep
 
 NAME = "fig3_3"
@@ -55,7 +56,7 @@ def fig3_3(store):
             e = ellipse_xy(pol.mean, pol.cov)
             ax.plot(e[:, 0], e[:, 1], "r", lw=1.5)
             ax.plot(*pol.mean[:2], "r+", ms=8)  # visible even when the ellipse has collapsed
-        ax.set_title(f"{letter}) gamma = {gamma:g} ({counts[gamma]} run{'s' if counts[gamma] > 1 else ''})")
+        ax.set_title(f"{letter}) gamma = {gamma:g} ({counted(counts[gamma], 'run')})")
         ax.set_xlabel("w1")
         ax.set_ylabel("w2")
         ax.set_aspect("equal")
@@ -69,7 +70,7 @@ def fig3_3(store):
         m = per_it.mean()
         if len(ids) > 1:
             ax.fill_between(m.index, per_it.min(), per_it.max(), color=color, alpha=0.2, lw=0)
-        runs_label = f"{len(ids)} run{'s' if len(ids) > 1 else ''}"
+        runs_label = counted(len(ids), "run")
         ax.semilogy(m.index, m.values, color=color, label=f"gamma = {gamma:g} ({runs_label})")
     ax.set_xlabel("iteration")
     ax.set_ylabel("KL(pi || pi_d) (nats)")

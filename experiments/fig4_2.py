@@ -17,7 +17,7 @@ from . import MissingRuns, figure, table
 from .hole_reach_plots import arm_legend_handles, draw_arm, draw_scene, draw_tip_paths
 from .hole_reach_store import joint_mean_and_std, task_of
 from .plot_style import plain_log_ticks
-from .stats import mean_std
+from .stats import counted, mean_std
 from .sweeps import load_sweep, select_sweep
 
 NAME = "fig4_2"
@@ -167,7 +167,7 @@ def fig4_3(store):
             ax.fill_between(t, m - 2 * s, m + 2 * s, color=color, alpha=0.12 if color == "k" else 0.2, lw=0)
             if n > 1:
                 ax.plot(t, means[:, :, j].T, color=color, lw=0.6, alpha=0.5)
-            runs = "" if color == "k" else f" ({n} repeat{'s' if n > 1 else ''})"
+            runs = "" if color == "k" else f" ({counted(n, 'repeat')})"
             ax.plot(t, m, color=color, ls=ls, lw=lw, label=label + runs, zorder=3 if color == "k" else 2)
         ax.set_ylabel(f"q{j + 1} [rad]" + ("\n(broken: ours\nand REPS at 0)" if j == n_dofs - 1 else ""))
         ax.grid(alpha=0.3)

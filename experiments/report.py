@@ -28,6 +28,7 @@ import pandas as pd
 from mpadapt.store import StoreError, write_atomic
 
 from . import SOURCES, MissingRuns, registry
+from .stats import counted
 from .tables import format_cell, markdown
 from .thesis_numbers import CAPTIONS, claims, comparisons
 
@@ -268,7 +269,7 @@ def build(store, out=None, names=None, force=False, progress=None, dpi=DPI):
             else:
                 cache[name] = {"key": key, "files": list(files), "runs": runs}
             outcomes.append(Outcome(name, "drawn", list(files), runs, took))
-            say(f"{head}: drawn from {len(runs)} run{'' if len(runs) == 1 else 's'} in {took:.1f} s -> "
+            say(f"{head}: drawn from {counted(len(runs), 'run')} in {took:.1f} s -> "
                 f"{', '.join(str(p) for p in paths)}")
         except StoreError:  # the report folder cannot be written: nothing else can be either
             raise
@@ -318,9 +319,8 @@ def _sweep_settings(entry):
         return ""
     fixed = ", ".join(f"{k}={v}" for k, v in sweep.criteria.items() if not k.startswith("algorithm."))
     swept = ", ".join(f"{k} in {{{', '.join(map(str, v))}}}" for k, v in sweep.params.items())
-    repeats = f"{sweep.repeats} repeat{'' if sweep.repeats == 1 else 's'}"
     return (f"<p class=small><b>Sweep</b> <code>conf/experiment/{entry.experiment}.yaml</code> "
-            f"(task {sweep.task}, algorithm {sweep.algorithm}, {repeats} per setting). "
+            f"(task {sweep.task}, algorithm {sweep.algorithm}, {counted(sweep.repeats, 'repeat')} per setting). "
             f"Fixed: {html.escape(fixed)}. Swept: {html.escape(swept) or 'nothing'}.</p>")
 
 

@@ -3,9 +3,8 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy import stats
 
-__all__ = ["mean_std", "paired_difference"]
+__all__ = ["counted", "mean_std", "paired_difference", "repeats_label"]
 
 
 def mean_std(values):
@@ -55,8 +54,15 @@ def paired_difference(treated, control, level=0.95):
     mean = float(d.mean())
     if n < 2:
         return {"mean": mean, "lo": float("nan"), "hi": float("nan"), "n": 1}
+    from scipy import stats  # here: scipy.stats takes 0.3 s to import, and `mpadapt ls` needs only counted
+
     half = float(stats.t.ppf(0.5 + level / 2, n - 1) * d.std(ddof=1) / np.sqrt(n))
     return {"mean": mean, "lo": mean - half, "hi": mean + half, "n": n}
+
+
+def counted(n, noun):
+    """``"1 run"``, ``"3 runs"``: a count and its noun, singular for one (for messages, legends and titles)."""
+    return f"{n} {noun}" + ("" if n == 1 else "s")
 
 
 def repeats_label(counts):
@@ -69,5 +75,4 @@ def repeats_label(counts):
     """
     counts = [int(c) for c in counts]
     lo, hi = min(counts), max(counts)
-    n = f"{lo}" if lo == hi else f"{lo}-{hi}"
-    return f"{n} repeat" + ("" if hi == 1 else "s")
+    return counted(lo, "repeat") if lo == hi else f"{lo}-{hi} repeats"
