@@ -3,6 +3,7 @@
 Run ``python experiments/benchmarks/reps_pieces.py [--size 400x500] [--rounds 6]``.  Pins BLAS to one thread.
 Prints (median CPU time of the 15 iterations of a fresh run, the bench's problem):
 
+- ``ask`` (not part of ``tell``; MushroomRL's update is timed without sampling) and its normals alone;
 - the pieces of ``tell`` in place (weighted moments, Cholesky, condition estimate, the repair's second
   factorisation, the triangular inverse for ``tr(Sigma_old^-1)``), and the sums that make the floor of a
   step with and without a repair;
@@ -11,7 +12,8 @@ Prints (median CPU time of the 15 iterations of a fresh run, the bench's problem
   what the exact KL after a repair costs;
 - LAPACK ``trtri`` against the blocked ``lower_triangular_inverse``, and ``trsm`` against ``trmm`` with
   the inverse factor (whitening), at the size's dimension;
-- what the repair checks decided at each step, against the eigenvalues (:func:`verdicts`);
+- what the repair checks decided at each step, against the eigenvalues, and the step's ``kl_step`` with its
+  ``jitter tr(Sigma_old^-1) / 2`` term, sample estimate and ESS (:func:`verdicts`);
 - how many dual evaluations a ``tell`` takes: REPS's Newton search, and the Adapter's joint Newton steps
   on hole reaching.
 
@@ -53,8 +55,13 @@ def pieces(d, n, iterations=15):
         times.setdefault(key, []).append(t - t0)
         return t
 
+    spare = np.random.default_rng(99)  # normals for timing alone, leaving the run's stream as it is
     for _ in range(iterations):
+        t = clock()
         x = opt.ask(n, rng)
+        t = tick("ask (not part of tell): normals, trmm, copy of the samples", t)
+        spare.standard_normal((n, d))
+        tick("  of which the normals alone", t)
         r = reward(x)
         z = opt._asked.of(x, opt.policy)
         p = R.normalised_weights(r, R.solve_dual(r, 0.5)[0])
@@ -149,8 +156,11 @@ def verdicts(d, n, iterations=15):
 
     Returns
     -------
-    list of (iteration, update status, LAPACK's 1-norm reciprocal condition estimate or None, the true 2-norm
-    ratio eig_min / eig_max, whether a shifted Cholesky was needed)
+    list of dict
+        Per step: ``it``, ``update`` (status), ``rcond`` (LAPACK's 1-norm reciprocal condition estimate, or
+        None), ``true`` (the 2-norm ratio eig_min / eig_max, or None), ``shifted`` (a shifted Cholesky
+        decided), ``kl_step``, ``kl_step_sample`` and ``ess`` of ``info``, and ``trace_term``: the part
+        ``jitter tr(Sigma_old^-1) / 2`` of ``kl_step`` (eq. A.5) after a repair (0 without one).
     """
     real_check, real_shifted = G._factor_check, G._clearly_well_conditioned
     step = {}
@@ -173,9 +183,14 @@ def verdicts(d, n, iterations=15):
         opt, reward, rng = _problem(d, n)
         for it in range(1, iterations + 1):
             step.clear()
+            old = opt.policy
             x = opt.ask(n, rng)
-            status = opt.tell(x, reward(x))["update"]
-            out.append((it, status, step.get("rcond"), step.get("true"), step.get("shifted", False)))
+            info = opt.tell(x, reward(x))
+            jitter = opt.policy._jitter
+            out.append({"it": it, "update": info["update"], "rcond": step.get("rcond"), "true": step.get("true"),
+                        "shifted": step.get("shifted", False), "kl_step": info["kl_step"],
+                        "kl_step_sample": info["kl_step_sample"], "ess": info["ess"],
+                        "trace_term": 0.5 * jitter * old._inverse_trace() if jitter > 0.0 else 0.0})  # eq. A.5
     finally:
         G._factor_check, G._clearly_well_conditioned = real_check, real_shifted
     return out
@@ -247,11 +262,15 @@ def main(argv=None):
     for k, v in kernels(d, n).items():
         print(f"  {k:52s} {1e3 * v:7.3f} ms")
     print("the repair checks per step (1-norm estimate of LAPACK's pocon, true 2-norm ratio; a step after a "
-          "repair is proven from the jittered factor and shows neither):")
-    for it, status, rcond, true, shift in verdicts(d, n):
+          "repair is proven from the jittered factor and shows neither), and the step's KL:")
+    for v in verdicts(d, n):
+        true, rcond = v["true"], v["rcond"]
         seen = "" if true is None else f": pocon {rcond:.2e}, eig_min / eig_max {true:.2e}" if rcond else \
             f": not positive definite, eig_min / eig_max {true:.2e}"
-        print(f"  {it:2d} {status}{seen}" + (" (decided by a shifted Cholesky)" if shift else ""))
+        kl = (f"; kl_step {v['kl_step']:.1f} (of which jitter tr(Sigma_old^-1) / 2: {v['trace_term']:.1f}), sample "
+              f"estimate {v['kl_step_sample']:.3f}, ESS {v['ess']:.0f}")
+        print(f"  {v['it']:2d} {v['update']}{seen}" + (" (decided by a shifted Cholesky)" if v["shifted"] else "")
+              + kl)
     c = evaluations(d, n)
     print(f"REPS dual: {c['reps_per_tell']:.1f} evaluations per tell at {d} x {n}; Adapter on hole reaching: "
           f"{c['joint'] / c['adapter_tells']:.1f} joint Newton evaluations per tell, Newton decided "
