@@ -178,7 +178,8 @@ def test_evaluate_weights_terms_equal_straightforward_formulas(task):
                                                task.hole_width, task.hole_depth, task.obstacle)
     np.testing.assert_array_equal(out["collision_fraction"], hits.mean(axis=1))
     np.testing.assert_array_equal(out["collision"], hits.any(axis=1))
-    np.testing.assert_array_equal(out["acc_cost"], np.sum((wj @ task._gram) * wj, axis=(1, 2)))
+    # a sum of 50 products: its last bit depends on the BLAS kernel and the CPU's SIMD width, so not bit-exact
+    np.testing.assert_allclose(out["acc_cost"], np.sum((wj @ task._gram) * wj, axis=(1, 2)), rtol=1e-13)
     end = cum @ task.basis.phi[-1]
     tip = np.stack((np.cos(end) @ task.link_lengths, np.sin(end) @ task.link_lengths), axis=1)
     np.testing.assert_allclose(out["goal_distance"], np.hypot(*(tip - task.goal).T), rtol=1e-13, atol=1e-14)
