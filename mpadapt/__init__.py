@@ -24,7 +24,7 @@ if TYPE_CHECKING:  # what type checkers and IDEs see; at run time the names load
     from .primitives import RBFBasis, fit_weights, learn_demo_policy
     from .reps import REPS
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"  # the one source of the version (pyproject.toml reads it; CHANGELOG.md)
 
 #: public name -> the submodule that defines it
 _EXPORTS = {
