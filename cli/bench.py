@@ -97,7 +97,7 @@ def main(argv):
         raise CliError(f"--samples={samples} must be >= 2")
     if args.peer_python and not os.path.exists(args.peer_python):
         raise CliError(f"--peer-python {args.peer_python!r} does not exist; give an interpreter with mushroom-rl "
-                       "1.10.2 installed (see README, Performance)")
+                       "1.10.2 installed (see docs/performance.md)")
     rounds = args.rounds if args.rounds is not None else (3 if args.peer_python and not args.quick else 1)
     if rounds < 1:
         raise CliError(f"--rounds={rounds} must be >= 1")

@@ -48,7 +48,7 @@ hydra:
       `mpadapt run [overrides] --help` shows the keys of the config those overrides select.
     footer: |
       Override any key as key=value (an unknown key is refused, with the nearest known one); sweep with
-      -m key=a,b,c or -m +experiment=NAME.  Cluster: hydra/launcher=slurm (see README).  Exit codes: 0 done,
+      -m key=a,b,c or -m +experiment=NAME.  Cluster: hydra/launcher=slurm (see docs/running.md).  Exit codes: 0 done,
       1 failed while working (e.g. an unreachable Dask scheduler, a read-only store), 2 bad input.
     template: |
       ${hydra.help.header}

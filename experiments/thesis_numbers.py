@@ -202,8 +202,8 @@ def claims(tables):
 
 
 def _table_wipe_claims(t):
-    """Figure 4.5's claims (and issue 11's bars) measured on table4_5: pi+ avoids the item where pi_d collides,
-    keeps contact, matches pi_d where possible, and switches pi* on only where avoidance is needed."""
+    """Figure 4.5's claims (with the bars stated in each claim) measured on table4_5: pi+ avoids the item where
+    pi_d collides, keeps contact, matches pi_d where possible, and switches pi* on only where avoidance is needed."""
     if t is None or "ours" not in t.columns:
         return []
     ours = t[t["ours"].astype(str) == "True"]
@@ -212,7 +212,7 @@ def _table_wipe_claims(t):
         return []
     o, d = ours.iloc[0], demo.iloc[0]
     return [
-        _claim("4.5", "a) pi+ locally avoids the item (issue 11: >= 90 % of pi+'s samples collision free, <= 10 % "
+        _claim("4.5", "a) pi+ locally avoids the item (measured as: >= 90 % of pi+'s samples collision free, <= 10 % "
                       "of pi_d's) and keeps contact (>= 90 %)", "table4_5",
                f"collision free: pi+ {o['collision_free_mean']:.3g} % (+- {o['collision_free_std']:.2g} over "
                f"{int(o['runs'])} repeats), pi_d {d['collision_free_mean']:.3g} %; contact: pi+ "

@@ -496,7 +496,7 @@ def _projected_newton(terms, y, lo, hi, max_iter=50):
     gradient predicts (or stays within rounding), and the result is clipped to the box.  Converged when a
     full Newton step is below ``1e-10 (1 + max|y|)``: the error after it is of the order of its square.
     Where the Hessian is not positive definite (the joint dual need not be convex, and may have several
-    local minima) it gives up, and the caller's quasi-Newton search decides, as it always did.
+    local minima) it gives up, and the caller's quasi-Newton search (L-BFGS-B) decides.
 
     Parameters
     ----------

@@ -87,13 +87,22 @@ def test_numpydoc_parameters_reads_grouped_names_and_descriptions():
 def test_version_has_one_source_and_the_changelog_names_it():
     import mpadapt
 
-    assert metadata.version("mpadapt") == mpadapt.__version__
+    assert metadata.version("mpadapt") == mpadapt.__version__, "reinstall: pip install -e . (stale metadata)"
     out = subprocess.run([sys.executable, "-m", "mpadapt.cli.main", "--version"], capture_output=True, text=True,
                          check=True).stdout
     assert out.strip() == f"mpadapt {mpadapt.__version__}"
     releases = re.findall(r"^## \[(\d+\.\d+\.\d+)\]", (ROOT / "CHANGELOG.md").read_text(), re.M)
     assert releases[0] == mpadapt.__version__ == "0.2.0"
     assert "[Unreleased]" in (ROOT / "CHANGELOG.md").read_text()
+
+
+def test_user_facing_text_has_no_work_log():
+    """README, CHANGELOG and the docs speak of the software: no issue numbers, no session narration."""
+    pattern = re.compile(r"issue [0-9]|last stop|earlier hour|earlier session|as it always did", re.I)
+    pages = [ROOT / "README.md", ROOT / "CHANGELOG.md", *sorted(DOCS.rglob("*.md"))]
+    found = [f"{p.relative_to(ROOT)}:{i}: {line.strip()}" for p in pages
+             for i, line in enumerate(p.read_text().splitlines(), 1) if pattern.search(line)]
+    assert not found, "\n".join(found)
 
 
 @pytest.mark.slow

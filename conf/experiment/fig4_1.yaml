@@ -1,6 +1,6 @@
 # @package _global_
 # Thesis 4.1.1 / Figure 4.1 and table 4.1: gamma = 0 against ours, 10 repeats x 40 iterations x 250 samples,
-# delta = 0.9, epsilon = 0.25 (the thesis gives none; see README "Reproducing the thesis"), then 500 samples
+# delta = 0.9, epsilon = 0.25 (the thesis gives none; see docs/reproducing.md), then 500 samples
 # of pi_d, pi* and pi+ per run.  Ours (gamma = 0.01) is what the rule in fig4_1_gamma.yaml picks from that
 # sweep; table4_1_gamma says whether the store still agrees.
 # mpadapt run -m +experiment=fig4_1

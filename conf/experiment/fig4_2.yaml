@@ -3,7 +3,7 @@
 # target pi_d learned with all joints working; 30 iterations x 2500 samples, 3 repeats.  Ours: the Adapter with
 # learned activations (start pinned); REPS: algorithm=reps, gamma = 0, no activations.  The sweep is the full
 # product algorithm x gamma, so KL-regularised REPS without activations comes for free.  The thesis's
-# gamma = 50 belongs to its reward scale; ours is picked by the rule below (see README).
+# gamma = 50 belongs to its reward scale; ours is picked by the rule below (see docs/reproducing.md).
 # mpadapt run -m +experiment=fig4_2
 defaults:
   - override /task: hole_reach_broken_joint

@@ -1,4 +1,4 @@
-# An episodic black-box gymnasium environment whose action is the parameter vector (README "Gymnasium
+# An episodic black-box gymnasium environment whose action is the parameter vector (docs/extending.md, "Gymnasium
 # environments"): one episode per sample, the return as the reward.  Keys map to mpadapt.tasks.gym_task.GymTask.
 #   mpadapt run task=gym task.env_id=fancy_ProMP/HoleReacher-v0 algorithm=reps gamma=1
 name: gym

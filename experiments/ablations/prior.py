@@ -1,4 +1,4 @@
-"""Which demonstration prior?  The ablation behind ``task.prior`` / ``task.prior_strength`` (issue 7).
+"""Which demonstration prior?  The ablation behind ``task.prior`` / ``task.prior_strength``.
 
 For each prior of :func:`mpadapt.primitives.demo_covariance` it reports, on the
 hole-reaching task:

@@ -60,8 +60,8 @@ def main(argv=None):
     print(f"{'naive per-sample/per-step loop (' + str(m) + ' samples)':44s} {t_naive / m * n * 1e3:9.1f} ms"
           f" {rate_naive:12,.0f}   (extrapolated to {n})")
     print(f"speed-up over naive: {rate / rate_naive:.0f}x; naive and vectorised collisions agree on {agree:.0%} of {m}")
-    target = 150_000  # issue 12: per core, at 2500 x 200
-    print(f"issue 12's target >= {target:,} rollouts/s (best time): {'met' if rate >= target else 'NOT met'}")
+    target = 150_000  # rollouts/s per core at 2500 x 200, the speed the benchmark checks
+    print(f"target >= {target:,} rollouts/s (best time): {'met' if rate >= target else 'NOT met'}")
 
 
 if __name__ == "__main__":

@@ -17,7 +17,7 @@ Prints (median CPU time of the 15 iterations of a fresh run, the bench's problem
 - how many dual evaluations a ``tell`` takes: REPS's Newton search, and the Adapter's joint Newton steps
   on hole reaching.
 
-Not a test; the README's Performance section quotes it.
+Not a test; docs/performance.md quotes it.
 """
 
 from mpadapt.cli.main import prepare_process
