@@ -50,6 +50,8 @@ plugins:
           paths: [.]
           options:
             docstring_style: numpy
+            extensions:
+              - docs/hooks/griffe_sphinx_roles.py:SphinxRolesAsCode   # :func:`x` -> `x`
             show_source: false
             show_root_heading: true
             show_root_full_path: false
@@ -88,6 +90,7 @@ extra_javascript:
   - javascripts/katex-init.js
 extra_css:
   - javascripts/katex/katex.min.css
+  - stylesheets/extra.css
 
 validation:
   omitted_files: warn

@@ -28,6 +28,9 @@ def test_api_reference_has_a_directive_for_every_public_name():
     api = _hook("api_reference")
     names = dict(api.qualified_names())
     assert list(names) == list(mpadapt.__all__)
+    listed = [name for _, group in api.sections() for name, _ in group]
+    assert sorted(listed) == sorted(mpadapt.__all__)  # every name once, grouped for reading
+    assert api.sections()[0][1][0][0] == "Adapter"  # the page opens with the optimisers
     text = api.api_markdown()
     for name, path in names.items():
         assert f"::: {path}\n" in text
@@ -127,3 +130,12 @@ def test_site_builds_strictly_with_every_name_and_the_maths(tmp_path):
         assert (site / f"{page}.html").is_file()
     assert (site / "javascripts" / "katex" / "katex.min.js").is_file()  # maths render offline
     assert len(mpadapt.__all__) >= 14
+
+
+def test_sphinx_roles_become_code_spans_on_the_site():
+    pytest.importorskip("griffe")
+    roles = _hook("griffe_sphinx_roles")
+    assert roles.plain("see :func:`mpadapt.reps.dual` and :meth:`~mpadapt.adapter.Adapter.tell`.") == \
+        "see `mpadapt.reps.dual` and `tell`."
+    assert roles.plain(":data:`INFO_KEYS` (:py:class:`Gaussian`)") == "`INFO_KEYS` (`Gaussian`)"
+    assert roles.plain("no role: ``x``") == "no role: ``x``"

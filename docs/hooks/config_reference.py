@@ -80,8 +80,12 @@ def first_sentence(text):
 
 # ------------------------------------------------------------------ formatting
 def _code(value):
-    if isinstance(value, str) and "${" in value:
-        return f"`{value}`"
+    if isinstance(value, str) and "${" in value:  # an interpolation: say what it resolves to
+        env = re.fullmatch(r"\$\{oc\.env:(\w+),([^}]*)\}", value)
+        if env:
+            return f"`${env.group(1)}`, else `{env.group(2)}`"
+        ref = re.fullmatch(r"\$\{(\w+)\}", value)
+        return f"the value of `{ref.group(1)}`" if ref else f"`{value}`"
     if isinstance(value, (dict, list, tuple)):
         return f"`{json.dumps(value)}`"
     if value is None:
