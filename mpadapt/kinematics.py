@@ -23,6 +23,15 @@ numbers place the bodies of the kinematics-only MuJoCo model
 ``mpadapt/models/iiwa14.xml`` (:data:`MJCF_PATH`), which the tests compare with
 these functions.
 
+An independent model checks the table: pybullet's ``kuka_iiwa/model.urdf``
+(``pip install ".[references]"``), whose joint frames are placed differently.
+The same ``q`` drives both (URDF joint ``j`` turns about DH axis ``z_{j-1}`` in
+the same sense); its shoulder, elbow and wrist link frames sit at DH origins 1,
+3 and 5; it ends at ``lbr_iiwa_link_7``, which has the flange's orientation and
+lies 0.045 m before the flange on the tool axis.  pybullet's FK agrees there to
+about 1e-7 m and 5e-7 rad (its single precision), the URDF read in float64 to
+1e-11 (``tests/core/test_kinematics.py``).
+
 Two forward-kinematics paths share one closed-form kernel:
 
 - :func:`iiwa14_flange` in float64 (the reference, used by tests and IK);

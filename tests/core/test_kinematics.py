@@ -319,3 +319,164 @@ def test_mujoco_joint_ranges_equal_limits():
     assert model.jnt_limited.all()
     np.testing.assert_allclose(model.jnt_range, np.stack([-JOINT_LIMITS, JOINT_LIMITS], axis=1), atol=1e-12)
     np.testing.assert_allclose(np.rad2deg(model.jnt_range[:, 1]), JOINT_LIMITS_DEG, atol=1e-9)
+
+
+# --- an independent model: pybullet's kuka_iiwa/model.urdf -----------------------------------------------------
+#
+# pybullet_data ships a URDF of the LBR iiwa 14 R820 that we did not write (its joint origins add up to the data
+# sheet's 0.36, 0.42 and 0.40 m, but it places its joint frames differently from our DH table).  Frame
+# conventions, both models in one base frame (the URDF's lbr_iiwa_link_0 = our frame 0, same axes):
+#
+# - URDF joint j (lbr_iiwa_joint_j, j = 1..7, axis +z of its child link) turns about our DH axis z_{j-1} in the
+#   same sense: the same q drives both models, no sign flips or offsets;
+# - the URDF's link frames 2, 4, 6 (children of joints 2, 4, 6) sit at our DH origins p_1, p_3, p_5 (shoulder,
+#   elbow, wrist); its link frames 1, 3, 5 lie on the axes of joints 1, 3, 5 (0.1575, 0.2045 and 0.1845 m past
+#   the previous centre), where a DH table has no origin;
+# - the URDF ends at lbr_iiwa_link_7 (the child of joint 7), 0.081 m past the wrist on the tool axis; our flange is
+#   0.126 m past it, so link 7's frame is our flange frame moved 0.045 m back along the tool axis (column 2 of R),
+#   with the same orientation (R_link7 = R_flange).  That is the frame where both models end and which is compared.
+#
+# pybullet computes in single precision (its quaternions have norms 1 +- 2e-7); the float64 URDF reader below
+# (the URDF specification's joint transform, origin then rotation about the axis) shows that the residual is
+# Bullet's rounding, not a difference of the models.
+
+#: Distance [m] from the URDF's last frame (lbr_iiwa_link_7) to our flange, along the tool axis.
+URDF_LINK7_TO_FLANGE = 0.045
+#: Agreement required with the independent model: positions [m] and rotation angles [rad].
+PEER_TOL = 1e-6
+
+
+def _urdf_path():
+    pybullet_data = pytest.importorskip("pybullet_data", reason="pip install '.[references]' (pybullet)")
+    import os
+
+    return os.path.join(pybullet_data.getDataPath(), "kuka_iiwa", "model.urdf")
+
+
+def _rpy_matrix(rpy):
+    """URDF ``rpy``: fixed-axis roll about x, then pitch about y, then yaw about z: ``Rz(y) Ry(p) Rx(r)``."""
+    r, p, y = rpy
+    return _rz(y) @ _ry(p) @ _rx(r)
+
+
+def _axis_angle(axis, q):
+    """Rotation matrices (n, 3, 3) by the angles ``q`` (n,) [rad] about the unit ``axis`` (Rodrigues)."""
+    k = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
+    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    q = np.asarray(q, dtype=float)[:, None, None]
+    return np.eye(3) + np.sin(q) * K + (1 - np.cos(q)) * (K @ K)
+
+
+def _urdf_chain(path):
+    """The revolute chain of a URDF in joint order: ``(name, xyz, rpy, axis, lower, upper)`` per joint."""
+    import xml.etree.ElementTree as ET
+
+    joints = [j for j in ET.parse(path).getroot().iter("joint") if j.get("type") == "revolute"]
+    out = []
+    for j in joints:
+        origin, axis, limit = j.find("origin"), j.find("axis"), j.find("limit")
+        out.append((j.get("name"), np.array(origin.get("xyz").split(), float),
+                    np.array(origin.get("rpy").split(), float), np.array(axis.get("xyz").split(), float),
+                    float(limit.get("lower")), float(limit.get("upper"))))
+    return out
+
+
+def _urdf_link_frames(chain, q):
+    """Float64 FK by the URDF specification: child = parent * Trans(xyz) Rot(rpy) * Rot(axis, q_j).
+
+    ``q`` (n, n_joints); returns positions (n, n_joints, 3) and rotations (n, n_joints, 3, 3) of the child
+    link of each joint.
+    """
+    n = q.shape[0]
+    p, R = np.zeros((n, 3)), np.broadcast_to(np.eye(3), (n, 3, 3))
+    ps, Rs = [], []
+    for j, (_, xyz, rpy, axis, _, _) in enumerate(chain):
+        p = p + R @ xyz
+        R = R @ _rpy_matrix(rpy) @ _axis_angle(axis, q[:, j])
+        ps.append(p)
+        Rs.append(R)
+    return np.stack(ps, axis=1), np.stack(Rs, axis=1)
+
+
+def _angle_between(R1, R2):
+    """Angle [rad] of ``R1^T R2`` by scipy (not our rotation_angle), shape (n,)."""
+    Rotation = pytest.importorskip("scipy.spatial.transform").Rotation
+    return Rotation.from_matrix(np.swapaxes(R1, -1, -2) @ R2).magnitude()
+
+
+@pytest.fixture(scope="module")
+def pybullet_fk():
+    """FK of pybullet's kuka_iiwa/model.urdf computed by pybullet itself (DIRECT mode, no GUI), a function of q."""
+    path = _urdf_path()
+    pb = pytest.importorskip("pybullet", reason="pip install '.[references]' (pybullet)")
+    client = pb.connect(pb.DIRECT)
+    robot = pb.loadURDF(path, useFixedBase=True, physicsClientId=client)
+    assert pb.getNumJoints(robot, physicsClientId=client) == 7
+
+    def fk(q):
+        q = np.atleast_2d(q)
+        pos, quat = np.empty(q.shape[:1] + (7, 3)), np.empty(q.shape[:1] + (7, 4))
+        for k, qk in enumerate(q):
+            for j in range(7):
+                pb.resetJointState(robot, j, float(qk[j]), physicsClientId=client)
+            states = pb.getLinkStates(robot, list(range(7)), computeForwardKinematics=True, physicsClientId=client)
+            pos[k] = [s[4] for s in states]  # the URDF link frame (s[0] would be the centre of mass)
+            quat[k] = [s[5] for s in states]  # (x, y, z, w)
+        from scipy.spatial.transform import Rotation
+
+        return pos, Rotation.from_quat(quat.reshape(-1, 4)).as_matrix().reshape(q.shape[:1] + (7, 3, 3))
+
+    fk.joint_names = [pb.getJointInfo(robot, j, physicsClientId=client)[1].decode() for j in range(7)]
+    yield fk
+    pb.disconnect(client)
+
+
+def _peer_configurations():
+    rng = np.random.default_rng(2026)
+    return np.concatenate([random_configurations(1000, rng), [np.zeros(7), JOINT_LIMITS, -JOINT_LIMITS]])
+
+
+def test_fk_agrees_with_pybullet_at_1000_configurations(pybullet_fk):
+    """pybullet's FK of its own iiwa URDF, at 1,000 random in-limit configurations (and zero and both limits),
+    puts lbr_iiwa_link_7 where our flange frame moved 0.045 m back along the tool axis is, to 1e-6 m, with the
+    flange's orientation to 1e-6 rad (measured: 1.1e-7 m and 5.1e-7 rad, Bullet's single precision).  A wrong
+    DH offset, twist sign or joint order moves the flange by centimetres."""
+    q = _peer_configurations()
+    pos, rot = pybullet_fk(q)
+    p, R = iiwa14_flange(q)
+    p_link7 = p - URDF_LINK7_TO_FLANGE * R[..., :, 2]
+    assert np.linalg.norm(pos[:, 6] - p_link7, axis=-1).max() < PEER_TOL
+    assert _angle_between(rot[:, 6], R).max() < PEER_TOL
+    # the tool-point path and the float32 path name the same point (their own stated tolerance)
+    np.testing.assert_allclose(iiwa14_tool_positions(q, (0.0, 0.0, -URDF_LINK7_TO_FLANGE)), pos[:, 6], atol=PEER_TOL)
+
+
+def test_joint_axes_and_centres_agree_with_pybullet(pybullet_fk):
+    """Every joint turns about the same world axis in both models (URDF link j's z = our z_{j-1}, same sign,
+    1e-6), and the shoulder, elbow and wrist centres (URDF links 2, 4, 6) are our DH origins p_1, p_3, p_5
+    (1e-6 m); the URDF's link frames 1, 3, 5 lie on our joint axes 1, 3, 5."""
+    q = _peer_configurations()[:300]
+    pos, rot = pybullet_fk(q)
+    p_dh, R_dh = iiwa14_frames(q)
+    assert pybullet_fk.joint_names == [f"lbr_iiwa_joint_{j}" for j in range(1, 8)]
+    np.testing.assert_allclose(rot[:, :, :, 2], R_dh[:, :7, :, 2], atol=PEER_TOL)  # joint axes
+    np.testing.assert_allclose(pos[:, [1, 3, 5]], p_dh[:, [1, 3, 5]], atol=PEER_TOL)  # centres
+    for j in (0, 2, 4):  # distance of URDF link j+1's origin from our joint axis j+1 (through p_j along z_j)
+        r = pos[:, j] - p_dh[:, j]
+        off_axis = r - np.sum(r * R_dh[:, j, :, 2], axis=-1, keepdims=True) * R_dh[:, j, :, 2]
+        assert np.linalg.norm(off_axis, axis=-1).max() < PEER_TOL
+
+
+def test_fk_agrees_with_the_urdf_in_float64():
+    """The same URDF read by its specification in float64 (no Bullet): link 7 is our flange moved back by
+    0.045 m, to 1e-10 m and 1e-10 rad (measured 9.5e-12 m and 2.6e-11 rad: the URDF writes pi/2 with 12 digits), and its
+    joint limits are our JOINT_LIMITS (to the URDF's 1e-11 rad digits)."""
+    chain = _urdf_chain(_urdf_path())
+    assert [c[0] for c in chain] == [f"lbr_iiwa_joint_{j}" for j in range(1, 8)]
+    np.testing.assert_allclose([c[5] for c in chain], JOINT_LIMITS, atol=1e-10)
+    np.testing.assert_allclose([c[4] for c in chain], -JOINT_LIMITS, atol=1e-10)
+    q = _peer_configurations()
+    pos, rot = _urdf_link_frames(chain, q)
+    p, R = iiwa14_flange(q)
+    assert np.linalg.norm(pos[:, 6] - (p - URDF_LINK7_TO_FLANGE * R[..., :, 2]), axis=-1).max() < 1e-10
+    assert _angle_between(rot[:, 6], R).max() < 1e-10
