@@ -44,9 +44,9 @@ def paired_difference(treated, control, level=0.95):
     dict
         ``mean``, ``lo``, ``hi`` (the interval; NaN for fewer than 2 pairs) and ``n``.
     """
-    d = np.asarray(treated, dtype=float) - np.asarray(control, dtype=float)
-    if d.shape != np.shape(control):
+    if np.shape(treated) != np.shape(control):
         raise ValueError(f"paired values must have equal shapes, got {np.shape(treated)} and {np.shape(control)}")
+    d = np.asarray(treated, dtype=float) - np.asarray(control, dtype=float)
     d = d[np.isfinite(d)]
     n = d.size
     if n == 0:

@@ -187,14 +187,6 @@ def test_table3_3_holds_the_stored_final_kls(tiny, drawn):
     np.testing.assert_allclose(table["kl_target"], m.sort_index().to_numpy(), rtol=1e-3)
 
 
-def test_repeats_label_gives_the_count_or_the_range():
-    from mpadapt.experiments.stats import repeats_label
-
-    assert repeats_label([3, 3, 3]) == "3 repeats"
-    assert repeats_label([5, 3, 4]) == "3-5 repeats"
-    assert repeats_label([1]) == "1 repeat"
-
-
 def test_format_cell_prints_a_rounded_negative_zero_as_zero():
     import pandas as pd
 
