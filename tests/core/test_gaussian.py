@@ -119,17 +119,72 @@ def test_pinned_dimensions_sample_logpdf_and_conditional_kl():
     marg = full.marginal([0, 1])
     np.testing.assert_allclose(pinned.logpdf(x), marg.logpdf(x[:, :2]), rtol=1e-12)
     assert np.all(np.isneginf(pinned.logpdf(x + [0, 0, 1e-3])))
-    # KL of a pinned Gaussian to a full one: KL of the support marginal to the conditional
-    cond = full.condition([2], [0.0])
-    assert pinned.kl(full) == pytest.approx(marg.kl(cond), rel=1e-12)
     assert full.kl(pinned) == np.inf
 
 
+def _kl_dense(m1, s1, m2, s2):
+    """KL(N(m1, s1) || N(m2, s2)) of eq. A.5 with explicit inverses and slogdet (no Cholesky factors)."""
+    inv2 = np.linalg.inv(s2)
+    dm = m2 - m1
+    return 0.5 * (np.linalg.slogdet(s2)[1] - np.linalg.slogdet(s1)[1] + np.trace(inv2 @ s1) + dm @ inv2 @ dm
+                  - len(m1))
+
+
+def test_pinned_kl_is_the_kl_to_the_conditional_by_the_schur_complement():
+    """KL of a pinned Gaussian (dims 1 and 3 at 0) to a full one equals the KL of its free marginal to the full
+    one's conditional given those dims = 0, computed here by the Schur complement with explicit inverses (not by
+    Gaussian.condition or Gaussian.kl), to 1e-10.  Fails if the KL is taken to the marginal of the full one
+    instead (no conditioning: 1.8 instead of 8.6 nats here), if the conditional mean drops the gain term, or if the
+    Schur complement is left out of its covariance."""
+    rng = np.random.default_rng(17)
+    a = rng.normal(size=(5, 5))
+    full = Gaussian(rng.normal(size=5), a @ a.T + 0.5 * np.eye(5))
+    p_free = rng.normal(size=(3, 3))
+    mask = np.array([False, True, False, True, False])
+    free, pin = np.flatnonzero(~mask), np.flatnonzero(mask)
+    cov = np.zeros((5, 5))
+    cov[np.ix_(free, free)] = p_free @ p_free.T + 0.3 * np.eye(3)
+    mean = np.zeros(5)
+    mean[free] = rng.normal(size=3)
+    pinned = Gaussian(mean, cov)
+    S, m = full.cov, full.mean
+    gain = S[np.ix_(free, pin)] @ np.linalg.inv(S[np.ix_(pin, pin)])
+    m_cond = m[free] + gain @ (0.0 - m[pin])  # the pinned values are 0
+    s_cond = S[np.ix_(free, free)] - gain @ S[np.ix_(pin, free)]
+    ref = _kl_dense(mean[free], cov[np.ix_(free, free)], m_cond, s_cond)
+    assert pinned.kl(full) == pytest.approx(ref, rel=1e-10)
+    unconditioned = _kl_dense(mean[free], cov[np.ix_(free, free)], m[free], S[np.ix_(free, free)])
+    assert abs(unconditioned - ref) > 0.1  # the test tells the two apart
+    # pinned where the other is pinned at the same value: conditioned on the rest only; a different value: inf
+    other = pin_dimensions(full, [False, False, False, True, False])
+    o_free = np.flatnonzero(other.support)
+    k = [list(o_free).index(i) for i in free]  # pinned's free dims inside other's support
+    j = list(o_free).index(1)  # dim 1: pinned in ``pinned`` only, conditioned on
+    So, mo = other.cov[np.ix_(o_free, o_free)], other.mean[o_free]
+    g2 = So[np.ix_(k, [j])] / So[j, j]
+    ref2 = _kl_dense(mean[free], cov[np.ix_(free, free)], mo[k] - g2[:, 0] * mo[j],
+                     So[np.ix_(k, k)] - g2 @ So[np.ix_([j], k)])
+    assert pinned.kl(other) == pytest.approx(ref2, rel=1e-10)
+    moved = Gaussian(np.where(mask, [0, 0, 0, 0.5, 0], mean), cov)  # dim 3 pinned at 0.5, other's at 0
+    assert moved.kl(other) == np.inf
+
+
 def test_repair_covariance_adds_minimal_jitter():
+    """The eigenvalue repair adds exactly ``min_rcond eig_max - eig_min``: 3e-12 for a rank-1 matrix of ones,
+    1 + 3e-12 for the indefinite [[1, 2], [2, 1]] (eigenvalues -1, 3), so that the smallest eigenvalue of the
+    result is min_rcond times the largest.  Fails with any other factor or sign, or if eig_min is ignored."""
     cov = np.ones((3, 3))  # rank 1
     fixed, rep = repair_covariance(cov)
     assert rep.action == "jitter" and rep.jitter == pytest.approx(3e-12, rel=1e-3)
     np.linalg.cholesky(fixed)
+    fixed, rep = repair_covariance(np.array([[1.0, 2.0], [2.0, 1.0]]))
+    assert rep.action == "jitter" and rep.jitter == pytest.approx(1.0 + 3e-12, rel=1e-15, abs=0)
+    np.testing.assert_array_equal(fixed, np.array([[1.0, 2.0], [2.0, 1.0]]) + rep.jitter * np.eye(2))
+    eig = np.linalg.eigvalsh(fixed)
+    assert eig[0] == pytest.approx(1e-12 * 3.0, rel=1e-3)
+    fixed, rep = repair_covariance(np.diag([4.0, 1.0]))  # well conditioned: untouched
+    assert rep.action == "none" and rep.jitter == 0.0
+    np.testing.assert_array_equal(fixed, np.diag([4.0, 1.0]))
 
 
 def test_scale_variances_keeps_correlations():

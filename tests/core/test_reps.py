@@ -253,3 +253,34 @@ def test_samples_edited_in_place_after_ask_are_not_scored_with_their_old_normals
     (m_in, k_in), (m_copy, k_copy) = run(True), run(False)
     np.testing.assert_allclose(m_in, m_copy, rtol=1e-12, atol=1e-12)
     assert k_in == pytest.approx(k_copy, rel=1e-10)
+
+
+def test_repair_jitter_is_pinned_exactly():
+    """With fewer samples than dimensions the fitted covariance is singular; tell adds exactly
+    ``1.1 min_rcond min(tr, ||.||_inf, ||.||_F)`` (min_rcond = 1e-12) of the fitted matrix to its diagonal, in the
+    first step and in the next one (which tries the repair first), and nothing off the diagonal.  The jitter is
+    measured as diag(new cov - fit) against the fit computed here from the independent eta (1 % tolerance: the
+    fit's rounding is 1e-15 of 5e-12).  Fails with a factor of 1.6 or 1.0 instead of 1.1, or with the bound
+    taken from the trace alone (more than 1.6x larger here)."""
+    rng = np.random.default_rng(21)
+    d, n = 60, 20
+    init = Gaussian(np.zeros(d), np.diag(np.linspace(0.5, 2.0, d)))
+    opt = REPS(init, 1.0)
+    for step in range(2):
+        old = opt.policy
+        x = opt.ask(n, rng)
+        r = _quadratic(x, 0.3)
+        info = opt.tell(x, r)
+        assert info["update"] == "jitter", step
+        eta = _independent_eta(r, 1.0, 0.0)
+        p = np.exp((r - r.max()) / eta)
+        p /= p.sum()
+        mean = p @ x
+        fit = (x - mean).T @ ((x - mean) * p[:, None]) / (1.0 - p @ p)  # eq. 2.9, rank n - 1 < d
+        bound = min(np.trace(fit), np.abs(fit).sum(axis=1).max(), np.linalg.norm(fit, "fro"))
+        jitter = np.diag(opt.policy.cov - fit)
+        np.testing.assert_allclose(jitter, 1.1e-12 * bound, rtol=1e-2)
+        off = opt.policy.cov - fit - np.diag(jitter)
+        assert np.abs(off).max() < 1e-3 * 1.1e-12 * bound
+        assert bound < 0.6 * np.trace(fit)  # the Frobenius norm decides, not the trace
+        assert old is not opt.policy
