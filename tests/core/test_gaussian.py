@@ -6,6 +6,8 @@ import pytest
 from mpadapt import Gaussian
 from mpadapt.gaussian import pin_dimensions, repair_covariance, weighted_moments
 
+from .references import kl_dense
+
 
 def test_kl_hand_derived_diagonal():
     p = Gaussian([0.0, 0.0], np.diag([1.0, 2.0]))
@@ -122,14 +124,6 @@ def test_pinned_dimensions_sample_logpdf_and_conditional_kl():
     assert full.kl(pinned) == np.inf
 
 
-def _kl_dense(m1, s1, m2, s2):
-    """KL(N(m1, s1) || N(m2, s2)) of eq. A.5 with explicit inverses and slogdet (no Cholesky factors)."""
-    inv2 = np.linalg.inv(s2)
-    dm = m2 - m1
-    return 0.5 * (np.linalg.slogdet(s2)[1] - np.linalg.slogdet(s1)[1] + np.trace(inv2 @ s1) + dm @ inv2 @ dm
-                  - len(m1))
-
-
 def test_pinned_kl_is_the_kl_to_the_conditional_by_the_schur_complement():
     """KL of a pinned Gaussian (dims 1 and 3 at 0) to a full one equals the KL of its free marginal to the full
     one's conditional given those dims = 0, computed here by the Schur complement with explicit inverses (not by
@@ -151,9 +145,9 @@ def test_pinned_kl_is_the_kl_to_the_conditional_by_the_schur_complement():
     gain = S[np.ix_(free, pin)] @ np.linalg.inv(S[np.ix_(pin, pin)])
     m_cond = m[free] + gain @ (0.0 - m[pin])  # the pinned values are 0
     s_cond = S[np.ix_(free, free)] - gain @ S[np.ix_(pin, free)]
-    ref = _kl_dense(mean[free], cov[np.ix_(free, free)], m_cond, s_cond)
+    ref = kl_dense(mean[free], cov[np.ix_(free, free)], m_cond, s_cond)
     assert pinned.kl(full) == pytest.approx(ref, rel=1e-10)
-    unconditioned = _kl_dense(mean[free], cov[np.ix_(free, free)], m[free], S[np.ix_(free, free)])
+    unconditioned = kl_dense(mean[free], cov[np.ix_(free, free)], m[free], S[np.ix_(free, free)])
     assert abs(unconditioned - ref) > 0.1  # the test tells the two apart
     # pinned where the other is pinned at the same value: conditioned on the rest only; a different value: inf
     other = pin_dimensions(full, [False, False, False, True, False])
@@ -162,7 +156,7 @@ def test_pinned_kl_is_the_kl_to_the_conditional_by_the_schur_complement():
     j = list(o_free).index(1)  # dim 1: pinned in ``pinned`` only, conditioned on
     So, mo = other.cov[np.ix_(o_free, o_free)], other.mean[o_free]
     g2 = So[np.ix_(k, [j])] / So[j, j]
-    ref2 = _kl_dense(mean[free], cov[np.ix_(free, free)], mo[k] - g2[:, 0] * mo[j],
+    ref2 = kl_dense(mean[free], cov[np.ix_(free, free)], mo[k] - g2[:, 0] * mo[j],
                      So[np.ix_(k, k)] - g2 @ So[np.ix_([j], k)])
     assert pinned.kl(other) == pytest.approx(ref2, rel=1e-10)
     moved = Gaussian(np.where(mask, [0, 0, 0, 0.5, 0], mean), cov)  # dim 3 pinned at 0.5, other's at 0

@@ -6,6 +6,8 @@ import pytest
 from mpadapt import REPS, Gaussian
 from mpadapt.reps import dual, normalised_weights, sample_kl, solve_dual
 
+from .references import independent_eta, logpdf, softmax_weights, weighted_fit
+
 
 def _quadratic(x, centre=2.0):
     return -np.sum((x - centre) ** 2, axis=1)
@@ -72,21 +74,6 @@ def test_scaling_rewards_and_gamma_leaves_the_update_unchanged(c):
     np.testing.assert_allclose(eta, c * ref_eta, rtol=1e-8)
 
 
-def _independent_eta(f, epsilon, gamma):
-    """The root of eq. A.26 by Brent's method to machine precision, from a derivative written with scipy's
-    logsumexp and softmax (not :func:`mpadapt.reps.dual` or :func:`solve_dual`)."""
-    from scipy.optimize import brentq
-    from scipy.special import logsumexp, softmax
-
-    def slope(eta):  # eq. A.26: epsilon + log(1/N sum exp(f / tau)) - sum_i p_i f_i / tau, tau = gamma + eta
-        tau = gamma + eta
-        return epsilon + logsumexp(f / tau) - np.log(f.size) - softmax(f / tau) @ f / tau
-
-    lo, hi = 1e-6 * np.ptp(f), 1e6 * np.ptp(f)
-    assert slope(lo) < 0.0 < slope(hi)  # an interior root: the constraint is active
-    return brentq(slope, lo, hi, xtol=1e-300, rtol=4 * np.finfo(float).eps, maxiter=1000)
-
-
 @pytest.mark.parametrize("gamma", [0.0, 0.5, 5.0])
 def test_tell_takes_the_dual_optimum_of_an_independent_root_find(gamma):
     """eta of a tell equals an independent, machine-precision root of the dual's derivative (eq. A.26) to 1e-9
@@ -95,8 +82,6 @@ def test_tell_takes_the_dual_optimum_of_an_independent_root_find(gamma):
     epsilon.  Fails if the solver stops early (a Newton tolerance of 1e-2 instead of 1e-8 moves eta by ~1e-4),
     if the log-density ratio enters with the wrong sign or without gamma, if the weights use eta instead of
     gamma + eta, or if the covariance is the biased one (normaliser 1 instead of 1 - sum p^2)."""
-    from scipy.stats import multivariate_normal
-
     rng = np.random.default_rng(12)
     init = Gaussian(np.zeros(3), np.diag([1.5, 1.0, 0.6]))
     target = Gaussian(np.full(3, 0.5), 0.4 * np.eye(3) + 0.1)
@@ -104,14 +89,11 @@ def test_tell_takes_the_dual_optimum_of_an_independent_root_find(gamma):
     x = opt.ask(150, rng)
     r = _quadratic(x, 1.0)
     info = opt.tell(x, r)
-    f = r + gamma * (multivariate_normal(target.mean, target.cov).logpdf(x)
-                     - multivariate_normal(init.mean, init.cov).logpdf(x))
-    eta = _independent_eta(f, 0.4, gamma)
+    f = r + gamma * (logpdf(target.mean, target.cov, x) - logpdf(init.mean, init.cov, x))
+    eta = independent_eta(f, 0.4, gamma)
     assert info["active"] and info["eta_w"] == pytest.approx(eta, rel=1e-9)
-    s = (f - f.max()) / (gamma + eta)
-    p = np.exp(s) / np.exp(s).sum()
-    mean = p @ x
-    cov = (x - mean).T @ ((x - mean) * p[:, None]) / (1.0 - p @ p)  # eq. 2.9, unbiased
+    p = softmax_weights(f, gamma + eta)
+    mean, cov = weighted_fit(x, p)  # eq. 2.9, unbiased
     np.testing.assert_allclose(opt.policy.mean, mean, rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(opt.policy.cov, cov, rtol=1e-9, atol=1e-12)
     assert info["kl_step_sample"] == pytest.approx(np.sum(p * np.log(p.size * p)), rel=1e-9)
@@ -123,8 +105,8 @@ def test_solve_dual_root_at_every_reward_scale(scale):
     """solve_dual's eta equals the independent root to 1e-9 relative for rewards of any scale (eta scales with
     them), from a cold start and from a far-off warm start."""
     f = np.random.default_rng(13).gumbel(size=400) * scale
-    eta_ref = _independent_eta(f, 0.7, 0.0)
-    assert eta_ref == pytest.approx(scale * _independent_eta(f / scale, 0.7, 0.0), rel=1e-9)
+    eta_ref = independent_eta(f, 0.7, 0.0)
+    assert eta_ref == pytest.approx(scale * independent_eta(f / scale, 0.7, 0.0), rel=1e-9)
     for eta0 in (None, 1e3 * eta_ref, 1e-3 * eta_ref):
         eta, active = solve_dual(f, 0.7, eta0=eta0)
         assert active and eta == pytest.approx(eta_ref, rel=1e-9)
@@ -272,11 +254,7 @@ def test_repair_jitter_is_pinned_exactly():
         r = _quadratic(x, 0.3)
         info = opt.tell(x, r)
         assert info["update"] == "jitter", step
-        eta = _independent_eta(r, 1.0, 0.0)
-        p = np.exp((r - r.max()) / eta)
-        p /= p.sum()
-        mean = p @ x
-        fit = (x - mean).T @ ((x - mean) * p[:, None]) / (1.0 - p @ p)  # eq. 2.9, rank n - 1 < d
+        _, fit = weighted_fit(x, softmax_weights(r, independent_eta(r, 1.0, 0.0)))  # eq. 2.9, rank n - 1 < d
         bound = min(np.trace(fit), np.abs(fit).sum(axis=1).max(), np.linalg.norm(fit, "fro"))
         jitter = np.diag(opt.policy.cov - fit)
         np.testing.assert_allclose(jitter, 1.1e-12 * bound, rtol=1e-2)

@@ -28,6 +28,8 @@ from mpadapt.gaussian import (
 )
 from mpadapt.tasks import planar
 
+from .references import dual_value, independent_eta, kl_dense, kl_exact, logpdf, logpdf_exact, softmax_weights
+
 
 def brent_reference(f, epsilon, gamma):
     """The solver before the Newton path: Brent's method on the slope of eq. A.26 in log eta."""
@@ -355,53 +357,111 @@ def test_box_reach_prune_keeps_a_box_in_reach_of_the_first_link():
     assert not hit.any()  # out of reach of every link
 
 
+def _step_kl_reference(new, old, status):
+    """KL(new || old) without the package: explicit inverse (float64) for a well-conditioned step, 40 digits
+    (mpmath) after a jitter, where float64 routes agree only to ~1e-7 (condition ~1e12)."""
+    ref = kl_exact if status == "jitter" else kl_dense
+    return ref(new.mean, new.cov, old.mean, old.cov)
+
+
+class _PathSpy:
+    """Records which fast paths a tell took: the O(n d) KL from ask's normals, and the Gaussians whose logpdf
+    was evaluated (the fast log q never evaluates the sampling policy's)."""
+
+    def __init__(self, monkeypatch):
+        self.normals_kl, self.logpdf_of = 0, []
+        real_kl, real_logpdf = reps._kl_step_from_normals, Gaussian.logpdf
+
+        def kl_spy(*args, **kwargs):
+            self.normals_kl += 1
+            return real_kl(*args, **kwargs)
+
+        def logpdf_spy(g, x):
+            self.logpdf_of.append(g)
+            return real_logpdf(g, x)
+
+        monkeypatch.setattr(reps, "_kl_step_from_normals", kl_spy)
+        monkeypatch.setattr(Gaussian, "logpdf", logpdf_spy)
+
+    def reset(self):
+        self.normals_kl, self.logpdf_of = 0, []
+
+    def evaluated(self, g):
+        return any(h is g for h in self.logpdf_of)
+
+
 @pytest.mark.parametrize("n, delta, gamma", [(300, 0.0, 0.0), (300, 0.3, 1.0), (25, 0.0, 0.0), (25, 0.5, 1.0)])
-def test_kl_step_from_the_normals_of_ask_equals_the_gaussian_kl(n, delta, gamma):
-    """tell's O(n d) kl_step (and log q) from ask's normals equal Gaussian.kl and logpdf (ok and jitter updates)."""
+def test_kl_step_from_the_normals_of_ask_equals_the_gaussian_kl(n, delta, gamma, monkeypatch):
+    """tell's O(n d) kl_step from ask's normals fires on every unchanged batch (asserted, not assumed) and equals
+    KL(new || old) computed without the package (explicit inverse; 40-digit arithmetic after a jitter) to 1e-12
+    (1e-6 after a jitter); log q from the normals equals scipy's logpdf (40 digits for a jittered policy, which
+    scipy refuses) to 1e-10, and tell never evaluates the policy's own logpdf.  Fails if tell ignores the
+    normals (the spy sees no fast KL), if the normals' KL drops the jitter term tr(Sigma_old^-1) jitter / 2, the
+    limiter's delta d, or the unbiased normaliser."""
     d = 30
     rng = np.random.default_rng(n)
     pd = Gaussian(np.zeros(d), np.eye(d))
     opt = REPS(Gaussian(np.full(d, 0.1), _spd(rng, d, 10.0)), 0.5, target=pd, gamma=gamma, delta=delta)
+    spy = _PathSpy(monkeypatch)
     for _ in range(3):
         x = opt.ask(n, rng)
         z = opt._asked.of(x, opt.policy)
         assert z is not None
-        np.testing.assert_allclose(opt.log_ratio(x, z), opt.log_ratio(x), rtol=1e-10, atol=1e-9)
+        log_q = (logpdf_exact if opt.policy._jitter else logpdf)(opt.policy.mean, opt.policy.cov, x)
+        np.testing.assert_allclose(opt.log_ratio(x, z), logpdf(pd.mean, pd.cov, x) - log_q if gamma else 0.0,
+                                   rtol=1e-10, atol=1e-9)
         old = opt.policy
+        spy.reset()
         info = opt.tell(x, -np.sum((x - 1) ** 2, axis=1))
         assert info["update"] == ("jitter" if n < d and delta == 0 else "ok")
-        # after a jitter, old has condition ~1e12 and the Gaussian KL (triangular solves on the rounded factor
-        # of the new covariance) is itself only good to ~1e-6; the normals avoid that factor
-        assert info["kl_step"] == pytest.approx(opt.policy.kl(old), rel=1e-9 if n > d else 1e-5)
+        assert spy.normals_kl == 1 and not spy.evaluated(old)  # both fast paths fired
+        ref = _step_kl_reference(opt.policy, old, info["update"])
+        assert info["kl_step"] == pytest.approx(ref, rel=1e-6 if info["update"] == "jitter" else 1e-12)
 
 
-def test_samples_changed_after_ask_use_the_general_kl():
-    """Samples edited in place after ask are noticed (the normals are not used) and the numbers stay right."""
+def test_samples_changed_after_ask_use_the_general_kl(monkeypatch):
+    """Samples edited in place after ask are noticed: tell takes the general path (no normals' KL, log q from the
+    policy's logpdf), and kl_step equals the explicit-inverse KL (1e-12).  Fails if the edit goes unnoticed (the
+    normals' KL of the unedited samples is off by 0.2 here)."""
     d = 8
     rng = np.random.default_rng(1)
-    opt = REPS(Gaussian(np.zeros(d), np.eye(d)), 0.5)
+    pd = Gaussian(np.zeros(d), 2.0 * np.eye(d))
+    opt = REPS(Gaussian(np.zeros(d), np.eye(d)), 0.5, target=pd, gamma=0.5)
+    spy = _PathSpy(monkeypatch)
     x = opt.ask(50, rng)
     x[:, 0] += 1.0
     assert opt._asked.of(x, opt.policy) is None
     old = opt.policy
     info = opt.tell(x, -np.sum(x ** 2, axis=1))
-    assert info["kl_step"] == pytest.approx(opt.policy.kl(old), rel=1e-12)
+    assert spy.normals_kl == 0 and spy.evaluated(old)
+    assert info["kl_step"] == pytest.approx(kl_dense(opt.policy.mean, opt.policy.cov, old.mean, old.cov), rel=1e-12)
     y = opt.ask(50, rng)
     assert opt._asked.of(y.copy(), opt.policy) is not None  # an unchanged copy: its normals still hold
     assert opt._asked.of(y[:10], opt.policy) is None  # a subset: general path
 
 
+@pytest.mark.parametrize("expectation_term", [False, True])
 @pytest.mark.parametrize("estimator", ["joint", "mean"])
-def test_adapter_kl_steps_from_the_normals_equal_the_gaussian_kls(estimator):
-    """The Adapter's O(n d) KL steps and log q (from ask's normals) equal Gaussian.kl and logpdf; samples edited
-    after ask take the general path and give the same numbers."""
+def test_adapter_kl_steps_from_the_normals_equal_the_gaussian_kls(estimator, expectation_term, monkeypatch):
+    """The Adapter's log q and KL steps, from ask's normals and (after an edit) from the general path, against
+    references written without the package.  log q: the joint dual reported in info equals eq. 2.6 evaluated
+    here at the reported temperatures with ``f = R + gamma (log pi_d - log q)`` from scipy's logpdf (1e-10; a
+    log q off by a constant shifts it by gamma times that constant), and without the expectation term the
+    temperatures are the independent roots of the two REPS duals (1e-9).  KL steps: KL(new || old) of both
+    sub-policies by explicit inverses (1e-11).  The fast paths fire on the unchanged rounds and not on the
+    edited one (asserted).  Fails if log q from the normals drops log det Sigma (the dual moves by gamma times
+    that) or weighs ||z||^2 by 1.01 (both passed the earlier version of this test, which compared kl_step with
+    the policy's own kl and never looked at log q), if tell ignores the normals, or if the normals' KL drops
+    its mean term."""
     from mpadapt import Adapter
 
     d, d_a = 12, 3
     rng = np.random.default_rng(5)
     pd = Gaussian(np.zeros(d), _spd(rng, d, 10.0))
     opt = Adapter(Gaussian(np.full(d, 0.1), np.eye(d)), Gaussian(np.full(d_a, 0.5), 0.1 * np.eye(d_a)), pd,
-                  gamma=0.3, epsilon_w=0.5, epsilon_a=0.4, reward_estimator=estimator)
+                  gamma=0.3, epsilon_w=0.5, epsilon_a=0.4, reward_estimator=estimator,
+                  expectation_term=expectation_term)
+    spy = _PathSpy(monkeypatch)
     for edit in (False, False, True):
         w, a = opt.ask(80, rng)
         n = opt._n
@@ -411,9 +471,23 @@ def test_adapter_kl_steps_from_the_normals_equal_the_gaussian_kls(estimator):
             w[:n, 0] += 1e-3  # the caller changed the samples: the normals must not be used
             assert opt._asked_w.of(w[:n], opt.policy_w) is None
         old_w, old_a = opt.policy_w, opt.policy_a
-        info = opt.tell(w, a, -np.sum((w - 1) ** 2, 1) - np.sum(a ** 2, 1))
-        assert info["kl_step"] == pytest.approx(opt.policy_w.kl(old_w), rel=1e-9)
-        assert info["kl_step_a"] == pytest.approx(opt.policy_a.kl(old_a), rel=1e-9)
+        r = -np.sum((w - 1) ** 2, 1) - np.sum(a ** 2, 1)
+        spy.reset()
+        info = opt.tell(w, a, r)
+        # the fast paths: pi(w)'s KL from the normals only when unedited, lambda(a)'s always; log q likewise
+        assert spy.normals_kl == (1 if edit else 2) and spy.evaluated(old_w) == edit
+        r_joint, r_w, r_a = (r, r, r) if estimator == "joint" else (r[:n], r[n:2 * n], r[2 * n:])
+        f_w = r_w + 0.3 * (logpdf(pd.mean, pd.cov, w[:n]) - logpdf(old_w.mean, old_w.cov, w[:n]))
+        eta_w, eta_a = info["eta_w"], info["eta_a"]
+        g = dual_value(eta_w, f_w, 0.5, 0.3) + dual_value(eta_a, r_a, 0.4, 0.0)  # eq. 2.6, the two log terms
+        if expectation_term:  # - E[R] by self-normalised importance weights psi ~ phi_w phi_a (eq. 2.8, A.41)
+            g -= softmax_weights(f_w / (0.3 + eta_w) + r_a / eta_a, 1.0) @ r_joint
+        else:
+            assert eta_w == pytest.approx(independent_eta(f_w, 0.5, 0.3), rel=1e-9)
+            assert eta_a == pytest.approx(independent_eta(r_a, 0.4, 0.0), rel=1e-9)
+        assert info["dual"] == pytest.approx(g, rel=1e-10)
+        for new, old, key in ((opt.policy_w, old_w, "kl_step"), (opt.policy_a, old_a, "kl_step_a")):
+            assert info[key] == pytest.approx(kl_dense(new.mean, new.cov, old.mean, old.cov), rel=1e-11), key
 
 
 def test_suspected_repair_is_proven_from_the_jittered_factor_and_changes_nothing(monkeypatch):
