@@ -69,7 +69,7 @@ from numpy.typing import ArrayLike, DTypeLike
 __all__ = [
     "N_JOINTS", "DH_A", "DH_D", "DH_ALPHA", "JOINT_LIMITS_DEG", "JOINT_LIMITS", "REST_POSTURE", "MJCF_PATH",
     "dh_transform", "iiwa14_frames", "iiwa14_flange", "iiwa14_flange_fast", "iiwa14_tool_positions",
-    "iiwa14_jacobian",
+    "iiwa14_jacobian", "iiwa14_tool_jacobian",
     "joint_limit_violation", "within_limits", "clip_to_limits", "random_configurations",
     "rotation_log", "rotation_angle", "IKResult", "iiwa14_ik", "iiwa14_ik_path",
 ]
@@ -379,6 +379,30 @@ def iiwa14_jacobian(q: ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     r = pos[..., N_JOINTS:, :] - pos[..., :N_JOINTS, :]  # (..., 7, 3)
     J = np.concatenate([np.cross(z, r), z], axis=-1)  # (..., 7, 6)
     return np.swapaxes(J, -1, -2), pos[..., N_JOINTS, :], rot[..., N_JOINTS, :, :]
+
+
+def iiwa14_tool_jacobian(q: ArrayLike, offset: ArrayLike = (0.0, 0.0, 0.0)) -> tuple[np.ndarray, np.ndarray]:
+    """Position of a point fixed in the flange frame and its (linear) Jacobian, float64.
+
+    ``p_tool = p_7 + R_7 o``, so ``J_tool = J_v + J_w x (R_7 o)`` column by column (the point moves with the
+    flange's linear velocity plus the angular velocity crossed with its lever arm).
+
+    Parameters
+    ----------
+    q : array, shape (..., 7)
+    offset : array, shape (3,)
+        The point in flange coordinates [m].
+
+    Returns
+    -------
+    positions : array, shape (..., 3)
+    jacobian : array, shape (..., 3, 7)
+    """
+    jac, pos, rot = iiwa14_jacobian(q)
+    lever = rot @ np.asarray(offset, dtype=float).reshape(3)  # (..., 3) = R_7 o
+    jw = np.swapaxes(jac[..., 3:, :], -1, -2)  # (..., 7, 3)
+    tool = jac[..., :3, :] + np.swapaxes(np.cross(jw, lever[..., None, :]), -1, -2)
+    return pos + lever, tool
 
 
 def joint_limit_violation(q: ArrayLike, limits: ArrayLike = JOINT_LIMITS, per_joint: bool = False) -> np.ndarray:

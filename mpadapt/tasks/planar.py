@@ -36,6 +36,7 @@ import numpy as np
 
 __all__ = [
     "forward_kinematics",
+    "forward_kinematics_jacobian",
     "link_angles",
     "point_in_solid",
     "segment_hits_ground",
@@ -92,6 +93,37 @@ def forward_kinematics(q, link_lengths):
     points = np.zeros(q.shape[:-1] + (q.shape[-1] + 1, 2), dtype=steps.dtype)
     np.cumsum(steps, axis=-2, out=points[..., 1:, :])  # p_{k+1} = p_k + l_k (cos, sin)
     return points
+
+
+def forward_kinematics_jacobian(q, link_lengths):
+    """Jacobians of the base, every joint and the end effector with respect to the joint angles.
+
+    ``p_k = sum_{i<k} l_i (cos phi_i, sin phi_i)`` with ``phi_i = sum_{j<=i} q_j``, so
+    ``dp_k / dq_j = sum_{j<=i<k} l_i (-sin phi_i, cos phi_i)``.
+
+    Parameters
+    ----------
+    q : array, shape (..., n_dofs)
+    link_lengths : array, shape (n_dofs,)
+
+    Returns
+    -------
+    jac : array, shape (..., n_dofs + 1, 2, n_dofs)
+        ``jac[..., k, :, j] = dp_k / dq_j`` (zero for j >= k).
+    """
+    q = np.asarray(q, dtype=float)
+    lengths = np.asarray(link_lengths, dtype=float)
+    n = q.shape[-1]
+    if lengths.shape != (n,):
+        raise ValueError(f"q has {n} joints but there are {lengths.shape[0]} link lengths")
+    phi = link_angles(q)
+    d = np.stack((-lengths * np.sin(phi), lengths * np.cos(phi)), axis=-1)  # d(l_i (cos, sin) phi_i) / d phi_i
+    jac = np.zeros(q.shape[:-1] + (n + 1, 2, n))
+    for k in range(1, n + 1):
+        # column j of point k: the sum of d_i over j <= i < k (a reversed cumulative sum over i)
+        tail = np.cumsum(d[..., k - 1::-1, :], axis=-2)[..., ::-1, :]  # (..., k, 2): sum_{i=j}^{k-1} d_i
+        jac[..., k, :, :k] = np.swapaxes(tail, -1, -2)
+    return jac
 
 
 # ---------------------------------------------------------------- primitives

@@ -1,0 +1,216 @@
+"""What ProMP conditioning and Constrained ProMPs use on the hole-reaching scenes (thesis 4.1).
+
+Both rival methods need the scene in their own terms, and these choices are
+ours, made by hand (a rule per scene, written out below), not learned: that
+makes conditioning an oracle of its own kind, and the report says so.
+
+Conditioning (:func:`conditioning_spec`):
+
+- obstacle: a joint-space via-point at the phase where ``pi_d``'s mean
+  penetrates the block deepest, at the configuration nearest to the mean's
+  (Gauss-Newton on the arm's signed distance) that clears the block by
+  ``clearance``; and the tip at the hole bottom at the end;
+- broken joint: the broken joint's weights equal to zero (an exact equality)
+  and the tip at the hole bottom at the end, in one update;
+- "the hole bottom" is ``task.demo_clearance`` above it, where the
+  demonstrations end (the bottom itself is solid ground).
+
+Constrained ProMPs (:func:`chance_constraints`), per time step:
+
+- a repeller for the block (obstacle scene) and one for the solid ground with
+  its hole walls, at every step: the probability that a link comes within
+  ``margin`` of it (``margin = 0``: touches it, the task's collision) at most
+  ``alpha``;
+- a waypoint at the last step: the tip within ``goal_tolerance`` of the hole
+  bottom (the task's success radius) with probability at least ``1 - alpha``;
+- the broken joint's weights are pinned at zero (not parameters).
+
+The repellers' distance is the arm's signed distance to the obstacle
+(:func:`mpadapt.geometry.segment_box_sd`, minimised over the links) shifted by
+``offset`` so that it is non-negative: ``u = max(sd + offset, 0)`` with
+``offset`` the block's inradius (for the ground, 1 m), and the event is
+``u <= offset + margin``.  For a point obstacle (offset 0) ``u`` is the
+distance of the paper's repeller.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..conditioning import ConditioningSpec, TaskViaPoint, ViaPoint, selection_rows
+from ..cpromp import ChanceConstraint
+from ..geometry import box_sd, ground_boxes, segment_box_sd
+from . import planar
+
+__all__ = ["arm_distance", "chance_constraints", "conditioning_spec", "GROUND_OFFSET"]
+
+#: The ground's offset [m]: u = max(sd + 1, 0), so a link up to 1 m deep in the ground still has a slope.
+GROUND_OFFSET = 1.0
+
+
+def _chain(g, jac):
+    """``g^T J``: a point gradient (..., 2) through its Jacobian (..., 2, n) to the joints (..., n)."""
+    return g[..., 0, None] * jac[..., 0, :] + g[..., 1, None] * jac[..., 1, :]
+
+
+def arm_distance(task, q, boxes, mounted=False):
+    """The arm's signed distance to a union of boxes (minimum over links and boxes), and its gradient in q.
+
+    Parameters
+    ----------
+    task : HoleReach
+    q : array, shape (..., 5)
+    boxes : sequence of boxes ``(x_min, y_min, x_max, y_max)``
+    mounted : bool
+        The boxes are the ground the arm stands on: the base (0, 0) lies on them and is free (the task's collision
+        check treats the ground surface as free), so the first link counts by its far end only.
+
+    Returns
+    -------
+    sd : array, shape (...)
+    grad : array, shape (..., 5)
+    """
+    q = np.asarray(q, dtype=float)
+    pts = planar.forward_kinematics(q, task.link_lengths)  # (..., 6, 2)
+    jac = planar.forward_kinematics_jacobian(q, task.link_lengths)  # (..., 6, 2, 5)
+    best = np.full(q.shape[:-1], np.inf)
+    grad = np.zeros(q.shape)
+    first = 1 if mounted else 0
+    for box in boxes:
+        sd, g0, g1 = segment_box_sd(pts[..., first:-1, :], pts[..., first + 1:, :], box)  # (..., links) at once
+        if mounted:  # the first link by its far end (point 1) alone
+            s1, h1 = box_sd(pts[..., 1, :], box)
+            sd = np.concatenate([s1[..., None], sd], axis=-1)
+            g0 = np.concatenate([np.zeros_like(h1)[..., None, :], g0], axis=-2)
+            g1 = np.concatenate([h1[..., None, :], g1], axis=-2)
+        k = np.argmin(sd, axis=-1)  # the nearest link, from point k to point k + 1
+        val = np.take_along_axis(sd, k[..., None], -1)[..., 0]
+        better = val < best
+        if not better.any():
+            continue
+        gk0 = np.take_along_axis(g0, k[..., None, None], -2)[..., 0, :]
+        gk1 = np.take_along_axis(g1, k[..., None, None], -2)[..., 0, :]
+        j0 = np.take_along_axis(jac, k[..., None, None, None], -3)[..., 0, :, :]
+        j1 = np.take_along_axis(jac, (k + 1)[..., None, None, None], -3)[..., 0, :, :]
+        best = np.where(better, val, best)
+        grad = np.where(better[..., None], _chain(gk0, j0) + _chain(gk1, j1), grad)
+    return best, grad
+
+
+def _offset_distance(task, boxes, offset, mounted=False):
+    """``quantity(q) -> (u, du/dq)`` with ``u = max(sd + offset, 0)``."""
+    def quantity(q):
+        sd, g = arm_distance(task, q, boxes, mounted)
+        u = sd + offset
+        inside = u <= 0.0
+        return np.where(inside, 0.0, u), np.where(inside[..., None], 0.0, g)
+    return quantity
+
+
+def _tip_distance(task, centre):
+    centre = np.asarray(centre, dtype=float)
+
+    def quantity(q):
+        q = np.asarray(q, dtype=float)
+        tip = planar.forward_kinematics(q, task.link_lengths)[..., -1, :]
+        jac = planar.forward_kinematics_jacobian(q, task.link_lengths)[..., -1, :, :]  # (..., 2, 5)
+        d = tip - centre
+        u = np.sqrt(np.sum(d * d, axis=-1))
+        unit = d / np.where(u > 0, u, 1.0)[..., None]
+        return u, _chain(unit, jac)
+    return quantity
+
+
+def chance_constraints(task, alpha=0.05, margin=0.0):
+    """The chance constraints of Constrained ProMPs on this scene (module docstring).
+
+    Parameters
+    ----------
+    task : HoleReach or HoleReachBrokenJoint
+    alpha : float in (0, 1)
+    margin : float >= 0
+        Repellers: the event is "a link within ``margin`` of the obstacle" (0: touching it).
+
+    Returns
+    -------
+    list of ChanceConstraint
+    """
+    steps = np.arange(task.n_steps)
+    out = []
+    if task.obstacle is not None:
+        x0, y0, x1, y1 = task.obstacle
+        offset = 0.5 * min(x1 - x0, y1 - y0)  # the inradius: sd >= -offset inside the box
+        out.append(ChanceConstraint("block", "repeller", steps, _offset_distance(task, [task.obstacle], offset),
+                                    offset + margin, alpha))
+    ground = ground_boxes(task.hole_x, task.hole_width, task.hole_depth)
+    ground_distance = _offset_distance(task, ground, GROUND_OFFSET, mounted=True)
+    out.append(ChanceConstraint("ground", "repeller", steps, ground_distance, GROUND_OFFSET + margin, alpha))
+    out.append(ChanceConstraint("goal", "waypoint", [task.n_steps - 1], _tip_distance(task, task.goal),
+                                task.goal_tolerance, alpha))
+    return out
+
+
+def tip_kinematics(task):
+    """``kinematics(q, via) -> (tip, d tip / dq)`` for task-space via-points of the planar arm."""
+    def kinematics(q, via):
+        if via.point != "tip":
+            raise ValueError(f"via-point point={via.point!r} is unknown here; known: tip")
+        return (planar.forward_kinematics(q, task.link_lengths)[-1],
+                planar.forward_kinematics_jacobian(q, task.link_lengths)[-1])
+    return kinematics
+
+
+def clearing_configuration(task, q, box, clearance, max_iter=50):
+    """The configuration nearest ``q`` (first order, Gauss-Newton) whose arm clears ``box`` by ``clearance``.
+
+    ``q <- q + J^T (clearance - sd(q)) / ||J||^2`` with ``J = d sd / dq`` until ``sd >= clearance``: each step is
+    the minimum-norm joint change that the linearised distance asks for.
+
+    Returns
+    -------
+    q : array, shape (5,)
+    """
+    q = np.array(q, dtype=float)
+    for _ in range(max_iter):
+        sd, g = arm_distance(task, q, [box])
+        if sd >= clearance:
+            break
+        q = q + g * (clearance - sd + 1e-3) / max(float(g @ g), 1e-12)
+    return q
+
+
+def conditioning_spec(task, joint_std=0.02, point_std=0.01, clearance=0.1):
+    """The via-points of ProMP conditioning on this scene (module docstring).
+
+    Parameters
+    ----------
+    task : HoleReach or HoleReachBrokenJoint
+    joint_std : float, > 0
+        Standard deviation [rad] of a joint-space via-point.
+    point_std : float, > 0
+        Standard deviation [m] of a task-space via-point (per coordinate).
+    clearance : float, >= 0
+        How far [m] the obstacle via-point's arm clears the block.
+
+    Returns
+    -------
+    ConditioningSpec
+    """
+    goal = task.goal + np.array([0.0, task.demo_clearance])
+    last = TaskViaPoint(1.0, goal, cov=point_std ** 2, tolerance=point_std)
+    joints, notes, equality = [], [], None
+    if task.obstacle is not None:
+        q = task.joint_trajectories(task.demo_policy.mean)  # (T, 5)
+        sd, _ = arm_distance(task, q, [task.obstacle])
+        k = int(np.argmin(sd))
+        if sd[k] < clearance:
+            qc = clearing_configuration(task, q[k], task.obstacle, clearance)
+            joints.append(ViaPoint(float(task.basis.t[k]), qc, cov=joint_std ** 2))
+            notes.append(f"joints at phase {task.basis.t[k]:.3f} (step {k}, where pi_d's mean is {-sd[k]:.3f} m deep "
+                         f"in the block) moved to the nearest configuration clearing it by {clearance:g} m")
+    forced = getattr(task, "forced_zero", None)
+    if forced is not None and np.any(forced):
+        equality = (selection_rows(forced), None)
+        notes.append(f"the broken joint's {int(np.sum(forced))} weights equal to zero (exact)")
+    notes.append(f"the tip {task.demo_clearance:g} m above the hole bottom at the end (+- {point_std:g} m)")
+    return ConditioningSpec(tuple(joints), (last,), tip_kinematics(task), equality, "; ".join(notes))
