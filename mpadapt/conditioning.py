@@ -320,8 +320,9 @@ def condition_task_points(policy: Gaussian, basis, n_dofs: int, kinematics: Call
         K_i     = Sigma H_i^T (Sigma_y + H_i Sigma H_i^T)^-1
 
     starting at ``w_0 = mu``, until every via-point's point at the posterior mean is within its
-    ``tolerance``; the covariance is eq. (6) with the last ``H_i``.  Each step is one joint update of all the
-    via-points (eq. (5)-(6) of the linearised model), not a chain.
+    ``tolerance`` (or the iteration stalls: the distances change by less than 1e-9 m, the fixed point of a
+    via-point whose noise makes the posterior stop short of it); the covariance is eq. (6) with the last
+    ``H_i``.  Each step is one joint update of all the via-points (eq. (5)-(6) of the linearised model), not a chain.
 
     Parameters
     ----------
@@ -369,7 +370,7 @@ def condition_task_points(policy: Gaussian, basis, n_dofs: int, kinematics: Call
 
     w = mu.copy()
     new_mean, new_cov = mu, cov
-    it = 0
+    it, last = 0, residuals(w)
     while it < int(max_iter):
         it += 1
         rows, obs = [], []
@@ -383,8 +384,11 @@ def condition_task_points(policy: Gaussian, basis, n_dofs: int, kinematics: Call
             obs.append(y_lin)
         new_mean, new_cov = posterior_moments(mu, cov, np.vstack(rows), np.concatenate(obs), noise)  # eq. (5)-(6)
         w = new_mean
-        if all(r <= v.tolerance for r, v in zip(residuals(w), vias, strict=True)):
+        now = residuals(w)
+        if all(r <= v.tolerance for r, v in zip(now, vias, strict=True)) or (
+                it > 1 and max(abs(a - b) for a, b in zip(now, last, strict=True)) < 1e-9):
             break
+        last = now
     res = residuals(new_mean)
     ok = all(r <= v.tolerance for r, v in zip(res, vias, strict=True))
     if linear is not None and np.any(pinned & policy.support):

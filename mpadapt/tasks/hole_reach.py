@@ -344,6 +344,37 @@ class HoleReach(Task):
         """
         return scale_variances(self.demo_policy, self.variance_factors())
 
+    # ------------------------------------------------- what the rival methods use
+    def conditioning_spec(self, joint_std=1e-3, point_std=1e-3, clearance=0.1, tolerance=5e-3):
+        """The via-points of ProMP conditioning (``algorithm=conditioning``) on this scene.
+
+        Hand-chosen rules (:mod:`mpadapt.tasks.hole_reach_rivals`): with the obstacle, the joints at the phase
+        where pi_d's mean penetrates the block deepest, moved to the nearest configuration clearing it by
+        ``clearance``; with a broken joint, its weights equal to zero; always the tip just above the hole
+        bottom at the end.
+
+        Returns
+        -------
+        mpadapt.conditioning.ConditioningSpec
+        """
+        from .hole_reach_rivals import conditioning_spec
+
+        return conditioning_spec(self, joint_std, point_std, clearance, tolerance)
+
+    def chance_constraints(self, alpha=0.05, margin=0.0):
+        """The chance constraints of Constrained ProMPs (``algorithm=cpromp``) on this scene.
+
+        Per step: repellers for the block (if any) and the ground with its hole walls, and at the last step a
+        waypoint for the tip within ``goal_tolerance`` of the hole bottom (:mod:`mpadapt.tasks.hole_reach_rivals`).
+
+        Returns
+        -------
+        list of mpadapt.cpromp.ChanceConstraint
+        """
+        from .hole_reach_rivals import chance_constraints
+
+        return chance_constraints(self, alpha, margin)
+
     def describe(self):
         """dict: dimensions, scene and how the demonstrations fare (cheap)."""
         free = ~self.step_collisions(self.demos).any(-1)

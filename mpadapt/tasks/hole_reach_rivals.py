@@ -179,7 +179,7 @@ def clearing_configuration(task, q, box, clearance, max_iter=50):
     return q
 
 
-def conditioning_spec(task, joint_std=0.02, point_std=0.01, clearance=0.1):
+def conditioning_spec(task, joint_std=1e-3, point_std=1e-3, clearance=0.1, tolerance=5e-3):
     """The via-points of ProMP conditioning on this scene (module docstring).
 
     Parameters
@@ -191,13 +191,18 @@ def conditioning_spec(task, joint_std=0.02, point_std=0.01, clearance=0.1):
         Standard deviation [m] of a task-space via-point (per coordinate).
     clearance : float, >= 0
         How far [m] the obstacle via-point's arm clears the block.
+    tolerance : float, > 0
+        The iterated linearisation stops when the posterior mean's tip is this close [m] to a task-space
+        via-point.  A via-point's standard deviation must be well below the prior's there for the posterior to
+        pass through it (Bayes compromises: a via-point 10 prior standard deviations away with as much noise
+        moves the mean halfway), hence the small defaults.
 
     Returns
     -------
     ConditioningSpec
     """
     goal = task.goal + np.array([0.0, task.demo_clearance])
-    last = TaskViaPoint(1.0, goal, cov=point_std ** 2, tolerance=point_std)
+    last = TaskViaPoint(1.0, goal, cov=point_std ** 2, tolerance=tolerance)
     joints, notes, equality = [], [], None
     if task.obstacle is not None:
         q = task.joint_trajectories(task.demo_policy.mean)  # (T, 5)

@@ -318,6 +318,33 @@ class TableWipe(Task):
                 "acc_cost": acc, "joint_limit_violation": jl_excess > 0, "joint_limit_excess": jl_excess,
                 "success": ~collision & (contact_fraction >= self.contact_success)}
 
+    # ------------------------------------------------- what the rival methods use
+    def conditioning_spec(self, joint_std=1e-3, point_std=1e-3, clearance=0.02, tolerance=5e-3):
+        """The via-point of ProMP conditioning (``algorithm=conditioning``): a point above the item.
+
+        At the phase where pi_d's mean sponge penetrates an item deepest, the sponge lifted ``clearance`` above
+        the item's top (:mod:`mpadapt.tasks.table_wipe_rivals`); hand-chosen.
+
+        Returns
+        -------
+        mpadapt.conditioning.ConditioningSpec
+        """
+        from .table_wipe_rivals import conditioning_spec
+
+        return conditioning_spec(self, joint_std, point_std, clearance, tolerance)
+
+    def chance_constraints(self, alpha=0.05, margin=0.0):
+        """The chance constraints of Constrained ProMPs (``algorithm=cpromp``): a repeller per item at every step,
+        and contact at the contact steps clear of the items (:mod:`mpadapt.tasks.table_wipe_rivals`).
+
+        Returns
+        -------
+        list of mpadapt.cpromp.ChanceConstraint
+        """
+        from .table_wipe_rivals import chance_constraints
+
+        return chance_constraints(self, alpha, margin)
+
     def describe(self):
         """dict: dimensions, scene and how the demonstrations fare (cheap)."""
         out = super().describe()
