@@ -25,6 +25,15 @@ one metrics row per iteration); readers (:meth:`Store.runs_frame`,
 :attr:`Store.damaged`; :meth:`Store.quarantine` moves a damaged run to
 ``runs/.corrupt/<run_id>-<time>/`` (nothing is deleted).
 
+Speed at scale: a check's verdict is kept in the store's catalog
+(``.catalog/`` beside ``runs/``, :mod:`mpadapt.catalog`) with the stat signature of every
+file it read, so a run whose files are unchanged is not read again; the
+catalog also holds what listing and selecting runs need (the flattened config,
+status, table sizes and rows, the final iteration's numbers), and it is derived
+data: deleted or damaged, it is rebuilt from the run folders.
+:meth:`Store.read_table` reads one table of many runs as one pyarrow dataset
+scan.
+
 A run is made under a per-run lock (:meth:`Store.lock_run`, an ``flock`` on
 ``runs/.lock-<run_id>``, released by the system when its process dies), so
 concurrent sweeps into one store do not compute the same run twice.
@@ -44,14 +53,16 @@ import socket
 import tempfile
 import time
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
-import pandas as pd
-import pyarrow as pa
-import pyarrow.parquet as pq
+from .catalog import FOLDER, catalog_of, signature
 
-from .gaussian import Gaussian
+if TYPE_CHECKING:  # numpy, pandas and pyarrow load where they are used: `mpadapt ls` needs none of them
+    import numpy as np
+    import pandas as pd
+    import pyarrow as pa
+
+    from .gaussian import Gaussian
 
 #: Tables here are small: read them on the calling thread, without Arrow's CPU and I/O thread pools, whose
 #: teardown at interpreter exit can abort a finished process ("terminate called without an active
@@ -162,6 +173,9 @@ def _fsync_dir(path):
 
 def _parquet_bytes(table):
     """bytes: ``table`` as a Parquet file with page checksums."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
     sink = pa.BufferOutputStream()
     pq.write_table(table, sink, write_page_checksum=True)
     return sink.getvalue().to_pybytes()
@@ -182,9 +196,11 @@ def _sha256_file(path):
     return h.hexdigest()
 
 
-def _read_parquet(path):
-    """pyarrow.Table of a Parquet file, its page checksums verified."""
-    return pq.read_table(path, page_checksum_verification=True, **_READ_OPTIONS)
+def _read_parquet(path, columns=None):
+    """pyarrow.Table of a Parquet file (``columns`` of it, or all), its page checksums verified."""
+    import pyarrow.parquet as pq
+
+    return pq.read_table(path, columns=columns, page_checksum_verification=True, **_READ_OPTIONS)
 
 
 def config_summary(config: dict | None) -> str:
@@ -206,6 +222,8 @@ def config_summary(config: dict | None) -> str:
 
 def policies_table(policies: dict[str, Gaussian]) -> pa.Table:
     """pyarrow.Table of named Gaussians: name, dim, mean (list<double>), cov (list<double> row-major)."""
+    import pyarrow as pa
+
     names = list(policies)
     return pa.table({
         "name": pa.array(names, pa.string()),
@@ -217,6 +235,9 @@ def policies_table(policies: dict[str, Gaussian]) -> pa.Table:
 
 def basis_table(t: np.ndarray, phi: np.ndarray) -> pa.Table:
     """pyarrow.Table with one row per time step: step, t, phi (list<double>)."""
+    import numpy as np
+    import pyarrow as pa
+
     return pa.table({
         "step": pa.array(np.arange(len(t)), pa.int64()),
         "t": pa.array(np.asarray(t, float)),
@@ -393,6 +414,7 @@ class Store:
             and the other runs are untouched.
         """
         final = self.runs / run_id
+        started = time.time_ns()
         try:
             self.runs.mkdir(parents=True, exist_ok=True)
             self._clear_stale(run_id)
@@ -400,7 +422,7 @@ class Store:
         except OSError as exc:
             raise StoreError(f"cannot write into {self.runs}: {exc.strerror or exc}") from None
         try:
-            self._write_tables(tmp, run_id, manifest, metrics, policies, evaluation, basis)
+            written = self._write_tables(tmp, run_id, manifest, metrics, policies, evaluation, basis)
             os.chmod(tmp, 0o777 & ~_umask())  # mkdtemp makes 0700
             _fsync_dir(tmp)
             os.rename(tmp, final)
@@ -417,7 +439,20 @@ class Store:
         except OSError as exc:
             raise StoreError(f"run {run_id} is in {self.runs} but the folder could not be synced to disk "
                              f"({exc.strerror or exc}); it may be lost on a power cut") from None
+        self._record_written(run_id, written, metrics, evaluation, started)
         return final
+
+    def _record_written(self, run_id, manifest, metrics, evaluation, started):
+        """Put the run just written into the catalog (what ls lists), without reading it back.
+
+        Its files were written after ``started``, so the row is not trusted as a verdict (the first reader
+        checks the run once, see :func:`mpadapt.catalog.trusted`); it saves the listing the manifest read.
+        """
+        names = ["manifest.json", *(e["file"] for e in manifest["tables"].values())]
+        facts = _facts(manifest, _final_of(metrics), _eval_of(evaluation))
+        row = {"run_id": run_id, "sig": signature(str(self.runs / run_id), names), "checked_ns": started,
+               "reason": None, **facts}
+        catalog_of(self.runs).record(row)
 
     def _clear_stale(self, run_id):
         """Remove temporary folders of ``run_id`` left by processes that no longer exist."""
@@ -431,6 +466,10 @@ class Store:
 
     @staticmethod
     def _write_tables(tmp, run_id, manifest, metrics, policies, evaluation, basis):
+        """Write the tables and then the manifest into ``tmp``; return the manifest as written."""
+        import pandas as pd
+        import pyarrow as pa
+
         entries = {}
         mdf = pd.DataFrame(metrics)
         mdf.insert(0, "run_id", run_id)
@@ -446,93 +485,133 @@ class Store:
         manifest = dict(manifest, run_id=run_id, status="complete", tables=entries)
         text = json.dumps(manifest, indent=2, sort_keys=True, default=str)
         _write_bytes(tmp / "manifest.json", text.encode())  # written last: marks completion
+        return json.loads(text)  # as a reader sees it (e.g. numpy numbers as JSON numbers)
 
     # ----------------------------------------------------------------- verify
     def run_folders(self) -> list[str]:
         """list of str: every run folder in ``runs/`` (not hidden), complete or not, sorted."""
-        if not self.runs.is_dir():
-            return []
-        return sorted(p.name for p in self.runs.iterdir() if not p.name.startswith(".") and p.is_dir())
-
-    def _stamp(self, run_id):
-        folder = self.runs / run_id
         try:
-            return tuple(sorted((e.name, e.stat().st_size, e.stat().st_mtime_ns, e.inode())
-                                for e in os.scandir(folder)))
-        except OSError:
-            return None
+            with os.scandir(self.runs) as entries:
+                return sorted(e.name for e in entries if not e.name.startswith(".") and e.is_dir())
+        except (FileNotFoundError, NotADirectoryError):
+            return []
 
     def check_run(self, run_id: str) -> str | None:
         """Check one run: its manifest parses; its files exist with their sizes and SHA-256;
         the Parquet files open (page checksums verified) with their row counts; the metrics
         hold one row per iteration.
 
+        A table whose SHA-256 matches its manifest is the very file the writer made, so its
+        pages are decoded only where the catalog needs numbers from it (metrics, eval); a table
+        without a recorded hash is decoded in full, its page checksums verified.
+
         Returns
         -------
         str or None
-            None if the run is sound, else the reason (one line).  Results are
-            cached while the folder's files are unchanged.
+            None if the run is sound, else the reason (one line).  The verdict is kept in the
+            store's catalog with the stat signature of the files read (:mod:`mpadapt.catalog`)
+            and used again, without reading the run, while the files stat the same.
         """
-        stamp = self._stamp(run_id)
-        cached = self._checked.get(run_id)
-        if stamp is not None and cached is not None and cached[0] == stamp:
-            return cached[1]
-        reason = self._check(run_id)
-        if stamp is not None:
-            self._checked[run_id] = (stamp, reason)
-        return reason
+        cat = catalog_of(self.runs)
+        row = cat.lookup(run_id, str(self.runs / run_id))
+        if row is None:
+            row = self._check_and_record(run_id, cat)
+        return row["reason"]
 
-    def _check(self, run_id):
+    def _check_and_record(self, run_id, cat):
+        """The catalog row of a full check of ``run_id``, recorded unless the run changed while it was read."""
+        started = time.time_ns()
+        reason, facts, sig = self._examine(run_id)
+        row = {"run_id": run_id, "sig": sig, "checked_ns": started, "reason": reason, **facts}
+        if sig is not None:
+            cat.record(row)
+        return row
+
+    def _examine(self, run_id):
+        """(reason, facts, signature) of a full check: the reason as :meth:`check_run` returns it, what the
+        catalog keeps of the run (:func:`_facts`), and the stat signature of the files read, taken before
+        each was read (None if the folder is missing or a file changed while it was read)."""
         folder = self.runs / run_id
         if not folder.is_dir():
-            return "the run folder is missing"
-        path = folder / "manifest.json"
-        if not path.is_file():
-            return "manifest.json is missing"
+            return "the run folder is missing", {}, None
+        sig = []
+        reason, facts = self._examine_files(run_id, folder, sig)
+        if signature(str(folder), [s[0] for s in sig]) != sig:
+            return reason, facts, None
+        return reason, facts, sig
+
+    def _examine_files(self, run_id, folder, sig):
+        """(reason, facts) of :meth:`_examine`; appends each file's stat to ``sig`` before reading it."""
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        def read(name):
+            path = folder / name
+            (stat,) = signature(str(folder), [name])
+            sig.append(stat)
+            if stat[1] is None:
+                raise FileNotFoundError(path)
+            return path.read_bytes()
+
         try:
-            man = json.loads(path.read_text(encoding="utf-8"))
+            text = read("manifest.json").decode("utf-8")
+        except FileNotFoundError:
+            return "manifest.json is missing", {}
         except OSError as exc:
-            return f"manifest.json cannot be read ({exc.strerror or exc})"
-        except json.JSONDecodeError as exc:
-            return f"manifest.json does not parse as JSON ({exc.msg} at line {exc.lineno} column {exc.colno})"
+            return f"manifest.json cannot be read ({exc.strerror or exc})", {}
         except ValueError:
-            return "manifest.json does not parse as JSON (not UTF-8 text)"
+            return "manifest.json does not parse as JSON (not UTF-8 text)", {}
+        try:
+            man = json.loads(text)
+        except json.JSONDecodeError as exc:
+            return f"manifest.json does not parse as JSON ({exc.msg} at line {exc.lineno} column {exc.colno})", {}
         if not isinstance(man, dict):
-            return "manifest.json is not a JSON object"
+            return "manifest.json is not a JSON object", {}
+        brief = {"summary": config_summary(man.get("config"))}
         if man.get("run_id") != run_id or man.get("status") != "complete":
-            return f"manifest.json is not the complete manifest of {run_id}"
+            return f"manifest.json is not the complete manifest of {run_id}", brief
         entries = man.get("tables")
         if entries is None:  # written before the manifest recorded hashes: the files must open
+            sig.extend(signature(str(folder), [FOLDER]))  # which files are read depends on the folder's entries
             entries = {n: {"file": f"{n}.parquet"} for n in TABLES
                        if n != "basis" or (folder / "basis.parquet").exists()}
         if not isinstance(entries, dict) or "metrics" not in entries:
-            return "manifest.json lists no metrics table"
-        tables = {}
+            return "manifest.json lists no metrics table", brief
+        tables, sizes = {}, {}
         for name, entry in entries.items():
-            fpath = folder / str(entry.get("file", f"{name}.parquet"))
+            fname = Path(str(entry.get("file", f"{name}.parquet"))).name
             try:
-                data = fpath.read_bytes()
+                data = read(str(entry.get("file", f"{name}.parquet")))
             except FileNotFoundError:
-                return f"{fpath.name} is missing"
+                return f"{fname} is missing", brief
             except OSError as exc:
-                return f"{fpath.name} cannot be read ({exc.strerror or exc})"
+                return f"{fname} cannot be read ({exc.strerror or exc})", brief
             if "size" in entry and len(data) != entry["size"]:
-                return f"{fpath.name} has {len(data)} bytes, the manifest says {entry['size']} (truncated or changed)"
-            if "sha256" in entry and hashlib.sha256(data).hexdigest() != entry["sha256"]:
-                return f"{fpath.name} does not match its SHA-256 in the manifest (changed on disk)"
+                return f"{fname} has {len(data)} bytes, the manifest says {entry['size']} (truncated or changed)", brief
+            hashed = "sha256" in entry
+            if hashed and hashlib.sha256(data).hexdigest() != entry["sha256"]:
+                return f"{fname} does not match its SHA-256 in the manifest (changed on disk)", brief
+            sizes[name] = {"size": len(data), "rows": entry.get("rows")}
+            if hashed and name not in _KEPT:  # the writer's own bytes: nothing in them to check again
+                continue
             try:
-                table = pq.read_table(pa.BufferReader(data), page_checksum_verification=True, **_READ_OPTIONS)
+                pf = pq.ParquetFile(pa.BufferReader(data), page_checksum_verification=True)
+                cols = [c for c in _KEPT[name] if c in pf.schema_arrow.names] if hashed else None
+                table = pf.read(columns=cols, use_threads=False)
             except (pa.ArrowException, OSError) as exc:
-                return f"{fpath.name} is not a readable Parquet file ({str(exc).splitlines()[0][:100]})"
+                return f"{fname} is not a readable Parquet file ({str(exc).splitlines()[0][:100]})", brief
             if "rows" in entry and table.num_rows != entry["rows"]:
-                return f"{fpath.name} has {table.num_rows} rows, the manifest says {entry['rows']}"
+                return f"{fname} has {table.num_rows} rows, the manifest says {entry['rows']}", brief
+            sizes[name]["rows"] = table.num_rows
             tables[name] = table
         n_iter = (man.get("config") or {}).get("n_iterations")
         if n_iter is not None and "iteration" in tables["metrics"].column_names:
             its = sorted(tables["metrics"].column("iteration").to_pylist())
             if its != list(range(1, int(n_iter) + 1)):
-                return f"metrics.parquet has {len(its)} iteration rows, not one per iteration (1..{int(n_iter)})"
-        return None
+                return f"metrics.parquet has {len(its)} iteration rows, not one per iteration (1..{int(n_iter)})", brief
+        final = _final_of(tables["metrics"].to_pylist())
+        ev = _eval_of(tables["eval"].to_pylist()) if "eval" in tables else {}
+        return None, _facts(dict(man, tables=sizes), final, ev)
 
     def summary(self, run_id: str) -> str:
         """str: the config summary of a run (``task=... gamma=...``), or ``""`` if its manifest is unreadable."""
@@ -542,20 +621,52 @@ class Store:
             return ""
         return config_summary(man.get("config")) if isinstance(man, dict) else ""
 
-    def _damage(self, run_id, reason):
-        self.damaged[run_id] = RunDamaged(run_id, reason, self.summary(run_id))
+    def _damage(self, run_id, reason, summary=None):
+        self.damaged[run_id] = RunDamaged(run_id, reason, self.summary(run_id) if summary is None else summary)
         return self.damaged[run_id]
+
+    def catalog_rows(self, full: bool = False, progress=None) -> list[dict]:
+        """The catalog row of every run folder, sorted by run id; damaged runs go into :attr:`damaged` too.
+
+        A run whose files stat as when it was last checked is not read; the others are checked in full
+        (:meth:`check_run`) and their rows recorded.  The pass may compact the catalog's journal.
+
+        Parameters
+        ----------
+        full : bool
+            Check every run in full, whatever the catalog holds (``mpadapt verify``).
+        progress : callable, optional
+            ``progress(done, total)`` after each run.
+
+        Returns
+        -------
+        list of dict
+            ``run_id``, ``reason`` (None if sound), ``summary``, ``config`` (flattened, as in
+            :meth:`runs_frame`), ``status``, ``wall_s``, ``tables`` (size and rows per table),
+            ``final`` (the last iteration's numbers), ``eval`` (per policy), ``sig``, ``checked_ns``.
+        """
+        cat = catalog_of(self.runs)
+        cat.refresh()
+        folders = self.run_folders()
+        out = []
+        for i, rid in enumerate(folders):
+            row = None if full else cat.match(rid, str(self.runs / rid))
+            if row is None:
+                row = self._check_and_record(rid, cat)
+            if row["reason"] is not None:
+                self._damage(rid, row["reason"], row.get("summary"))
+            out.append(row)
+            if progress is not None:
+                progress(i + 1, len(folders))
+        present = set(folders)
+        gone = sum(rid not in present for rid in cat.run_ids())  # folders removed (or quarantined) since
+        if cat.needs_compaction(gone):
+            cat.compact({r["run_id"]: r for r in out if r.get("sig") is not None})
+        return out
 
     def sound_run_ids(self) -> list[str]:
         """list of str: ids of the runs that pass :meth:`check_run`; the others go into :attr:`damaged`."""
-        out = []
-        for rid in self.run_folders():
-            reason = self.check_run(rid)
-            if reason is None:
-                out.append(rid)
-            else:
-                self._damage(rid, reason)
-        return out
+        return [r["run_id"] for r in self.catalog_rows() if r["reason"] is None]
 
     def quarantine(self, run_id: str) -> Path:
         """Move run folder ``run_id`` to ``runs/.corrupt/<run_id>-<time>/`` (nothing deleted); return the new Path."""
@@ -570,7 +681,6 @@ class Store:
             _fsync_dir(self.runs)
         except OSError as exc:
             raise StoreError(f"cannot move damaged run {run_id} to {corrupt}: {exc.strerror or exc}") from None
-        self._checked.pop(run_id, None)
         self.damaged.pop(run_id, None)
         return dest
 
@@ -598,52 +708,108 @@ class Store:
         """pandas.DataFrame: one row per sound run with ``run_id``, ``wall_s`` and
         the flattened config (``task.name``, ``gamma``, ``seed``, ...).
 
-        Damaged runs (:meth:`check_run`) are left out and recorded in :attr:`damaged`."""
-        rows = []
-        for rid in self.sound_run_ids():
-            man = self.manifest(rid)
-            flat = pd.json_normalize(man.get("config", {}), sep=".").to_dict("records")[0] if man.get("config") else {}
-            rows.append({"run_id": rid, "status": man.get("status"), "wall_s": man.get("wall_s"), **flat})
-        return pd.DataFrame(rows)
+        Damaged runs (:meth:`check_run`) are left out and recorded in :attr:`damaged`.
+        Served from the catalog: a run is read only if it changed since it was last checked."""
+        import pandas as pd
 
-    def read_table(self, name: str, run_ids: list[str] | None = None) -> pd.DataFrame:
-        """Concatenate one table over runs.
+        return pd.DataFrame([{"run_id": r["run_id"], "status": r.get("status"), "wall_s": r.get("wall_s"),
+                              **r.get("config", {})} for r in self.catalog_rows() if r["reason"] is None])
+
+    def _sound_rows(self, run_ids):
+        """The catalog rows of the sound runs among ``run_ids`` (all sound runs if None); the others are damaged."""
+        if run_ids is None:
+            return [r for r in self.catalog_rows() if r["reason"] is None]
+        cat = catalog_of(self.runs)
+        out = []
+        for rid in run_ids:
+            row = cat.lookup(rid, str(self.runs / rid)) or self._check_and_record(rid, cat)
+            if row["reason"] is None:
+                out.append(row)
+            else:
+                self._damage(rid, row["reason"], row.get("summary"))
+        return out
+
+    def read_table(self, name: str, run_ids: list[str] | None = None,
+                   columns: list[str] | None = None) -> pd.DataFrame:
+        """Concatenate one table over runs: one pyarrow dataset scan of their files.
 
         Parameters
         ----------
         name : {"metrics", "policies", "basis", "eval"}
         run_ids : list of str, optional
             Default: all sound runs.
+        columns : list of str, optional
+            Only these columns (and ``run_id``); default all.  Columns that no run has are left out.
 
         Returns
         -------
         pandas.DataFrame
-            With a ``run_id`` column.  Damaged runs (:meth:`check_run`, or a
-            page checksum that fails on this read) are left out and recorded
-            in :attr:`damaged`.
+            With a ``run_id`` column, runs in the order given (default: by id).  A column that some runs
+            lack is null (NaN) for them.  Damaged runs (:meth:`check_run`, or a page checksum that fails on
+            this read) are left out and recorded in :attr:`damaged`.
         """
         if name not in TABLES:
             raise ValueError(f"table {name!r} is unknown; known: {', '.join(TABLES)}")
-        frames = []
-        for rid in self.sound_run_ids() if run_ids is None else run_ids:
-            if run_ids is not None and (reason := self.check_run(rid)) is not None:
-                self._damage(rid, reason)
-                continue
-            path = self.runs / rid / f"{name}.parquet"
-            if not path.is_file():
-                continue
+        import pandas as pd
+
+        fname = f"{name}.parquet"
+        ids = [r["run_id"] for r in self._sound_rows(run_ids)
+               if any(s[0] == fname and s[1] is not None for s in r["sig"] or ())]
+        if not ids:
+            return pd.DataFrame()
+        table = self._scan(fname, ids, columns)
+        return table.to_pandas(use_threads=False) if table is not None else pd.DataFrame()
+
+    def _scan(self, fname, ids, columns):
+        """pyarrow.Table of ``fname`` of the runs ``ids`` (run_id first), or None if every one fails to read."""
+        import pyarrow as pa
+        import pyarrow.dataset as ds
+        import pyarrow.fs as pafs
+
+        paths = [str(self.runs / rid / fname) for rid in ids]
+        fmt = ds.ParquetFileFormat(default_fragment_scan_options=ds.ParquetFragmentScanOptions(
+            page_checksum_verification=True, pre_buffer=False))
+        try:
+            factory = ds.FileSystemDatasetFactory(pafs.LocalFileSystem(), paths, fmt)
+            schema = factory.inspect(promote_options="permissive", fragments=None)
+            names = [c for c in schema.names if columns is None or c in columns or c == "run_id"]
+            scanner = factory.finish(schema).scanner(columns=names, use_threads=False)
+            where = {p: i for i, p in enumerate(paths)}
+            batches, owner = [], []
+            for tagged in scanner.scan_batches():  # fragments in the order of ``paths``
+                batches.append(tagged.record_batch)
+                owner.append((where[tagged.fragment.path], tagged.record_batch.num_rows))
+            table = pa.Table.from_batches(batches, schema=scanner.projected_schema)
+        except (pa.ArrowException, OSError):  # a file fails to open or its pages their checksums: find which
+            return self._scan_each(fname, ids, columns)
+        if "run_id" not in names:
+            import numpy as np
+
+            index = np.repeat([i for i, _ in owner], [n for _, n in owner]).astype(np.int64)
+            table = table.add_column(0, "run_id", pa.array(ids, pa.large_string()).take(pa.array(index)))
+        return table
+
+    def _scan_each(self, fname, ids, columns):
+        """:meth:`_scan` file by file: the runs whose file fails to read are damaged, the others are returned."""
+        import pyarrow as pa
+
+        good = []
+        for rid in ids:
+            path = self.runs / rid / fname
             try:
-                df = _read_parquet(path).to_pandas(use_threads=False)
+                _read_parquet(path)
             except (pa.ArrowException, OSError) as exc:
-                self._damage(rid, f"{path.name} is not a readable Parquet file ({str(exc).splitlines()[0][:100]})")
+                self._damage(rid, f"{fname} is not a readable Parquet file ({str(exc).splitlines()[0][:100]})")
                 continue
-            if "run_id" not in df.columns:
-                df.insert(0, "run_id", rid)
-            frames.append(df)
-        return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
+            good.append(rid)
+        return self._scan(fname, good, columns) if good and len(good) < len(ids) else None
 
     def policies(self, run_id: str) -> dict[str, Gaussian]:
         """dict of str -> Gaussian: the stored policies of one run (RunDamaged if it is damaged)."""
+        import numpy as np
+
+        from .gaussian import Gaussian
+
         df = self.read_table("policies", [run_id])
         if run_id in self.damaged:
             raise self.damaged[run_id]
@@ -652,3 +818,61 @@ class Store:
             d = int(row.dim)
             out[row.name] = Gaussian(np.asarray(row.mean, float), np.asarray(row.cov, float).reshape(d, d))
         return out
+
+
+#: the columns of a hashed table that a check decodes, for the catalog: the final iteration's numbers, per-policy
+_KEPT = {"metrics": ("iteration", "reward_mean", "kl_target", "kl_traj", "success_rate", "collision_rate"),
+         "eval": ("policy", "collision_free_rate", "success_rate", "reward_mean", "kl_target", "kl_traj")}
+
+
+def _plain(value):
+    """A JSON-safe scalar of a table cell: numpy numbers as Python numbers, NaN as None (Parquet stores the
+    writer's NaN as null, so the writer's row and a reader's agree)."""
+    if hasattr(value, "item") and not isinstance(value, (bool, str, int, float)):
+        value = value.item()
+    if isinstance(value, float) and value != value:
+        return None
+    return value if value is None or isinstance(value, (bool, str, int, float)) else str(value)
+
+
+def _final_of(records):
+    """dict: the kept metrics columns of the last iteration (``records``: one dict per iteration)."""
+    if not records:
+        return {}
+    last = max(records, key=lambda r: r.get("iteration") or 0)
+    return {k: _plain(last[k]) for k in _KEPT["metrics"] if k in last}
+
+
+def _eval_of(records):
+    """dict policy -> the kept eval columns of that policy."""
+    return {str(r.get("policy")): {k: _plain(r[k]) for k in _KEPT["eval"][1:] if k in r} for r in records}
+
+
+def flatten_config(config: dict) -> dict:
+    """dict: a run's config flattened with dots as :func:`pandas.json_normalize` does (``task.name``).
+
+    Top-level values first, then the nested mappings depth first; empty mappings vanish; lists stay lists.
+    """
+    out = {k: v for k, v in config.items() if not isinstance(v, dict)}
+
+    def walk(prefix, d):
+        for k, v in d.items():
+            if isinstance(v, dict):
+                walk(f"{prefix}{k}.", v)
+            else:
+                out[f"{prefix}{k}"] = v
+
+    for k, v in config.items():
+        if isinstance(v, dict):
+            walk(f"{k}.", v)
+    return out
+
+
+def _facts(manifest, final, ev):
+    """What the catalog keeps of a sound run: summary, flattened config, status, wall time, table sizes and
+    rows, the last iteration's numbers and the per-policy evaluation."""
+    config = manifest.get("config")
+    tables = {n: {"size": e.get("size"), "rows": e.get("rows")} for n, e in manifest.get("tables", {}).items()}
+    return {"summary": config_summary(config), "config": flatten_config(config) if isinstance(config, dict) else {},
+            "status": manifest.get("status"), "wall_s": manifest.get("wall_s"), "tables": tables, "final": final,
+            "eval": ev}
