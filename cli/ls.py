@@ -1,123 +1,171 @@
-"""``mpadapt ls``: a compact table of the runs in the store (pandas over the manifests and metrics)."""
+"""``mpadapt ls``: a table of the runs in the store, read from its catalog (a run is read only if it changed).
+
+The filters are :mod:`mpadapt.filters` (shared with ``mpadapt plot``).  This path imports neither numpy nor
+pandas nor pyarrow unless a run has to be checked in full.
+"""
 
 from __future__ import annotations
 
 import argparse
+import json
+import math
 
-import pandas as pd
-
-from mpadapt.experiment import suggest
-from mpadapt.experiments.stats import counted
+from mpadapt.experiments.words import counted
+from mpadapt.filters import FilterError, match_records, records_of, summary_numbers, task_label
+from mpadapt.filters import values_there as _values_there  # noqa: F401  (the hint's wording, tested here)
 from mpadapt.store import StoreError
 
 from .common import add_results_dir, open_store, split_results_dir, warn_damaged
 from .errors import CliError
 
 COLUMNS = ["run_id", "experiment", "task", "algorithm", "gamma", "epsilon", "delta", "n_samples", "seed", "repeat",
-           "iterations", "final_reward", "final_kl", "free_rate", "status"]
-#: short filter keys: ``task=X`` and ``algorithm=X`` select by the group's name
-SHORT = {"task": "task.name", "algorithm": "algorithm.name"}
+           "iterations", "final_reward", "final_kl", "free_rate", "success", "status"]
+#: the columns that are rates of a task's evaluation: the table shows them only if a listed run has one
+RATES = ("free_rate", "success")
+#: the order of the listing unless --sort says otherwise
+DEFAULT_SORT = ("task", "algorithm", "gamma", "seed", "repeat")
+FORMATS = ("table", "csv", "json")
 
 
-def runs_table(store, filters=()):
-    """pandas.DataFrame of the runs matching ``filters`` (list of ``key=value``), in COLUMNS."""
-    runs = store.runs_frame()
-    if runs.empty:
-        return pd.DataFrame(columns=COLUMNS)
-    parsed = []
-    for flt in filters:  # every filter's syntax and key first, so that a typo is reported whatever matches
-        if "=" not in flt:
-            raise CliError(f"filter {flt!r} is not key=value (e.g. task=toy_gamma gamma=0.1)")
-        key, value = flt.split("=", 1)
-        key = SHORT.get(key, key)
-        if key not in runs.columns:
-            known = sorted(set(runs.columns) | set(SHORT))
-            raise CliError(f"filter key {key!r} is unknown{suggest(key, known)}; known: {', '.join(known)}")
-        parsed.append((flt, key, value))
-    for i, (flt, key, value) in enumerate(parsed):
-        col = runs[key]
-        try:
-            mask = col.astype(float) == float(value)
-        except (TypeError, ValueError):
-            mask = col.astype(str) == value
-        if not mask.any():  # say which filter emptied the selection, and what the runs left have instead
-            empty = pd.DataFrame(columns=COLUMNS)
-            empty.attrs["hint"] = f"{flt} matches none of the {len(runs)} runs{' left' if i else ''}" + _values_there(
-                key, col)
-            return empty
-        runs = runs[mask]
-    if runs.empty:
-        return pd.DataFrame(columns=COLUMNS)
-    metrics = store.read_table("metrics", list(runs["run_id"]))
-    last = metrics.sort_values("iteration").groupby("run_id").tail(1).set_index("run_id")
-    ev = store.read_table("eval", list(runs["run_id"]))
-    free = ev[ev["policy"] == "combined"].set_index("run_id")["collision_free_rate"] if not ev.empty else None
-    out = pd.DataFrame({
-        "run_id": runs["run_id"].values,
-        "experiment": runs["experiment"].fillna("").values if "experiment" in runs else "",
-        "task": _task_labels(runs),
-        "algorithm": runs["algorithm.name"].values,
-        "gamma": runs["gamma"].values,
-        "epsilon": runs.get("epsilon", runs.get("epsilon_w")).values,
-        "delta": runs["delta"].values,
-        "n_samples": runs["n_samples"].values,
-        "seed": runs["seed"].values,
-        "repeat": runs["repeat"].values,
-        "status": runs["status"].values,
-    })
-    out["iterations"] = out["run_id"].map(last["iteration"])
-    out["final_reward"] = out["run_id"].map(last["reward_mean"])
-    out["final_kl"] = out["run_id"].map(last["kl_target"])
-    out["free_rate"] = out["run_id"].map(free) if free is not None else float("nan")
-    return out[COLUMNS].sort_values(["task", "algorithm", "gamma", "seed", "repeat"]).reset_index(drop=True)
+def listing(store, filters=()):
+    """(rows, hint): the runs matching ``filters`` as dicts of :data:`COLUMNS`, and why none match (or "").
 
-
-def _values_there(key, col):
-    """`` (KEY there: a, b, ...)``: the distinct values of a config column (lists too), numbers in numeric order."""
-    values = {str(v) for v in col.dropna()}  # str: list-valued keys (task.obstacle) are not hashable
-    if not values:
-        return f" (none of them has {key})"
+    Raises
+    ------
+    CliError
+        For a filter that cannot be applied (one line, exit 2).
+    """
+    rows = store.catalog_rows()
     try:
-        have = sorted(values, key=float)
-    except ValueError:
-        have = sorted(values)
-    return f" ({key} there: {', '.join(have[:8])}" + (f", ... ({len(have)} values))" if len(have) > 8 else ")")
+        chosen, hint = match_records(records_of(rows), list(filters))
+    except FilterError as exc:
+        raise CliError(str(exc)) from None
+    by_id = {r["run_id"]: r for r in rows}
+    out = []
+    for rec in chosen:
+        nums = summary_numbers(by_id[rec["run_id"]])
+        out.append({
+            "run_id": rec["run_id"], "experiment": rec.get("experiment"), "task": task_label(rec),
+            "algorithm": rec.get("algorithm.name"), "gamma": rec.get("gamma"),
+            "epsilon": rec.get("epsilon", rec.get("epsilon_w")), "delta": rec.get("delta"),
+            "n_samples": rec.get("n_samples"), "seed": rec.get("seed"), "repeat": rec.get("repeat"),
+            "iterations": nums["iterations"], "final_reward": nums["final_reward"], "final_kl": nums["final_kl"],
+            "free_rate": nums["free_rate"], "success": nums["success_rate"], "status": rec.get("status")})
+    return out, hint
 
 
-def _task_labels(runs):
-    """The task column: the task's name, and for ``task=custom`` its import path (``custom:my_tasks:Reach``)."""
-    names = runs["task.name"].astype(str)
-    if "task.target" not in runs:
-        return names.values
-    target = runs["task.target"]
-    custom = (names == "custom") & target.notna()
-    return names.where(~custom, "custom:" + target.astype(str)).values
+def _missing(v):
+    return v is None or (isinstance(v, float) and math.isnan(v))
+
+
+def sort_rows(rows, keys):
+    """Sort ``rows`` by ``keys`` (column names; ``-KEY`` descending); missing values last, numbers as numbers."""
+    def order(v):
+        return (0, v, "") if isinstance(v, (int, float)) else (1, 0, str(v))
+
+    for key in reversed(keys):  # stable sorts, the last key first
+        col = key.lstrip("-")
+        have = sorted((r for r in rows if not _missing(r[col])), key=lambda r: order(r[col]),
+                      reverse=key.startswith("-"))
+        rows = have + [r for r in rows if _missing(r[col])]
+    return rows
+
+
+def _cell(v):
+    if _missing(v):
+        return "-"
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return str(v)
+
+
+def table_text(rows, columns):
+    """str: ``rows`` as an aligned text table (numbers right-aligned, 4 significant digits; ``-`` if missing)."""
+    cells = [[_cell(r[c]) for c in columns] for r in rows]
+    numeric = [all(isinstance(r[c], (int, float)) or _missing(r[c]) for r in rows) for c in columns]
+    widths = [max([len(c)] + [len(row[i]) for row in cells]) for i, c in enumerate(columns)]
+
+    def line(values):
+        return "  ".join(v.rjust(w) if num else v.ljust(w) for v, w, num in zip(values, widths, numeric,
+                                                                              strict=True)).rstrip()
+
+    return "\n".join([line(columns)] + [line(row) for row in cells])
+
+
+def csv_text(rows, columns):
+    """str: ``rows`` as CSV with a header (missing values empty, numbers in full precision)."""
+    import csv
+    import io
+
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(columns)
+    for r in rows:
+        writer.writerow(["" if _missing(r[c]) else repr(r[c]) if isinstance(r[c], float) else r[c] for c in columns])
+    return buf.getvalue()
+
+
+def json_text(rows, columns):
+    """str: ``rows`` as a JSON list of objects (missing values null)."""
+    return json.dumps([{c: None if _missing(r[c]) else r[c] for c in columns} for r in rows], indent=1) + "\n"
 
 
 def main(argv):
-    parser = argparse.ArgumentParser(prog="mpadapt ls", description="List the runs in the result store.")
+    parser = argparse.ArgumentParser(
+        prog="mpadapt ls", description="List the runs in the result store.",
+        epilog="Columns: experiment is the experiment file (+experiment=NAME) whose settings a run was made with "
+               "(- for the defaults of conf/config.yaml and the command line); task shows a custom task as "
+               "custom:<import path>; iterations, final_reward and final_kl are the last iteration's; free_rate "
+               "and success are the combined policy's evaluation (collision-free and success rates), shown where "
+               "the task has them.")
     parser.add_argument("filters", nargs="*",
-                        help="key=value filters on the run config, e.g. task=toy_gamma algorithm=reps gamma=1 "
-                             "(results_dir=PATH selects the store)")
+                        help="key=value filters on the run config, e.g. task=toy_gamma algorithm=reps gamma=0,0.1 "
+                             "(commas: any of; results_dir=PATH selects the store)")
     add_results_dir(parser)
-    parser.add_argument("--csv", action="store_true", help="print CSV instead of a table")
-    args = parser.parse_args(argv)
+    parser.add_argument("--sort", default=None, metavar="KEY[,KEY]",
+                        help=f"sort by these columns, -KEY descending (default: {','.join(DEFAULT_SORT)}; "
+                             f"columns: {', '.join(COLUMNS)})")
+    parser.add_argument("--limit", type=int, default=None, metavar="N", help="show the first N runs only")
+    parser.add_argument("--format", default=None, choices=FORMATS, help="table (default), csv or json")
+    parser.add_argument("--csv", action="store_true", help="the same as --format csv")
+    args = parser.parse_intermixed_args(argv)  # filters before and after the options
+    fmt = args.format or ("csv" if args.csv else "table")
+    if args.csv and args.format not in (None, "csv"):
+        raise CliError(f"--csv and --format {args.format} contradict each other; give one")
+    if args.limit is not None and args.limit < 1:
+        raise CliError(f"--limit {args.limit} is not allowed; allowed: a whole number >= 1")
+    keys = [k.strip() for k in args.sort.split(",") if k.strip()] if args.sort is not None else list(DEFAULT_SORT)
+    for key in keys:
+        if key.lstrip("-") not in COLUMNS:
+            from mpadapt.filters import suggest_key
+
+            raise CliError(f"--sort {key} is not a column{suggest_key(key.lstrip('-'), COLUMNS)}; "
+                           f"allowed: {', '.join(COLUMNS)} (-KEY for descending)")
     root, filters = split_results_dir(args, args.filters)
     store = open_store(root)
     try:
-        table = runs_table(store, filters)
+        rows, hint = listing(store, filters)
     except StoreError as exc:
         raise CliError(str(exc)) from None
     finally:
         warn_damaged(store)
-    if table.empty:
-        hint = table.attrs.get("hint")
+    if not rows:
         print(f"no runs in {root}" + (" matching " + " ".join(filters) if filters else "")
               + (f": {hint}" if hint else ""))
         return
-    if args.csv:
-        print(table.to_csv(index=False), end="")
+    total = len(rows)
+    rows = sort_rows(rows, keys)[:args.limit]
+    count = (f"{len(rows)} of {counted(total, 'run')}" if len(rows) < total else counted(total, "run")) + \
+        f" in {root}" + (f" matching {' '.join(filters)}" if filters else "")
+    if fmt == "csv":
+        print(csv_text(rows, COLUMNS), end="")
+    elif fmt == "json":
+        print(json_text(rows, COLUMNS), end="")
     else:
-        with pd.option_context("display.max_rows", None, "display.width", 200):
-            print(table.to_string(index=False, float_format=lambda x: f"{x:.4g}"))
-        print(f"{counted(len(table), 'run')} in {root}")
+        shown = [c for c in COLUMNS if c not in RATES or any(not _missing(r[c]) for r in rows)]
+        print(table_text(rows, shown))
+        print(count + (f" (--limit {args.limit})" if len(rows) < total else ""))
+        return
+    import sys
+
+    print(count, file=sys.stderr)

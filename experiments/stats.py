@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .words import counted
+
 __all__ = ["counted", "mean_std", "paired_difference", "repeats_label"]
 
 
@@ -58,11 +60,6 @@ def paired_difference(treated, control, level=0.95):
 
     half = float(stats.t.ppf(0.5 + level / 2, n - 1) * d.std(ddof=1) / np.sqrt(n))
     return {"mean": mean, "lo": mean - half, "hi": mean + half, "n": n}
-
-
-def counted(n, noun):
-    """``"1 run"``, ``"3 runs"``: a count and its noun, singular for one (for messages, legends and titles)."""
-    return f"{n} {noun}" + ("" if n == 1 else "s")
 
 
 def repeats_label(counts):

@@ -342,6 +342,7 @@ sys.meta_path.insert(0, Spy())
 import mpadapt.cli.main as m
 assert "numpy" not in sys.modules, "importing the CLI loaded numpy"
 m.main(["ls", "--results-dir", sys.argv[1]])
+import numpy  # noqa: E402,F401  (ls of an empty store loads no numpy; whatever loads it next sees the variables)
 print(seen)
 """
 

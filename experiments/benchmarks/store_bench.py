@@ -1,0 +1,228 @@
+"""``mpadapt bench --case store``: what listing, selecting, skipping and verifying cost on stores of 1,000+ runs.
+
+A synthetic store is made of real runs: every sound run of a source store (``--store-from``, else the bench's
+results folder if it holds runs, else one run of each experiment file's first job, made once into
+``<results>/bench/store-source``) is written again under new run ids, through :meth:`Store.write_run`, with
+its repeat index moved by a multiple of :data:`STRIDE` (so each copy is the run that ``mpadapt run`` would
+make for that repeat, and a sweep over those repeats skips it).  The store grows to each size in turn; at
+each size, in fresh processes: ``mpadapt ls`` cold (catalog removed) and warm, a filtered ``ls``, the
+report's selection for table4_1, the skip check of a sweep of 1,000 done runs (cold catalog as the baseline),
+and ``mpadapt verify`` in full and ``--changed``.  Times are the child's wall clock; its CPU time and peak
+RSS go into the notes.  With ``--store-before PYTHON`` (an interpreter with another mpadapt installed) the
+same operations are timed with that install on the same store, in the peer columns.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+#: repeat offset between copies of a source run (real sweeps use repeats well below this)
+STRIDE = 100_000
+SIZES = (1_000, 3_000, 10_000)
+QUICK_SIZES = (40, 120)
+PROBE = str(Path(__file__).resolve().with_name("store_probe.py"))
+#: the report entry whose selection is timed
+ENTRY = "table4_1"
+
+
+def identity_of(config):
+    """The run identity of a stored config (the manifest's ``config`` minus the keys that are not hashed)."""
+    return {k: v for k, v in config.items() if k not in ("epsilon", "experiment", "repeats")}
+
+
+def source_runs(store):
+    """list of (manifest, metrics records, policies, eval records, basis or None) of every sound run of ``store``."""
+    out = []
+    for rid in store.sound_run_ids():
+        man = store.manifest(rid)
+        metrics = store.read_table("metrics", [rid]).drop(columns="run_id").to_dict("records")
+        ev = store.read_table("eval", [rid]).drop(columns="run_id").to_dict("records")
+        basis = None
+        if "basis" in man.get("tables", {}):
+            b = store.read_table("basis", [rid]).sort_values("step")
+            import numpy as np
+
+            basis = (b["t"].to_numpy(), np.stack(b["phi"].to_numpy()))
+        out.append((man, metrics, store.policies(rid), ev, basis))
+    return out
+
+
+def make_source(folder, log, quick=False):
+    """Make one run of the first job of each experiment file into ``folder`` (kept for the next bench)."""
+    from mpadapt.experiment import normalise, run_one
+    from mpadapt.experiments.sweeps import conf_dir, sweep_configs
+
+    names = sorted(p.stem for p in (conf_dir() / "experiment").glob("*.yaml"))
+    if quick:
+        names = [n for n in names if n in ("fig3_3", "fig3_1")] or names[:1]
+    for name in names:
+        cfg = sweep_configs(name)[0]
+        cfg.update(results_dir=str(folder), n_jobs=1, verbose=0)
+        log(f"store bench: making a source run of {name}")
+        run_one(normalise(cfg), 0)
+
+
+def copy_run(store, source, k):
+    """Write copy ``k`` (>= 1) of a source run into ``store``; return (new run id, config, repeat)."""
+    from mpadapt.store import run_id_of
+
+    man, metrics, policies, ev, basis = source
+    config = dict(man["config"])
+    repeat = int(config.get("repeat", 0)) + k * STRIDE
+    config["repeat"] = repeat
+    rid = run_id_of(identity_of(config))
+    manifest = {key: man[key] for key in ("versions", "wall_s", "finished") if key in man}
+    manifest["config"] = config
+    manifest["rng"] = dict(man.get("rng") or {}, spawn_key=[repeat])
+    store.write_run(rid, manifest, metrics, policies, ev, basis)
+    return rid, config, repeat
+
+
+def job_of(config):
+    """(config for :func:`mpadapt.experiment.normalise` without results_dir, repeat) of a stored config."""
+    raw = {k: v for k, v in config.items() if k != "repeat"}
+    raw.setdefault("epsilon_a", raw.get("epsilon", raw.get("epsilon_w")))  # REPS runs do not store it
+    raw.update(n_jobs=1, verbose=0, dask_address=None, report=None)
+    return raw, int(config["repeat"])
+
+
+def _child(argv, env=None):
+    """(wall s, CPU s, peak RSS MB, stdout) of a child process."""
+    t0 = time.perf_counter()
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, env=env)
+    out = proc.stdout.read()
+    _, status, usage = os.wait4(proc.pid, 0)
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    wall = time.perf_counter() - t0
+    if proc.returncode != 0:
+        raise RuntimeError(f"{' '.join(argv[:4])} ... exited with {proc.returncode}")
+    return wall, usage.ru_utime + usage.ru_stime, usage.ru_maxrss / 1024, out
+
+
+def _filter_of(sources):
+    """A filter that selects some but not all runs: the most common task and its most common gamma."""
+    from collections import Counter
+
+    tasks = Counter(man["config"]["task"]["name"] for man, *_ in sources)
+    task = tasks.most_common(1)[0][0]
+    gammas = Counter(man["config"].get("gamma") for man, *_ in sources if man["config"]["task"]["name"] == task)
+    return [f"task={task}", f"gamma={gammas.most_common(1)[0][0]:g}"]
+
+
+class _Timer:
+    """Times the operations of one store with one interpreter (ours or --store-before's)."""
+
+    def __init__(self, python, root, jobs_file, flt):
+        self.python, self.root, self.jobs_file, self.flt = python, str(root), jobs_file, flt
+        self.env = dict(os.environ)
+        self.env.pop("PYTHONPATH", None)
+
+    def cli(self, *args):
+        return _child([self.python, "-m", "mpadapt.cli.main", *args, "--results-dir", self.root], self.env)
+
+    def probe(self, *args):
+        wall, cpu, rss, out = _child([self.python, PROBE, args[0], self.root, *args[1:]], self.env)
+        return json.loads(out.strip().splitlines()[-1]), wall, cpu, rss
+
+    def uncatalogued(self):
+        shutil.rmtree(Path(self.root) / ".catalog", ignore_errors=True)
+
+    def run(self):
+        """dict name -> (seconds, CPU s, peak RSS MB, note) of every operation."""
+        out = {}
+        self.uncatalogued()
+        w, c, r, _ = self.cli("ls")
+        out["ls cold"] = (w, c, r, "no catalog")
+        w, c, r, _ = self.cli("ls")
+        out["ls warm"] = (w, c, r, "")
+        w, c, r, text = self.cli("ls", *self.flt)
+        out["ls filtered"] = (w, c, r, f"{' '.join(self.flt)}: {max(len(text.splitlines()) - 2, 0)} runs")
+        res, w, c, r = self.probe("selection", ENTRY)
+        out[f"report selection {ENTRY}"] = (res["seconds"], c, r, f"{res['runs']} runs selected; process {w:.2f} s")
+        res, w, c, r = self.probe("skip", self.jobs_file)
+        out["skip check"] = (res["seconds"], c, r, f"{res['skipped']}/{res['runs']} skipped; normalise "
+                                                   f"{res['normalise_s']:.2f} s")
+        self.uncatalogued()
+        res, w, c, r = self.probe("skip", self.jobs_file)
+        out["skip check cold"] = (res["seconds"], c, r, f"{res['skipped']}/{res['runs']} skipped, no catalog")
+        w, c, r, _ = self.cli("verify")
+        out["verify"] = (w, c, r, "every file hashed")
+        try:
+            w, c, r, _ = self.cli("verify", "--changed")
+            out["verify --changed"] = (w, c, r, "")
+        except RuntimeError:  # an install without --changed
+            pass
+        return out
+
+
+def store_rows(ctx, row_type):
+    """The rows of the store case (``row_type`` is :class:`suite.Row`)."""
+    from mpadapt.store import Store
+
+    sizes = ctx.store_sizes or (QUICK_SIZES if ctx.quick else SIZES)
+    src_root = ctx.store_from
+    if src_root is None and ctx.results_dir and Store(ctx.results_dir).run_folders():
+        src_root = ctx.results_dir
+    if src_root is None:
+        src_root = Path(ctx.results_dir or tempfile.gettempdir()) / "bench" / "store-source"
+        if not Store(src_root).run_folders():
+            make_source(src_root, ctx.log, ctx.quick)
+    sources = source_runs(Store(src_root))
+    if not sources:
+        raise ValueError(f"--store-from {src_root}: no sound runs to copy")
+    ctx.notes.append(f"store: synthetic stores of {len(sources)} real runs from {src_root}, copied under new run ids "
+                     f"(repeat + k x {STRIDE}) by Store.write_run; times are wall clock of a fresh process")
+    keep = ctx.store_dir is not None
+    base = Path(ctx.store_dir) if keep else Path(tempfile.mkdtemp(prefix="mpadapt-store-bench-"))
+    rows = []
+    try:
+        store = Store(base / "store")
+        made = []
+        flt = _filter_of(sources)
+        for n in sizes:
+            t0 = time.perf_counter()
+            while len(made) < n:
+                source = sources[len(made) % len(sources)]
+                made.append(copy_run(store, source, 1 + len(made) // len(sources)))
+            write_s = time.perf_counter() - t0
+            ctx.log(f"store bench: {n} runs written ({write_s:.0f} s); timing")
+            size = _folder_bytes(store.runs)
+            jobs_file = base / "skip-jobs.json"
+            jobs_file.write_text(json.dumps([job_of(cfg) for _, cfg, _ in made[-min(1000, n):]]))
+            time.sleep(2.1)  # the newest files older than the catalog's racy window, as in a store in use
+            ours = _Timer(sys.executable, store.root, str(jobs_file), flt).run()
+            before = _Timer(ctx.store_before, store.root, str(jobs_file), flt).run() if ctx.store_before else {}
+            for what, (sec, cpu, rss, note) in ours.items():
+                row = row_type("store", what, f"{n} runs", sec, sec, unit="call", x=n, series=f"store: {what}",
+                               baseline_note=f"{note}; CPU {cpu:.2f} s, peak RSS {rss:.0f} MB".lstrip("; "))
+                base_of = {"ls warm": "ls cold", "ls filtered": "ls cold", "skip check": "skip check cold",
+                           "verify --changed": "verify"}.get(what)
+                if base_of in ours:
+                    row.baseline_s = ours[base_of][0]
+                    row.baseline_note += f"; baseline: {base_of}"
+                if what in before:
+                    row.peer, row.peer_s = f"mpadapt at {ctx.store_before}", before[what][0]
+                    row.peer_note = f"CPU {before[what][1]:.2f} s, peak RSS {before[what][2]:.0f} MB"
+                rows.append(row)
+            added = n - (sizes[sizes.index(n) - 1] if sizes.index(n) else 0)
+            ctx.notes.append(f"store: {n} runs, {size / 1e6:.0f} MB; the last {added} written in {write_s:.0f} s "
+                             f"({write_s / max(added, 1) * 1e3:.1f} ms per run, through Store.write_run)")
+    finally:
+        if not keep:
+            shutil.rmtree(base, ignore_errors=True)
+    return rows
+
+
+def _folder_bytes(path):
+    total = 0
+    for entry in os.scandir(path):
+        if entry.is_dir(follow_symlinks=False) and not entry.name.startswith("."):
+            total += sum(f.stat().st_size for f in os.scandir(entry.path))
+    return total
