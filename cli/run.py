@@ -13,7 +13,6 @@ import json
 import logging
 import os
 import sys
-import time
 from pathlib import Path
 
 import hydra
@@ -24,7 +23,7 @@ from mpadapt.runner import TaskOutputError
 from mpadapt.store import Store, StoreError
 
 from .errors import CliError
-from .progress import Progress, SweepProgress
+from .progress import EVENTS_ENV, EventLog, Progress, SweepMonitor
 from .validate import force_params, validate
 
 #: the Hydra configs: the repository's conf/ (installs are editable), or $MPADAPT_CONF
@@ -33,17 +32,31 @@ CONF_DIR = os.environ.get("MPADAPT_CONF") or str(Path(__file__).resolve().parent
 DASK_TIMEOUT_S = 4
 
 
-def run_repeat(cfg, repeat, verbose=1, wait=False):
-    """:func:`mpadapt.experiment.run_one` with progress lines on stderr (what joblib runs in the workers)."""
+def run_repeat(cfg, repeat, verbose=1, wait=False, events=None):
+    """:func:`mpadapt.experiment.run_one` that tells the monitor about its run (what joblib runs in the workers).
+
+    ``events`` is the path of the command's event file (:class:`cli.progress.EventLog`); without one the run
+    is silent (the caller prints its result).
+    """
+    from mpadapt.experiment import run_id
+
     rows = 3 if cfg["algorithm"].get("reward_estimator") == "mean" else 1  # evaluations per sample pair
     eval_ratio = 4 * cfg["eval_samples"] / (rows * cfg["n_samples"])  # 4 policies are evaluated at the end
-    progress = Progress(verbose, eval_ratio=eval_ratio)
+    log = EventLog(events) if events else None
+    rid = run_id(cfg, repeat)
+    sink = None if log is None else (lambda ev: log.emit("iter", **ev))
+    progress = Progress(verbose, eval_ratio=eval_ratio, sink=sink)
+    if log is not None:
+        log.emit("start", run_id=rid)
     try:
-        return dict(run_one(cfg, repeat, progress=progress.iteration, wait=wait), repeat=repeat)
+        res = dict(run_one(cfg, repeat, progress=progress.iteration, wait=wait), repeat=repeat)
     except StoreError as exc:  # e.g. no space left on device: one line, exit 1; nothing partial is visible
         raise CliError(str(exc), code=1) from None
     except TaskOutputError as exc:  # a (user's) task broke its contract mid-run: one line, exit 1
         raise CliError(str(exc), code=1) from None
+    if log is not None:
+        log.emit("in_flight" if res.get("in_flight") else "done", **res)
+    return res
 
 
 def _dask_client(address):
@@ -62,10 +75,11 @@ def _dask_client(address):
 
 
 def run_config(cfg, in_multirun=False):
-    """Run all repeats of one normalised config; print one line per finished run.
+    """Run all repeats of one normalised config; its runs tell the command's monitor (``$MPADAPT_PROGRESS``).
 
-    Runs that another process is making are left to it and waited for at the
-    end (and made here if that process died first).
+    Runs that another process is making are left to it and waited for at the end
+    (and made here if that process died first).  Without a reachable event file
+    (a worker on another machine) each finished run prints one line itself.
     """
     store = Store(cfg["results_dir"])
     try:
@@ -77,39 +91,38 @@ def run_config(cfg, in_multirun=False):
         n_jobs = 1  # the launcher already runs the jobs in parallel
     else:
         n_jobs = min(cfg["n_jobs"], repeats) if cfg["n_jobs"] > 0 else cfg["n_jobs"]
-    label = f"task={cfg['task']['name']} gamma={cfg['gamma']:g} seed={cfg['seed']}"
-    start = time.perf_counter()
+    events = os.environ.get(EVENTS_ENV)
+    events = events if events and os.path.exists(events) else None
     from joblib import Parallel, delayed, parallel_config
 
     backend, client = {}, None
     if cfg.get("dask_address"):
         client = _dask_client(cfg["dask_address"])
         backend = {"backend": "dask"}
-    sweep = SweepProgress.from_env(verbose) if in_multirun else None
     results = []
 
-    def _collect(gen):
-        for res in gen:
-            if res.get("in_flight"):
-                Progress.in_flight(label, res, verbose)
-                continue
+    def _collect(res):
+        if not res.get("in_flight"):
             results.append(res)
-            Progress.run_done(label, res, len(results), repeats, start, verbose)
-            if sweep is not None:
-                sweep.line()
+        if events is None and verbose:  # nobody watches the event file: say it here, one write per line
+            what = ("is in flight in another process" if res.get("in_flight") else "already in the store, skipped"
+                    if res.get("skipped") else f"done in {res['wall_s']:.1f} s")
+            print(f"task={cfg['task']['name']} gamma={cfg['gamma']:g} seed={cfg['seed']} repeat {res['repeat']}: "
+                  f"run {res['run_id']} {what}", file=sys.stderr, flush=True)
 
     try:
         with parallel_config(**backend):  # n_jobs=1 without Dask runs in this process, in order
             pending = []
             for res in Parallel(n_jobs=n_jobs, return_as="generator_unordered")(
-                    delayed(run_repeat)(cfg, i, verbose) for i in range(repeats)):
+                    delayed(run_repeat)(cfg, i, verbose, False, events) for i in range(repeats)):
                 if res.get("in_flight"):
                     pending.append(res)
-                _collect([res])
+                _collect(res)
             if pending:  # wait for the other process (or take over if it died)
-                _collect(Parallel(n_jobs=min(n_jobs, len(pending)) if n_jobs > 0 else n_jobs,
-                                  return_as="generator_unordered")(
-                    delayed(run_repeat)(cfg, res["repeat"], verbose, True) for res in pending))
+                for res in Parallel(n_jobs=min(n_jobs, len(pending)) if n_jobs > 0 else n_jobs,
+                                    return_as="generator_unordered")(
+                        delayed(run_repeat)(cfg, res["repeat"], verbose, True, events) for res in pending):
+                    _collect(res)
     finally:
         if client is not None:
             client.close()
@@ -162,10 +175,14 @@ def _refuse_unknown_options(argv):
                            "--cfg job|hydra|all, --resolve, --info, --hydra-help")
 
 
-def main(argv):
-    """Entry for ``mpadapt run ARGS``: validate every job of the sweep first, then hand over to Hydra."""
+def main(argv, run_lines=True):
+    """Entry for ``mpadapt run ARGS``: validate every job of the sweep first, then hand over to Hydra.
+
+    ``run_lines=False`` keeps the progress to the live line and the sweep's summary (no line per run).
+    """
     from .sweep import prevalidate
 
+    monitor = None
     if not os.path.isfile(os.path.join(CONF_DIR, "config.yaml")):
         raise CliError(f"the config folder {CONF_DIR} has no config.yaml; install mpadapt from its source "
                        "checkout with `pip install -e .`, or point $MPADAPT_CONF at a copy of conf/")
@@ -181,17 +198,23 @@ def main(argv):
         all_jobs = prevalidate(argv, CONF_DIR)
         for address in sorted({cfg["dask_address"] for cfg in all_jobs if cfg.get("dask_address")}):
             _dask_client(address).close()  # fail once, here, before the launcher starts any job
-        if any(a in ("-m", "--multirun") for a in argv):
-            SweepProgress.export(all_jobs)
+        monitor = SweepMonitor(all_jobs, verbose=max(cfg["verbose"] for cfg in all_jobs), run_lines=run_lines)
+        events = monitor.start()
+        if any(a in ("-m", "--multirun") for a in argv):  # each job of the launcher, in whatever process
+            argv = [*argv, f"++hydra.job.env_set.{EVENTS_ENV}={events}"]
     sys.argv = ["mpadapt run", *argv]
     os.environ["HYDRA_FULL_ERROR"] = "1"  # Hydra re-raises; cli.main shows a CliError as one line
     logging.getLogger("hydra.core.utils").setLevel(logging.CRITICAL)  # no "Error executing job ..." line
     stderr = sys.stderr
     sys.stderr = _WithoutHydraJobLine(stderr)  # Hydra also writes that line straight to stderr
+    failed = True
     try:
         hydra_main()
+        failed = False
     finally:
         sys.stderr = stderr
+        if monitor is not None:
+            monitor.stop(failed=failed)
 
 
 class _WithoutHydraJobLine:

@@ -334,19 +334,6 @@ def test_kill_9_at_20_random_moments_leaves_whole_runs_or_none_and_a_restart_com
     assert code == 0 and f"{len(expected)} runs" in out
 
 
-def test_a_recomputed_run_is_said_even_at_verbose_0(capsys):
-    from mpadapt.cli.progress import Progress
-
-    res = {"run_id": "abc", "skipped": False, "wall_s": 1.0, "reward": 1.0, "kl_target": 0.5, "free": None,
-           "damaged": "eval.parquet is missing", "quarantined": "/s/runs/.corrupt/abc-T"}
-    Progress.run_done("task=toy_gamma", res, 1, 1, time.perf_counter() - 1, 0)
-    (line,) = capsys.readouterr().err.splitlines()
-    assert line.startswith("mpadapt: warning:") and "eval.parquet is missing" in line and "recomputed" in line
-    Progress.run_done("task=toy_gamma", res, 1, 1, time.perf_counter() - 1, 1)
-    (line,) = capsys.readouterr().err.splitlines()
-    assert "was damaged (eval.parquet is missing); moved to /s/runs/.corrupt/abc-T and recomputed: done" in line
-
-
 def test_verify_is_a_listed_command(capsys):
     code, out, _ = cli(["--help"], capsys)
     assert code == 0 and "verify   check every run" in out

@@ -17,7 +17,7 @@ from mpadapt.cli.main import main
 from mpadapt.cli.run import CONF_DIR
 from mpadapt.cli.sweep import jobs
 from mpadapt.cli.validate import validate
-from mpadapt.experiment import KEYS, run_id, run_one
+from mpadapt.experiment import KEYS, run_one
 from mpadapt.store import Store
 
 TINY = ["task=toy_gamma", "n_iterations=2", "n_samples=20", "eval_samples=20", "verbose=0"]
@@ -306,16 +306,6 @@ def test_runner_times_sampling_and_update_within_each_iteration():
         assert m["evaluate_s"] + m["update_s"] <= m["wall_s"] - before + 1e-9
 
 
-def test_sweep_line_counts_the_store_and_gives_an_eta(tmp_path):
-    from mpadapt.cli.progress import SweepProgress
-
-    cfgs = _make(tmp_path, "gamma=0", repeats=1)
-    rid = run_id(cfgs[0], 0)
-    sweep = SweepProgress({str(tmp_path): [rid, "aaaaaaaaaaaa", "bbbbbbbbbbbb"]}, start=100.0, done0=0)
-    assert sweep.text(now=110.0) == "sweep: 1/3 runs in the store, ~20 s left"
-    assert SweepProgress({str(tmp_path): [rid]}, 0.0, 1).text() == "sweep: 1/1 runs in the store, all done"
-
-
 def test_report_takes_results_dir_after_only(small_store, capsys):
     code, out, err = cli(["report", "--only", "fig3_3", f"results_dir={small_store}"], capsys)
     assert code == 0 and str(small_store / "report" / "fig3_3.png") in out, err
@@ -440,17 +430,6 @@ def test_repeated_keys_are_refused_but_hydras_delete_then_add_is_not():
         _refuse_repeated_keys(ok)
     with pytest.raises(CliError, match=r"^task.params.x is given twice \(task.params.x=1, \+task.params.x=2\)"):
         _refuse_repeated_keys(["++task.params.x=1", "+task.params.x=2"])
-
-
-@pytest.mark.parametrize("wall, total, line", [
-    (0.005, 1, "t run abc done in 5 ms: reward"), (0.09996, 1, "t run abc done in 0.1 s: reward"),
-    (2.34, 2, "[1/2] t run abc done in 2.3 s: reward")])
-def test_a_finished_run_says_its_time_and_counts_only_several_runs(capsys, wall, total, line):
-    from mpadapt.cli.progress import Progress
-
-    res = {"run_id": "abc", "wall_s": wall, "reward": -1.0, "kl_target": 2.0}
-    Progress.run_done("t", res, 1, total, 0.0, verbose=1)
-    assert capsys.readouterr().err.startswith(line)
 
 
 

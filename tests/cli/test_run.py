@@ -152,7 +152,7 @@ def test_killed_sweep_resumes_where_it_stopped(results):
     again = run_cli(args, results)
     assert again.returncode == 0, again.stderr
     assert store.run_ids() == sorted(ids)
-    assert again.stderr.count("already in the store, skipped") == 2  # finished runs are not redone
+    assert "(2 made, 2 already in the store); all 4 in the store" in again.stderr  # finished runs are not redone
     assert again.stderr.count("done in") == 2
     assert all((results / "runs" / rid / "manifest.json").stat().st_mtime_ns == t for rid, t in mtimes.items())
     assert not [p for p in (results / "runs").iterdir() if p.name.startswith(".")]  # stale temp folders, locks
@@ -169,24 +169,25 @@ def test_two_identical_sweeps_into_one_store_make_each_run_once(results):
     errs = [p.communicate(timeout=300)[1] for p in procs]
     assert [p.returncode for p in procs] == [0, 0], errs
     made = sum(e.count(" done in ") for e in errs)
-    others = sum(e.count("made by another process, skipped") + e.count("already in the store, skipped")
-                 for e in errs)
-    assert made == 4 and others == 4, errs  # each of the 4 runs made once, and skipped once by the other
+    summaries = [re.search(r"sweep: 4 runs in \d+ s \((\d) made(?:, (\d) already in the store)?"
+                           r"(?:, (\d) made by another process)?\); all 4 in the store", e) for e in errs]
+    assert all(summaries), errs
+    assert made == 4 and sum(int(m[1]) for m in summaries) == 4, errs  # each of the 4 runs made once ...
+    assert sum(int(m[2] or 0) + int(m[3] or 0) for m in summaries) == 4, errs  # ... and skipped once by the other
     assert len(Store(results).run_ids()) == 4
-    assert all("sweep: 4/4 runs in the store, all done" in e for e in errs)
     assert not [p for p in (results / "runs").iterdir() if p.name.startswith(".")]
 
 
 @pytest.mark.slow
 def test_sweep_prints_overall_progress(results):
+    """Without a terminal: one line per finished run, counted in order with the time left, then the summary."""
     proc = run_cli(["run", "-m", *FAST[:-1], "gamma=0,1,10", "repeats=2"], results)
     assert proc.returncode == 0, proc.stderr
-    counts = sorted(int(m) for m in re.findall(r"sweep: (\d)/6 runs in the store", proc.stderr))
-    # one line per run, each counted in the store after its run: the k-th count (in time) has seen at least k
-    # runs; two workers finishing together may both see the same count (e.g. 3 and 3, no 2)
-    assert len(counts) == 6 and all(k + 1 <= c <= 6 for k, c in enumerate(counts)), proc.stderr
-    assert "sweep: 6/6 runs in the store, all done" in proc.stderr
-    assert re.search(r"sweep: [2-5]/6 runs in the store, ~\d+ s left", proc.stderr)
+    lines = proc.stderr.splitlines()
+    assert len(lines) == 7, proc.stderr
+    assert [int(re.match(r"\[(\d)/6", line)[1]) for line in lines[:6]] == [1, 2, 3, 4, 5, 6]
+    assert all(re.match(r"\[\d/6, ~\d+ s left\] gamma=(0|1|10) repeat [01]: done in ", line) for line in lines[:5])
+    assert re.fullmatch(r"sweep: 6 runs in \d+ s \(6 made\); all 6 in the store", lines[6]), lines[6]
 
 
 @pytest.mark.slow
