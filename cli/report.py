@@ -51,21 +51,9 @@ def missing_experiments(store, entries, names):
     return out
 
 
-def _restart_workers():
-    """Shut joblib's reusable worker pool down, so the next sweep's workers start with its environment.
-
-    ``mpadapt run -m`` hands its sweep's run ids to the launcher's workers through the environment
-    (:class:`cli.progress.SweepProgress`); reused workers would keep the first sweep's and print its counts.
-    """
-    try:
-        from joblib.externals.loky import get_reusable_executor
-    except ImportError:  # pragma: no cover - joblib always vendors loky
-        return
-    get_reusable_executor().shutdown(wait=True)
-
-
 def run_experiments(todo, root, recount=None):
-    """Run ``mpadapt run -m +experiment=NAME results_dir=ROOT`` for each (in this process, with its progress).
+    """Run ``mpadapt run -m +experiment=NAME results_dir=ROOT`` for each (in this process, with its progress:
+    the live line on a terminal and one summary line per sweep; no line per run).
 
     ``recount(name) -> (have, want)`` counts again just before each sweep (an earlier sweep may have made
     some of its runs); a sweep that is complete by then is skipped.
@@ -87,11 +75,10 @@ def run_experiments(todo, root, recount=None):
         GlobalHydra.instance().clear()
         argv = sys.argv
         try:
-            run_main(["-m", f"+experiment={exp}", f"results_dir={root}"])
+            run_main(["-m", f"+experiment={exp}", f"results_dir={root}"], run_lines=False)
         finally:
             sys.argv = argv
             GlobalHydra.instance().clear()
-            _restart_workers()
     if todo:
         print(f"mpadapt report: ran {len(todo)} sweeps in {time.perf_counter() - start:.0f} s", file=sys.stderr)
 
@@ -111,6 +98,8 @@ def main(argv):
     parser.add_argument("--force", action="store_true", help="redraw everything, even what is unchanged")
     parser.add_argument("--run-missing", action="store_true",
                         help="first run the sweeps whose runs are missing (at the experiment files' sizes)")
+    parser.add_argument("--verbose", action="store_true",
+                        help="a line per entry, and the command of each sweep whose runs are missing")
     parser.epilog = ("results_dir=PATH is the same as --results-dir PATH (as in mpadapt run). An entry is redrawn "
                      "only when its runs, its experiment file or its code changed. Exit code 1 if any entry failed.")
     argv, given = pop_results_dir(argv)
@@ -141,25 +130,54 @@ def main(argv):
     warn_damaged(store)
     start = time.perf_counter()
     try:
-        outcomes = build(store, out=args.out, names=names, force=args.force, progress=print)
+        outcomes = build(store, out=args.out, names=names, force=args.force,
+                         progress=print if args.verbose else None)
     except StoreError as exc:
         raise CliError(str(exc), code=1) from None
-    counts = {s: sum(o.status == s for o in outcomes) for s in ("drawn", "cached", "missing", "failed")}
     folder = args.out or f"{root}/report"
-    print(f"report: {counts['drawn']} drawn, {counts['cached']} unchanged, {counts['missing']} missing, "
-          f"{counts['failed']} failed in {time.perf_counter() - start:.0f} s; open {folder}/index.html")
+    summarise(outcomes, entries, store, root, folder, time.perf_counter() - start, verbose=args.verbose)
+    failed = [o for o in outcomes if o.status == "failed"]
+    if failed:
+        raise CliError(f"{len(failed)} of {len(outcomes)} entries failed: "
+                       + "; ".join(f"{o.name} ({o.error})" for o in failed), code=1)
+
+
+def _names(names, most=6):
+    return ", ".join(names) if len(names) <= most else f"{', '.join(names[:most])} and {len(names) - most} more"
+
+
+def summarise(outcomes, entries, store, root, folder, seconds, verbose=False):
+    """What ``mpadapt report`` prints when it has drawn: first what it drew and where, then one line for the
+    entries that need runs (the commands, one per sweep, with ``--verbose``), one per entry that this install
+    cannot draw, and one per failed entry."""
+    from mpadapt.experiments.report import entries_count, minutes_to_run
+
+    drawn = [o.name for o in outcomes if o.status == "drawn"]
+    kept = [o.name for o in outcomes if o.status == "cached"]
+    if not store.run_ids():
+        print(f"report: the store {root} is empty; nothing to draw")
+    elif drawn:
+        also = f" (and kept {entries_count(len(kept))}, unchanged)" if kept else ""
+        print(f"report: drew {_names(drawn)}{also} in {folder}/ ({seconds:.0f} s); open {folder}/index.html")
+    elif kept:
+        print(f"report: nothing changed; {_names(kept)} kept in {folder}/; open {folder}/index.html")
+    else:
+        print(f"report: none of the entries has its runs in {root} yet; {folder}/index.html says what makes them")
     missing = {}  # the command that makes the runs -> the entries waiting for them (one line per sweep)
     for o in outcomes:
         if o.status == "missing":
             missing.setdefault(entries[o.name].command, []).append(o.name)
     if missing:
         n = sum(map(len, missing.values()))
-        print(f"{n} entr{'y has' if n == 1 else 'ies have'} no runs yet; make them with "
-              f"`mpadapt report --run-missing`, or sweep by sweep:", file=sys.stderr)
-        width = max(map(len, missing))
-        for command, names in missing.items():
-            print(f"  {command:<{width}}  # {', '.join(names)}", file=sys.stderr)
-    failed = [o for o in outcomes if o.status == "failed"]
-    if failed:
-        raise CliError(f"{len(failed)} of {len(outcomes)} entries failed: "
-                       + "; ".join(f"{o.name} ({o.error})" for o in failed), code=1)
+        todo = missing_experiments(store, entries, [name for names in missing.values() for name in names])
+        count = entries_count(n).replace(" ", " more " if drawn or kept else " ", 1)
+        print(f"{count} need{'s' if n == 1 else ''} runs: `mpadapt report --run-missing` "
+              f"({minutes_to_run([exp for exp, _, _ in todo])}), or `mpadapt run -m +experiment=NAME` for one")
+        if verbose:
+            width = max(map(len, missing))
+            for command, names in missing.items():
+                print(f"  {command:<{width}}  # {', '.join(names)}")
+    for o in outcomes:
+        if o.status == "skipped":
+            print(f"{o.name}: skipped, this install cannot draw it: {o.error}"
+                  + (f"; `{o.install}` enables it" if o.install else ""))

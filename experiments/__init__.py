@@ -12,7 +12,7 @@ import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 
-__all__ = ["Entry", "MissingRuns", "figure", "table", "registry"]
+__all__ = ["Entry", "MissingRuns", "CannotDraw", "figure", "table", "registry"]
 
 _MODULES = (
     "mpadapt.experiments.fig2_1",
@@ -29,6 +29,22 @@ _MODULES = (
 
 class MissingRuns(LookupError):
     """The store lacks the runs an entry needs."""
+
+
+class CannotDraw(RuntimeError):
+    """This install cannot draw the entry (e.g. MuJoCo is missing); the report lists it as skipped.
+
+    Parameters
+    ----------
+    reason : str
+        What is missing here.
+    install : str
+        The command that enables it (e.g. ``pip install 'mpadapt[mujoco]'``).
+    """
+
+    def __init__(self, reason, install=""):
+        super().__init__(reason)
+        self.reason, self.install = reason, install
 
 
 @dataclass(frozen=True)

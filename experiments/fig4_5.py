@@ -18,7 +18,7 @@ import pandas as pd
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Polygon, Rectangle
 
-from . import MissingRuns, figure, table
+from . import CannotDraw, MissingRuns, figure, table
 from .fig_activations import activations
 from .hole_reach_store import joint_mean_and_std, task_of
 from .stats import mean_std
@@ -273,7 +273,7 @@ def _shade(ax, t, mask):
 
 @figure("fig4_5_render", COMMAND, "MuJoCo render (headless, MUJOCO_GL=egl) of the iiwa 14 passing the item: top, "
         "pi_d's mean at the step where it hits the item; bottom, ours (pi+'s mean, first repeat) before, at and "
-        "after that step. Where MuJoCo cannot render offscreen the figure says why instead.")
+        "after that step. Where MuJoCo cannot render offscreen the report lists it as skipped, with what enables it.")
 def fig4_5_render(store):
     from .table_wipe_render import RenderUnavailable, render_frames
 
@@ -288,12 +288,8 @@ def fig4_5_render(store):
     fig = Figure(figsize=(13, 7), layout="constrained")
     try:
         frames = render_frames(task, np.vstack([q_d[mid], q_c[steps]]))
-    except RenderUnavailable as exc:
-        ax = fig.add_subplot()
-        ax.text(0.5, 0.5, f"no render: {exc}", ha="center", va="center", wrap=True)
-        ax.set_axis_off()
-        fig.mpadapt_no_cache = True  # the report draws it again next time (rendering may work then)
-        return fig
+    except RenderUnavailable as exc:  # the report lists it as skipped, with what enables it
+        raise CannotDraw(str(exc), exc.install) from None
     axes = fig.subplots(2, 3)
     for ax in axes.ravel():
         ax.set_axis_off()

@@ -27,12 +27,13 @@ import pandas as pd
 
 from mpadapt.store import StoreError, write_atomic
 
-from . import SOURCES, MissingRuns, registry
+from . import SOURCES, CannotDraw, MissingRuns, registry
 from .stats import counted
 from .tables import format_cell, markdown
 from .thesis_numbers import CAPTIONS, claims, comparisons
 
-__all__ = ["Outcome", "build", "entry_key", "incomplete", "index_html", "CACHE", "DPI"]
+__all__ = ["Outcome", "build", "entry_key", "incomplete", "index_html", "minutes_to_run", "CACHE", "DPI",
+           "SWEEP_SECONDS"]
 
 CACHE = "report-cache.json"
 DPI = 100
@@ -61,9 +62,29 @@ def _code_digest():
 _SHARED_SOURCES = _code_digest()
 
 
+#: wall seconds of each thesis sweep from an empty store on 2 cores at load about 1 (one
+#: ``mpadapt report --run-missing``; docs/reproducing.md has the table); what "about N minutes" adds up
+SWEEP_SECONDS = {"fig2_1": 2, "fig3_1": 2, "fig3_2": 13, "fig3_3": 4, "fig3_4": 5, "fig4_1": 9, "fig4_1_gamma": 15,
+                 "fig4_1_cmaes": 10, "fig4_2": 19, "fig4_5": 95, "fig4_1_estimators": 6}
+#: seconds of a sweep that is not in SWEEP_SECONDS, and of drawing the report after the sweeps
+_OTHER_SWEEP_S, _DRAW_S = 15, 25
+
+
+def minutes_to_run(experiments):
+    """str: about how long ``mpadapt report --run-missing`` takes for these sweeps (``about 4 minutes``)."""
+    seconds = sum(SWEEP_SECONDS.get(name, _OTHER_SWEEP_S) for name in experiments) + _DRAW_S
+    if seconds < 90:
+        return f"about {10 * max(1, round(seconds / 10))} s"
+    return f"about {round(seconds / 30) / 2:g} minutes"
+
+
 @dataclass
 class Outcome:
-    """What happened to one entry: status in {drawn, cached, missing, failed}."""
+    """What happened to one entry: status in {drawn, cached, missing, skipped, failed}.
+
+    ``skipped``: this install cannot draw it (:class:`~mpadapt.experiments.CannotDraw`); ``error`` says why and
+    ``install`` what enables it.
+    """
 
     name: str
     status: str
@@ -71,6 +92,7 @@ class Outcome:
     runs: list = field(default_factory=list)
     seconds: float = 0.0
     error: str = ""
+    install: str = ""
 
 
 class _Frozen:
@@ -256,6 +278,12 @@ def build(store, out=None, names=None, force=False, progress=None, dpi=DPI):
                 say(f"{head}: missing runs; make them with: {entry.command}")
                 cache.pop(name, None)
                 continue
+            except CannotDraw as exc:  # this install lacks what draws it (e.g. MuJoCo): said, not drawn
+                outcomes.append(Outcome(name, "skipped", error=exc.reason, install=exc.install))
+                say(f"{head}: skipped, this install cannot draw it: {exc.reason}"
+                    + (f"; `{exc.install}` enables it" if exc.install else ""))
+                cache.pop(name, None)
+                continue
             files = _render(entry, result, dpi)
             if entry.kind == "figure":
                 import matplotlib.pyplot as plt
@@ -264,10 +292,7 @@ def build(store, out=None, names=None, force=False, progress=None, dpi=DPI):
             paths = [write(fname, data) for fname, data in files.items()]
             runs = _runs_summary(store, sorted(rec.used))
             took = time.perf_counter() - start
-            if getattr(result, "mpadapt_no_cache", False):  # e.g. a render that could not be made here
-                cache.pop(name, None)
-            else:
-                cache[name] = {"key": key, "files": list(files), "runs": runs}
+            cache[name] = {"key": key, "files": list(files), "runs": runs}
             outcomes.append(Outcome(name, "drawn", list(files), runs, took))
             say(f"{head}: drawn from {counted(len(runs), 'run')} in {took:.1f} s -> "
                 f"{', '.join(str(p) for p in paths)}")
@@ -286,6 +311,37 @@ def build(store, out=None, names=None, force=False, progress=None, dpi=DPI):
     write(CACHE, json.dumps(cache, indent=1, sort_keys=True))
     write("index.html", index_html(store, folder, entries, index_outcomes))
     return outcomes
+
+
+def entries_count(n):
+    """``1 entry``, ``3 entries``."""
+    return f"{n} entr{'y' if n == 1 else 'ies'}"
+
+
+def _not_drawn_html(rest, entries):
+    """The page's last section: missing entries grouped by the command that makes their runs, then the entries
+    this install cannot draw (with what enables them) and the failed ones."""
+    missing = {}
+    for o in rest:
+        if o.status == "missing":
+            missing.setdefault(entries[o.name].command, []).append(o.name)
+    parts = ["<section id='not-drawn'><h2>Not drawn yet</h2>"]
+    if missing:
+        todo = list(dict.fromkeys(exp for names in missing.values() for n in names for exp in entries[n].experiments))
+        n = sum(map(len, missing.values()))
+        parts.append(f"<p>{entries_count(n)} need runs: <code>mpadapt report --run-missing</code> makes all of them"
+                     f" ({minutes_to_run(todo)} on 2 cores), or one sweep each:</p><ul>")
+        for command, names in missing.items():
+            parts.append(f"<li><code>{html.escape(command)}</code> makes the runs of {', '.join(names)}</li>")
+        parts.append("</ul>")
+    for o in rest:
+        if o.status == "skipped":
+            fix = f"; <code>{html.escape(o.install)}</code> enables it" if o.install else ""
+            parts.append(f"<p><b>{o.name}</b>: skipped, this install cannot draw it: {html.escape(o.error)}{fix}</p>")
+        elif o.status == "failed":
+            parts.append(f"<p><b>{o.name}</b>: <span class=bad>failed: {html.escape(o.error)}</span></p>")
+    parts.append("</section>")
+    return "".join(parts)
 
 
 def _tables_in(folder, entries):
@@ -384,15 +440,11 @@ def index_html(store, folder, entries, outcomes):
              f"<p class=small>Store: <code>{html.escape(str(store.root))}</code>; written "
              f"{time.strftime('%Y-%m-%d %H:%M:%S UTC', time.gmtime())}. Every number below is read from the "
              "store's runs; nothing is recomputed.</p>"]
-    bad = [o for o in outcomes if o.status in ("missing", "failed")]
-    if bad:
-        parts.append("<h2>Missing or failed</h2><ul>")
-        for o in bad:
-            e = entries[o.name]
-            what = (f"missing runs; make them with <code>{html.escape(e.command)}</code>" if o.status == "missing"
-                    else f"<span class=bad>failed: {html.escape(o.error)}</span>")
-            parts.append(f"<li><b>{o.name}</b>: {what}</li>")
-        parts.append("</ul>")
+    shown = [o for o in outcomes if o.status in ("drawn", "cached")]
+    rest = [o for o in outcomes if o.status not in ("drawn", "cached")]
+    parts.append(f"<p>{entries_count(len(shown))} drawn"
+                 + (f"; <a href='#not-drawn'>{len(rest)} not drawn yet</a> (what makes them is at the end)"
+                    if rest else "") + ".</p>")
     rows = comparisons(tables)
     parts.append("<h2>Our numbers beside the thesis's</h2><table><tr><th>quantity</th><th>thesis</th><th>ours</th>"
                  "<th>difference (ours - thesis)</th><th>unit</th><th>table</th><th>source</th></tr>")
@@ -411,14 +463,15 @@ def index_html(store, folder, entries, outcomes):
                      f"<td style='text-align:left'>{html.escape(c['measured'])} (<a href='#{c['table']}'>"
                      f"{c['table']}</a>)</td><td>{mark}</td></tr>")
     parts.append("</table>")
-    order = sorted(entries.values(), key=_order)
+    # only this build's (or the cache's) files: a missing or failed entry's old files are not shown
+    order = [e for e in sorted(entries.values(), key=_order) if e.name in current]
     parts.append("<h2>Contents</h2><ul>" + "".join(
-        f"<li><a href='#{e.name}'>{e.name}</a> ({e.kind}{', thesis Fig. ' + e.thesis if e.thesis else ''}): "
-        f"{by[e.name].status if e.name in by else 'not built'}</li>" for e in order) + "</ul>")
+        f"<li><a href='#{e.name}'>{e.name}</a> ({e.kind}{', thesis Fig. ' + e.thesis if e.thesis else ''})</li>"
+        for e in order) + (f"<li><a href='#not-drawn'>not drawn yet ({len(rest)})</a></li>" if rest else "")
+        + "</ul>")
     for e in order:
         o = by.get(e.name)
-        # only this build's (or the cache's) files: a missing or failed entry's old files are not shown
-        files = [f for f in (o.files if o and o.status in ("drawn", "cached") else []) if (folder / f).is_file()]
+        files = [f for f in o.files if (folder / f).is_file()]
         title = f"{e.name}" + (f" &mdash; thesis Figure {e.thesis}" if e.thesis else " &mdash; not in the thesis")
         parts.append(f"<section id='{e.name}'><h2>{title}</h2>")
         if e.thesis in CAPTIONS:
@@ -431,11 +484,10 @@ def index_html(store, folder, entries, outcomes):
             parts.append(_df_html(tables[e.name]))
         if files:
             parts.append("<p class=small>Files: " + ", ".join(f"<a href='{f}'>{f}</a>" for f in files) + "</p>")
-        else:
-            parts.append(f"<p class=bad>Not drawn ({o.status if o else 'not built'}). "
-                         f"Make its runs with <code>{html.escape(e.command)}</code>.</p>")
         parts.append(_sweep_settings(e))
         parts.append(_runs_html(o.runs if o else []))
         parts.append("</section>")
+    if rest:
+        parts.append(_not_drawn_html(rest, entries))
     parts.append("</body></html>")
     return "\n".join(parts)

@@ -18,7 +18,11 @@ __all__ = ["RenderUnavailable", "scene_xml", "render_frames"]
 
 
 class RenderUnavailable(RuntimeError):
-    """MuJoCo is missing or cannot open an offscreen OpenGL context here."""
+    """MuJoCo is missing or cannot open an offscreen OpenGL context here; ``install`` says what enables it."""
+
+    def __init__(self, reason, install=""):
+        super().__init__(reason)
+        self.install = install
 
 
 def scene_xml(task):
@@ -66,13 +70,14 @@ def render_frames(task, configurations, width=420, height=320):
     try:
         import mujoco
     except ImportError as exc:
-        raise RenderUnavailable(f"mujoco is not installed ({exc})") from None
+        raise RenderUnavailable(f"mujoco is not installed ({exc})", "pip install 'mpadapt[mujoco]'") from None
     try:
         model = mujoco.MjModel.from_xml_string(scene_xml(task))
         data = mujoco.MjData(model)
         renderer = mujoco.Renderer(model, height, width)
     except Exception as exc:  # noqa: BLE001  (any GL or model failure means: no picture here)
-        raise RenderUnavailable(f"MuJoCo cannot render offscreen here ({type(exc).__name__}: {exc})") from None
+        raise RenderUnavailable(f"MuJoCo cannot render offscreen here ({type(exc).__name__}: {exc})",
+                                "apt install libegl1 (MUJOCO_GL=egl), or libosmesa6 with MUJOCO_GL=osmesa") from None
     cam = mujoco.MjvCamera()
     cam.lookat[:] = (0.5, -0.03, 0.05)
     cam.distance, cam.azimuth, cam.elevation = 0.8, 180.0, -50.0

@@ -226,7 +226,9 @@ def test_report_writes_through_the_store_with_either_spelling(small_store, capsy
     assert not [p for p in (small_store / "report").iterdir() if p.name.startswith(".")]  # no temporary files
     before = png.stat().st_mtime_ns
     code, out, err = cli(["report", "--results-dir", str(small_store), "--only", "fig3_3"], capsys)
-    assert code == 0 and png.stat().st_mtime_ns >= before and str(png) in out
+    assert code == 0 and png.stat().st_mtime_ns >= before
+    assert out.splitlines()[0] == f"report: nothing changed; fig3_3 kept in {small_store}/report/; open " \
+        f"{small_store}/report/index.html"
 
 
 def test_report_on_a_read_only_store_is_one_line_exit_1(small_store, tmp_path, capsys):
@@ -308,7 +310,7 @@ def test_runner_times_sampling_and_update_within_each_iteration():
 
 def test_report_takes_results_dir_after_only(small_store, capsys):
     code, out, err = cli(["report", "--only", "fig3_3", f"results_dir={small_store}"], capsys)
-    assert code == 0 and str(small_store / "report" / "fig3_3.png") in out, err
+    assert code == 0 and (f"fig3_3 kept in {small_store}/report/" in out or "drew fig3_3 in" in out), (out, err)
 
 
 def test_version_is_printed(capsys):

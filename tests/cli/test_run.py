@@ -89,7 +89,12 @@ def test_named_experiment_and_report(results):
     assert rep.returncode == 0, rep.stderr
     png = results / "report" / "fig3_3.png"
     assert png.stat().st_size > 20_000 and (results / "report" / "fig3_3.pdf").is_file()
-    assert "fig4_1" not in rep.stdout or "have no runs yet" in rep.stderr
+    # the Quickstart ends in what it drew and where, and one line for the rest
+    drew, rest = rep.stdout.splitlines()
+    assert re.fullmatch(rf"report: drew fig3_3, table3_3 in {results}/report/ \(\d+ s\); open "
+                        rf"{results}/report/index.html", drew), drew
+    assert re.fullmatch(r"\d+ more entries need runs: `mpadapt report --run-missing` \(about [\d.]+ minutes\), or "
+                        r"`mpadapt run -m \+experiment=NAME` for one", rest), rest
 
 
 def _sweep_ids(results, overrides):

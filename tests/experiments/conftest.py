@@ -131,6 +131,16 @@ def tiny_env(tmp_path_factory, request):
     return _Frozen(Store(root)), conf
 
 
+def _draw(entry, store):
+    """What ``entry`` returns, or the CannotDraw it raised (e.g. no MuJoCo render in this process)."""
+    from mpadapt.experiments import CannotDraw
+
+    try:
+        return entry.func(store)
+    except CannotDraw as exc:
+        return exc
+
+
 @pytest.fixture(scope="session")
 def drawn(tiny_env):
     """name -> what every registered entry returns on the tiny store, drawn once per session.
@@ -142,7 +152,7 @@ def drawn(tiny_env):
     old = os.environ.get("MPADAPT_CONF")
     os.environ["MPADAPT_CONF"] = str(tiny_env[1])
     try:
-        return {name: entry.func(tiny_env[0]) for name, entry in registry().items()}
+        return {name: _draw(entry, tiny_env[0]) for name, entry in registry().items()}
     finally:
         if old is None:
             os.environ.pop("MPADAPT_CONF", None)

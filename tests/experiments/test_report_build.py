@@ -74,13 +74,15 @@ def test_a_failing_entry_does_not_stop_the_others_and_sets_the_exit_code(tiny, t
             main(["--results-dir", str(store.root), "--out", str(tmp_path / "b"), "--only", "zz_broken", "table3_3"])
         assert err.value.code == 1 and "zz_broken" in str(err.value)
         assert (tmp_path / "b" / "table3_3.csv").is_file()
-        assert "[1/2] zz_broken: FAILED: RuntimeError: drawing went wrong" in capsys.readouterr().out
+        assert str(err.value) == "1 of 2 entries failed: zz_broken (RuntimeError: drawing went wrong)"
+        assert capsys.readouterr().out.startswith("report: drew table3_3 in ")
     finally:
         _REGISTRY.pop("zz_broken")
 
 
-def test_missing_runs_are_listed_with_their_command(tmp_path, capsys):
-    """On an empty store every entry is missing; the index and stderr name each one's mpadapt run command."""
+def test_missing_runs_are_one_line_and_the_commands_come_with_verbose_or_on_the_page(tmp_path, capsys):
+    """On an empty store every entry is missing: the report says the store is empty and, in one line, what makes
+    the runs; the commands one per sweep only with --verbose, and at the end of index.html."""
     from mpadapt.cli.report import main
 
     root = tmp_path / "empty"
@@ -88,14 +90,43 @@ def test_missing_runs_are_listed_with_their_command(tmp_path, capsys):
     outcomes = build(Store(root), out=tmp_path / "r")
     assert {o.status for o in outcomes} == {"missing"}
     html = (tmp_path / "r" / "index.html").read_text()
+    assert html.index("<h2>Contents</h2>") < html.index("<section id='not-drawn'>")
     for entry in registry().values():
-        assert f"<b>{entry.name}</b>: missing runs; make them with <code>{entry.command}</code>" in html
+        assert f"<li><code>{entry.command}</code> makes the runs of " in html
     main(["--results-dir", str(root), "--out", str(tmp_path / "r2"), "--only", "fig3_3", "fig4_2"])
-    err = capsys.readouterr().err
-    lines = err.splitlines()
-    head = lines.index("2 entries have no runs yet; make them with `mpadapt report --run-missing`, or sweep by sweep:")
-    assert lines[head + 1:head + 3] == ["  mpadapt run -m +experiment=fig3_3  # fig3_3",
-                                        "  mpadapt run -m +experiment=fig4_2  # fig4_2"]
+    out, err = capsys.readouterr()
+    assert out.splitlines() == [f"report: the store {root} is empty; nothing to draw",
+                                "2 entries need runs: `mpadapt report --run-missing` (about 50 s), or "
+                                "`mpadapt run -m +experiment=NAME` for one"] and not err  # 4 + 19 + 25 s
+    main(["--results-dir", str(root), "--out", str(tmp_path / "r2"), "--only", "fig3_3", "fig4_2", "--verbose"])
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[:2] == ["[1/2] fig3_3: missing runs; make them with: mpadapt run -m +experiment=fig3_3",
+                         "[2/2] fig4_2: missing runs; make them with: mpadapt run -m +experiment=fig4_2"]
+    assert lines[-2:] == ["  mpadapt run -m +experiment=fig3_3  # fig3_3",
+                          "  mpadapt run -m +experiment=fig4_2  # fig4_2"]
+
+
+def test_an_entry_this_install_cannot_draw_is_skipped_with_the_install_command(tiny, tmp_path, capsys, monkeypatch):
+    """fig4_5_render without MuJoCo: listed as skipped with `pip install 'mpadapt[mujoco]'`, not drawn as a panel."""
+    from mpadapt.cli.report import main
+    from mpadapt.experiments import table_wipe_render
+
+    def no_mujoco(task, configurations, **kw):
+        raise table_wipe_render.RenderUnavailable("mujoco is not installed (No module named 'mujoco')",
+                                                  "pip install 'mpadapt[mujoco]'")
+
+    monkeypatch.setattr(table_wipe_render, "render_frames", no_mujoco)
+    store, _ = tiny
+    (outcome,) = build(store, out=tmp_path / "r", dpi=30, names=["fig4_5_render"])
+    assert (outcome.status, outcome.install) == ("skipped", "pip install 'mpadapt[mujoco]'")
+    assert not (tmp_path / "r" / "fig4_5_render.png").exists()
+    assert ("<b>fig4_5_render</b>: skipped, this install cannot draw it: mujoco is not installed (No module named "
+            "&#x27;mujoco&#x27;); <code>pip install &#x27;mpadapt[mujoco]&#x27;</code> enables it"
+            in (tmp_path / "r" / "index.html").read_text())
+    main(["--results-dir", str(store.root), "--out", str(tmp_path / "r2"), "--only", "fig4_5_render"])
+    assert capsys.readouterr().out.splitlines()[-1] == (
+        "fig4_5_render: skipped, this install cannot draw it: mujoco is not installed (No module named 'mujoco'); "
+        "`pip install 'mpadapt[mujoco]'` enables it")
 
 
 def test_run_missing_lists_the_incomplete_sweeps(tiny):
@@ -138,11 +169,11 @@ def test_run_missing_runs_the_sweep_at_thesis_scale_then_reports(tmp_path, capsy
     main(["--results-dir", str(root), "--run-missing", "--only", "fig3_3", "table3_3"])
     out, err = capsys.readouterr()
     assert "[1/1] mpadapt run -m +experiment=fig3_3 (0 of 6 runs in the store" in err
-    assert "report: 2 drawn, 0 unchanged, 0 missing, 0 failed" in out
+    assert out.startswith(f"report: drew fig3_3, table3_3 in {root}/report/ (")
     assert len(Store(root).run_ids()) == 6 and (root / "report" / "fig3_3.png").is_file()
     main(["--results-dir", str(root), "--run-missing", "--only", "fig3_3", "table3_3"])
     out, err = capsys.readouterr()
-    assert "mpadapt run -m" not in err and "report: 0 drawn, 2 unchanged" in out
+    assert "mpadapt run -m" not in err and out.startswith("report: nothing changed; fig3_3, table3_3 kept in")
 
 
 def test_an_entry_reads_its_extra_sweeps_when_they_exist(tiny, tmp_path):

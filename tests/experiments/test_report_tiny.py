@@ -14,7 +14,7 @@ import pytest
 
 matplotlib.use("Agg")
 
-from mpadapt.experiments import MissingRuns, registry  # noqa: E402
+from mpadapt.experiments import CannotDraw, MissingRuns, registry  # noqa: E402
 from mpadapt.experiments.stats import paired_difference  # noqa: E402
 from mpadapt.experiments.sweeps import CONF, load_sweep  # noqa: E402
 from mpadapt.store import Store  # noqa: E402
@@ -27,11 +27,11 @@ def test_every_entry_draws_from_the_tiny_store(drawn):
     holding only an image, needs none), each table a non-empty DataFrame; every registered entry is among them."""
     assert set(drawn) == set(registry())
     for name, out in drawn.items():
+        if isinstance(out, CannotDraw):  # MuJoCo cannot render in this process (the report lists it as skipped)
+            assert name == "fig4_5_render" and out.install, (name, out)
+            continue
         if registry()[name].kind == "figure":
             assert out.get_axes(), name
-            texts = [t.get_text() for ax in out.get_axes() for t in ax.texts]
-            if name == "fig4_5_render" and texts and texts[0].startswith("no render: "):
-                continue  # MuJoCo cannot render in this process (it was loaded before MUJOCO_GL=egl could be set)
             assert _image(out).std() > 20, name  # not blank: white is 255 everywhere
             for ax in out.get_axes():
                 picture = ax.images and not (ax.lines or ax.collections or ax.patches)
