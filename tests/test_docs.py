@@ -129,6 +129,12 @@ def test_site_builds_strictly_with_every_name_and_the_maths(tmp_path):
     for page in ("index", "method", "running", "store", "reproducing", "extending", "performance", "api"):
         assert (site / f"{page}.html").is_file()
     assert (site / "javascripts" / "katex" / "katex.min.js").is_file()  # maths render offline
+    # navigation works from the file system: every relative link and asset of every page resolves to a file
+    for page in (p for p in site.glob("*.html") if p.name != "404.html"):  # 404.html is for a server: absolute
+        for ref in re.findall(r'(?:href|src)="([^"#?]+)[^"]*"', page.read_text()):
+            if "://" not in ref and not ref.startswith(("mailto:", "data:", "javascript:")):
+                assert (page.parent / ref).resolve().exists(), f"{page.name} -> {ref}"
+    assert 'href="method.html"' in (site / "index.html").read_text()  # the navigation
     assert len(mpadapt.__all__) >= 14
 
 
