@@ -29,10 +29,10 @@ def _comments(path):
 
 def _options(conf_dir, group):
     found = {p.stem for p in (Path(conf_dir) / group).glob("*.yaml")}
-    if group == "task":
-        from mpadapt.tasks import plugins
+    if group in ("task", "algorithm"):  # tasks and methods of installed packages (entry points), cli/validate.py
+        from mpadapt import methods, tasks
 
-        found |= set(plugins())  # tasks of installed packages (entry points), see cli/validate.py
+        found |= set((tasks if group == "task" else methods).plugins())
     return sorted(found)
 
 
@@ -40,6 +40,16 @@ def _value(v):
     if isinstance(v, (dict, list)):
         return json.dumps(v)
     return "null" if v is None else str(v)
+
+
+def _reads(algorithm):
+    """``algorithm=X reads ... of the top-level keys, not ...`` (or why the method cannot be found)."""
+    from mpadapt import methods
+
+    try:
+        return methods.spec_of(algorithm).describe_reads()
+    except ValueError as exc:
+        return str(exc)
 
 
 def run_help(argv, conf_dir):
@@ -62,10 +72,11 @@ def run_help(argv, conf_dir):
         lines.append(f"  {group}: {', '.join(_options(conf_dir, group))}  (now: {job[group]['name']}; "
                      f"default: {defaults[group]['name']})")
     lines.append(f"  experiment: {', '.join(_options(conf_dir, 'experiment'))}  (a named sweep: -m +experiment=NAME)")
-    from mpadapt.tasks import plugins
+    from mpadapt import methods, tasks
 
-    for name, where in plugins().items():
-        lines.append(f"  task={name} is installed by a package: {where}")
+    for group, module in (("task", tasks), ("algorithm", methods)):
+        for name, where in module.plugins().items():
+            lines.append(f"  {group}={name} is installed by a package: {where}")
     lines += ["", "== Keys (key=value): meaning [allowed; default; now] =="]
     for key, spec in KEYS.items():
         now, default = _value(job.get(key)), _value(defaults.get(key))
@@ -77,12 +88,14 @@ def run_help(argv, conf_dir):
         keys = [k for k in job[group] if k != "name"]
         if not keys:
             lines.append(f"  {group}={name} has no {group}.* keys")
-            continue
-        lines += ["", f"== {group}.* keys of {group}={name} =="]
-        w = max(len(k) for k in keys) + len(group) + 3
-        for key in keys:
-            meaning = comments.get(key, "")
-            label = f"{group}.{key}:"
-            lines.append(f"  {label:<{w}}{meaning + ' ' if meaning else ''}[now {_value(job[group][key])}]")
+        else:
+            lines += ["", f"== {group}.* keys of {group}={name} =="]
+            w = max(len(k) for k in keys) + len(group) + 3
+            for key in keys:
+                meaning = comments.get(key, "")
+                label = f"{group}.{key}:"
+                lines.append(f"  {label:<{w}}{meaning + ' ' if meaning else ''}[now {_value(job[group][key])}]")
+        if group == "algorithm":
+            lines.append(f"  {_reads(job[group])}")
     lines += ["", footer]
     return "\n".join(lines)

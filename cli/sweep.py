@@ -140,6 +140,25 @@ def _refuse_repeated_keys(overrides):
         seen[name] = shown
 
 
+def _note_unread_keys(overrides, all_jobs):
+    """One stderr line per method for top-level keys given on the command line that the method does not read
+    (``algorithm=cmaes epsilon=0.5,1.0`` is one run: its jobs after the first are skipped)."""
+    import sys
+
+    from mpadapt import methods
+
+    given = {o.lstrip("+~").split("=", 1)[0] for o in overrides}
+    seen = set()
+    for cfg in all_jobs:
+        spec = methods.spec_of(cfg["algorithm"])
+        ignored = [k for k in ("epsilon", *spec.ignores())
+                   if k in given and (k != "epsilon" or {"epsilon_w", "epsilon_a"} <= set(spec.ignores()))]
+        if ignored and spec.name not in seen:
+            seen.add(spec.name)
+            print(f"mpadapt run: note: {spec.describe_reads()}; {', '.join(ignored)} on the command line "
+                  f"{'does' if len(ignored) == 1 else 'do'} not change its runs", file=sys.stderr)
+
+
 def prevalidate(argv, conf_dir):
     """Validate every job of ``argv``; raise CliError on the first bad one.
 
@@ -160,6 +179,7 @@ def prevalidate(argv, conf_dir):
         raise CliError(f"experiment {', '.join(names)} defines a sweep of {len(raw_jobs)} jobs; add -m to run it: "
                        f"mpadapt run -m {' '.join(argv)}")
     all_jobs = [validate(raw) for raw in raw_jobs]
+    _note_unread_keys(overrides, all_jobs)
     for folder in {raw["results_dir"] for raw in all_jobs}:
         try:
             Store(folder).check_writable()

@@ -1,10 +1,11 @@
-"""Translate the library's config checks into the CLI's one-line error; make installed tasks composable.
+"""Translate the library's config checks into the CLI's one-line error; make installed tasks and methods composable.
 
 The checks themselves live in :func:`mpadapt.experiment.normalise`; this module adds none of its own.
-Tasks that installed packages register (the ``mpadapt.tasks`` entry points) have no file in
-``conf/task/``; :func:`register_plugin_tasks` gives each a node in Hydra's ConfigStore, so that
-``task=NAME`` composes like a built-in task, with the factory's keyword defaults as its ``task.*`` keys.
-This module is imported by every command that composes a config (run, its sweep check and --help).
+Tasks and methods that installed packages register (the ``mpadapt.tasks`` and ``mpadapt.methods`` entry
+points) have no file in ``conf/task/`` or ``conf/algorithm/``; :func:`register_plugins` gives each a node
+in Hydra's ConfigStore, so that ``task=NAME`` and ``algorithm=NAME`` compose like the built-in ones, with the
+factory's keyword defaults as their ``task.*`` / ``algorithm.*`` keys.  This module is imported by every
+command that composes a config (run, its sweep check and --help).
 """
 
 from __future__ import annotations
@@ -47,27 +48,41 @@ def plugin_defaults(name):
     return node
 
 
-def register_plugin_tasks():
-    """Store a ``task/NAME`` node in Hydra's ConfigStore for every entry-point task; return their names.
+def method_defaults(name):
+    """dict: the ``algorithm.*`` keys of installed method ``name`` with their defaults (plain values only)."""
+    from mpadapt import methods
 
-    A task whose module fails to import is left out (``mpadapt run task=NAME`` then names the error).
+    node = {"name": name}
+    for key, default in methods.algorithm_options(name).items():
+        if _plain(default):
+            node[key] = list(default) if isinstance(default, tuple) else default
+    return node
+
+
+def register_plugins():
+    """Store a ``task/NAME`` / ``algorithm/NAME`` node in Hydra's ConfigStore for every entry-point task and
+    method; return their names.
+
+    One whose module fails to import is left out (``mpadapt run task=NAME`` then names the error).
     """
     from hydra.core.config_store import ConfigStore
 
-    from mpadapt import tasks
+    from mpadapt import methods, tasks
 
     done = []
-    for name in tasks.plugins():
-        try:
-            node = plugin_defaults(name)
-        except Exception:  # noqa: BLE001 -- a broken plugin must not break the other commands
-            continue
-        ConfigStore.instance().store(group="task", name=name, node=node)
-        done.append(name)
+    for group, found, defaults in (("task", tasks.plugins(), plugin_defaults),
+                                   ("algorithm", methods.plugins(), method_defaults)):
+        for name in found:
+            try:
+                node = defaults(name)
+            except Exception:  # noqa: BLE001 -- a broken plugin must not break the other commands
+                continue
+            ConfigStore.instance().store(group=group, name=name, node=node)
+            done.append(name)
     return done
 
 
-register_plugin_tasks()
+register_plugins()
 
 
 def force_params(argv):

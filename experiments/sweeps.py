@@ -15,6 +15,9 @@ from pathlib import Path
 import yaml
 from omegaconf import OmegaConf
 
+from mpadapt import methods
+from mpadapt.methods import RUN_KEYS
+
 #: the repository's conf/ (or $MPADAPT_CONF, as for ``mpadapt run``)
 CONF = Path(__file__).resolve().parent.parent / "conf"
 
@@ -49,7 +52,11 @@ class Sweep:
     report : dict
         The file's ``report`` block (empty if none).
     per_algorithm : dict of str -> dict
-        With a swept algorithm: the criteria that apply only to that algorithm's runs.
+        With a swept algorithm: the criteria that apply only to that algorithm's runs (None: the run keys
+        that algorithm does not read, which its runs do not hold).
+    unread : tuple of str
+        The run keys the sweep's one algorithm does not read (:meth:`mpadapt.methods.MethodSpec.ignores`):
+        its runs do not hold them, so a run that holds one was made under another identity rule.
     """
 
     name: str
@@ -61,6 +68,7 @@ class Sweep:
     repeats: int = 1
     report: dict = field(default_factory=dict)
     per_algorithm: dict = field(default_factory=dict)
+    unread: tuple = ()
 
 
 def _parse_values(text):
@@ -137,8 +145,7 @@ def _read_sweep(conf, name):
             criteria[key] = _float_like(value)
     if "epsilon" in criteria:
         criteria.setdefault("epsilon_w", criteria["epsilon"])
-        if algorithm != "reps":
-            criteria.setdefault("epsilon_a", criteria["epsilon"])
+        criteria.setdefault("epsilon_a", criteria["epsilon"])
         criteria.pop("epsilon")
     params = {k: [_float_like(v) for v in _parse_values(v)]
               for k, v in ((raw.get("hydra") or {}).get("sweeper") or {}).get("params", {}).items()}
@@ -151,13 +158,16 @@ def _read_sweep(conf, name):
             for algo in params[key]:
                 opts = OmegaConf.to_container(OmegaConf.load(conf / "algorithm" / f"{algo}.yaml"))
                 per_algorithm[algo] = {f"algorithm.{k}": v for k, v in opts.items()}
-            if "reps" in per_algorithm and "epsilon_a" in criteria:  # REPS has no lambda(a): no epsilon_a
-                for algo in per_algorithm:
-                    if algo != "reps":
-                        per_algorithm[algo]["epsilon_a"] = criteria["epsilon_a"]
-                criteria.pop("epsilon_a")
+    reads = {algo: methods.find(algo).reads for algo in (per_algorithm or [algorithm])}
+    for key in [k for k in RUN_KEYS if k in criteria]:  # a run key that some algorithm does not read
+        if all(key in r for r in reads.values()):
+            continue
+        value = criteria.pop(key)
+        for algo in per_algorithm:
+            per_algorithm[algo][key] = value if key in reads[algo] else None
+    unread = () if per_algorithm else methods.find(algorithm).ignores()
     return Sweep(name, f"mpadapt run -m +experiment={name}", task, algorithm, criteria, params,
-                 int(raw.get("repeats", 1)), dict(raw.get("report") or {}), per_algorithm)
+                 int(raw.get("repeats", 1)), dict(raw.get("report") or {}), per_algorithm, unread)
 
 
 def select_sweep(store, sweep, **extra):
@@ -182,6 +192,9 @@ def select_sweep(store, sweep, **extra):
         for v in values:
             mask = mask | _equal(runs[col], v)
         runs = runs[mask]
+    for key in sweep.unread:  # runs of another identity rule (e.g. CMA-ES runs that held epsilon) do not count
+        if key in runs.columns:
+            runs = runs[runs[key].isna()]
     if sweep.per_algorithm and not runs.empty:
         keep = False
         for name, crit in sweep.per_algorithm.items():

@@ -55,6 +55,7 @@ from numpy.typing import ArrayLike
 from scipy.optimize import minimize
 
 from .gaussian import Gaussian
+from .methods.protocol import Method
 from .reps import (
     AskedNormals,
     _dual_moments,
@@ -182,8 +183,8 @@ def joint_dual_log_tau(y, f_w, r_a, r_joint, epsilon_w, epsilon_a, gamma):
     return float(g), grad_y, hess_y
 
 
-class Adapter:
-    """Algorithm 1: optimise ``pi(w)`` (KL-penalised to ``pi_d``) and ``lambda(a)`` jointly.
+class Adapter(Method):
+    """Algorithm 1: optimise ``pi(w)`` (KL-penalised to ``pi_d``) and ``lambda(a)`` jointly (``algorithm=adapter``).
 
     Parameters
     ----------
@@ -252,6 +253,26 @@ class Adapter:
         self.iteration = 0
         self._n = None
         self._asked_w, self._asked_a = AskedNormals(), AskedNormals()
+
+    @classmethod
+    def from_task(cls, task, gamma: float, epsilon_w: float, epsilon_a: float, delta: float, delta_a: float = 0.0,
+                  reward_estimator: str = "joint", expectation_term: bool = True) -> Adapter:
+        """``algorithm=adapter`` on ``task``: its initial ``pi(w)`` and ``lambda(a)``, ``pi_d`` as the target.
+
+        Reads the top-level keys ``gamma``, ``epsilon_w``, ``epsilon_a`` and ``delta``; ``delta_a``,
+        ``reward_estimator`` and ``expectation_term`` are its ``algorithm.*`` keys (defaults as the constructor's).
+
+        Raises
+        ------
+        ValueError
+            If the task has no activations.
+        """
+        if task.activation is None:
+            raise ValueError(f"algorithm=adapter needs activations and task={task.name!r} has none; "
+                             "allowed: algorithm=reps, or enable the task's activations")
+        return cls(task.init_policy_w(), task.init_policy_a(), task.demo_policy, gamma, epsilon_w, epsilon_a,
+                   delta=delta, forced_zero=task.forced_zero, delta_a=delta_a, reward_estimator=reward_estimator,
+                   expectation_term=expectation_term)
 
     @property
     def policy(self) -> Gaussian:

@@ -26,6 +26,7 @@ from numpy.typing import ArrayLike
 from scipy.linalg import block_diag
 
 from .gaussian import Gaussian
+from .methods.protocol import Method
 from .reps import check_rewards
 
 __all__ = ["CMAES", "SEARCH"]
@@ -34,8 +35,8 @@ __all__ = ["CMAES", "SEARCH"]
 SEARCH = ("joint", "weights")
 
 
-class CMAES:
-    """pycma's CMA-ES behind :meth:`ask` / :meth:`tell` (rewards are maximised).
+class CMAES(Method):
+    """pycma's CMA-ES behind :meth:`ask` / :meth:`tell` (rewards are maximised; ``algorithm=cmaes``).
 
     Parameters
     ----------
@@ -98,6 +99,25 @@ class CMAES:
         self._z = None
         self.iteration = 0
         self._set_policy(Gaussian(mean, self._embed_cov(sub)))
+
+    @classmethod
+    def from_task(cls, task, gamma: float, sigma0: float = 1.0, search: str = "joint") -> CMAES:
+        """``algorithm=cmaes`` on ``task``: from its initial policies (``(w, a)`` with activations).
+
+        Reads the top-level key ``gamma`` only to refuse a KL penalty (and ``n_samples``, its population
+        size, and ``n_iterations``); ``epsilon``, ``epsilon_w``, ``epsilon_a`` and ``delta`` are not part of its
+        runs.  ``sigma0`` and ``search`` are its ``algorithm.*`` keys.
+
+        Raises
+        ------
+        ValueError
+            For ``gamma != 0``.
+        """
+        if gamma != 0:
+            raise ValueError(f"gamma={gamma:g} is not allowed with algorithm=cmaes (CMA-ES has no KL penalty); "
+                             "allowed: gamma=0")
+        return cls(task.init_policy_w(), task.init_policy_a(), task.demo_policy, forced_zero=task.forced_zero,
+                   sigma0=sigma0, search=search)
 
     # ----------------------------------------------------------- geometry
     def _embed_cov(self, sub):

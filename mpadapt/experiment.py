@@ -28,11 +28,10 @@ from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
 
-from . import tasks
-from .adapter import Adapter
-from .cmaes import CMAES
-from .reps import GAMMA_MAX, REPS
-from .runner import ALGORITHMS, build_optimizer, execute
+from . import methods, tasks
+from .methods import algorithm_options
+from .reps import GAMMA_MAX
+from .runner import build_optimizer, execute
 from .store import Store, run_id_of
 
 __all__ = ["ConfigError", "KEYS", "OPERATIONAL_KEYS", "Key", "algorithm_options", "identity", "normalise",
@@ -42,14 +41,6 @@ __all__ = ["ConfigError", "KEYS", "OPERATIONAL_KEYS", "Key", "algorithm_options"
 OPERATIONAL_KEYS = ("results_dir", "n_jobs", "verbose", "dask_address", "repeats", "experiment", "epsilon", "report")
 
 _VERSIONED = ("mpadapt", "numpy", "scipy", "pandas", "pyarrow", "hydra-core", "omegaconf", "joblib", "matplotlib")
-
-#: constructor arguments that the top-level keys or the task set, per optimiser
-_TOP_LEVEL = {
-    "adapter": (Adapter, {"init_w", "init_a", "target_w", "gamma", "epsilon_w", "epsilon_a", "delta", "forced_zero"}),
-    "reps": (REPS, {"init", "epsilon", "target", "gamma", "delta", "forced_zero"}),
-    "cmaes": (CMAES, {"init_w", "init_a", "target_w", "forced_zero"}),
-}
-
 
 class ConfigError(ValueError):
     """A bad config value; the message names the key, the value and what is allowed."""
@@ -142,16 +133,6 @@ def _number(cfg, key, spec, prefix=""):
     return int(x) if spec.integer else x
 
 
-def algorithm_options(name):
-    """dict: the ``algorithm.*`` keys of optimiser ``name`` and their defaults, read from its signature.
-
-    These are the constructor arguments that neither the top-level keys nor the task set.
-    """
-    klass, top = _TOP_LEVEL[name]
-    params = inspect.signature(klass.__init__).parameters
-    return {p: v.default for p, v in params.items() if p != "self" and p not in top}
-
-
 def _keyword_names(factory):
     """Keyword arguments of a class, following ``**kwargs`` that are passed on to base classes."""
     known = []
@@ -174,13 +155,24 @@ def _check_keys(what, prefix, given, known):
                               f"known: {', '.join(known) or '(none)'}")
 
 
+def _method(algorithm):
+    """The :class:`~mpadapt.methods.MethodSpec` that an ``algorithm`` mapping names, or a ConfigError."""
+    try:
+        return methods.spec_of(algorithm)
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
+
+
 def _check_algorithm(algorithm):
-    """The ``algorithm.*`` keys against the optimiser's signature; booleans must be booleans."""
+    """The ``algorithm.*`` keys against the method's (:func:`mpadapt.methods.algorithm_options`); booleans must be
+    booleans."""
     algorithm = dict(algorithm)
-    name = algorithm["name"]
-    options = algorithm_options(name)
-    _check_keys(f"algorithm={name}", "algorithm.", algorithm, list(options))
-    for key, default in options.items():
+    spec = _method(algorithm)
+    try:
+        methods.check_options(spec, algorithm, hint=suggest)
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
+    for key, default in spec.options.items():
         if key in algorithm and isinstance(default, bool) and not isinstance(algorithm[key], bool):
             raise ConfigError(f"algorithm.{key}={algorithm[key]!r} is not allowed; allowed: true or false")
         if key.startswith("delta") and key in algorithm:
@@ -223,8 +215,7 @@ def normalise(cfg):
     if name not in tasks.names():
         raise ConfigError(f"task={name!r} is unknown; known tasks: {', '.join(tasks.names())}")
     algorithm = dict(cfg.get("algorithm") or {})
-    if algorithm.get("name") not in ALGORITHMS:
-        raise ConfigError(f"algorithm={algorithm.get('name')!r} is unknown; known: {', '.join(ALGORITHMS)}")
+    _method(algorithm)  # an unknown method is named before any other key
     missing = [k for k in (*KEYS, "results_dir") if k not in cfg and k not in ("experiment", "report",
                                                                                   "dask_address")]
     if missing:
@@ -252,15 +243,17 @@ def normalise(cfg):
 def identity(cfg, repeat):
     """The part of a normalised config that defines a run (hashed into its run_id).
 
-    Keys that do not act are left out (``epsilon_a`` of a single-policy REPS
-    run); :func:`mpadapt.store.run_id_of` makes numbers canonical when hashing.
+    The run keys the method does not read are left out (:meth:`mpadapt.methods.MethodSpec.ignores`:
+    ``epsilon_a`` of a single-policy REPS run; ``epsilon_w``, ``epsilon_a`` and ``delta`` of CMA-ES;
+    ``n_samples`` and ``n_iterations`` of a rollout-free method); :func:`mpadapt.store.run_id_of` makes
+    numbers canonical when hashing.
     """
     ident = {k: v for k, v in cfg.items() if k not in OPERATIONAL_KEYS and k != "hydra"}
     if isinstance(ident.get("task"), dict):  # the task's own keys that do not change results (Task docstring)
         drop = getattr(tasks.factory(ident["task"]["name"]), "operational_keys", ())
         ident["task"] = {k: v for k, v in ident["task"].items() if k not in drop}
-    if cfg["algorithm"]["name"] == "reps":
-        ident.pop("epsilon_a", None)
+    for key in methods.spec_of(cfg["algorithm"]).ignores():
+        ident.pop(key, None)
     ident["repeat"] = int(repeat)
     return ident
 
@@ -347,7 +340,9 @@ def run_one(cfg, repeat, progress=None, wait=False, verbose=None):
         res = execute(cfg["task"], cfg["algorithm"], cfg["gamma"], cfg["epsilon_w"], cfg["epsilon_a"], cfg["delta"],
                       cfg["n_samples"], cfg["n_iterations"], cfg["seed"], repeat, eval_samples=cfg["eval_samples"],
                       progress=progress, run_id=rid)
-        config = dict(ident, epsilon=cfg["epsilon"], experiment=cfg.get("experiment"), repeats=cfg["repeats"])
+        config = dict(ident, experiment=cfg.get("experiment"), repeats=cfg["repeats"])
+        if "epsilon_w" in ident or "epsilon_a" in ident:  # the shorthand, for a method that reads an epsilon
+            config["epsilon"] = cfg["epsilon"]
         rng = {"bit_generator": "PCG64", "seed_sequence_entropy": cfg["seed"], "spawn_key": [repeat]}
         manifest = {"config": config, "rng": rng, "versions": package_versions(), "wall_s": res.wall_s,
                     "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z")}

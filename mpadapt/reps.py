@@ -17,29 +17,13 @@ are fine and the weights do not change when a constant is added to the rewards.
 
 The ``info`` schema
 -------------------
-:meth:`REPS.tell` and :meth:`mpadapt.adapter.Adapter.tell` return a dict with
-the same keys for the quantities they share (:data:`INFO_KEYS`); the Adapter
-adds the quantities of its second sub-policy and of its joint dual
-(:data:`ADAPTER_INFO_KEYS`).  "Of pi(w)" means of the weight policy, the only
-policy of REPS and the first sub-policy of the Adapter.
-
-=================  ===========================================================
-``eta_w``          temperature ``eta`` (REPS) or ``eta_1`` (Adapter) of pi(w)
-``eta_a``          temperature ``eta_2`` of lambda(a); NaN for REPS
-``kl_step``        Gaussian ``KL(pi_new(w) || pi_old(w))``
-``kl_step_sample`` sample estimate of the same KL from the weights
-                   (:func:`sample_kl`; equals epsilon when the bound is active)
-``kl_target``      ``KL(pi_new(w) || pi_d)``; NaN for REPS without a target
-``ess``            effective sample size of the weights of pi(w)
-``update``         how pi(w) was updated: ``ok``, ``symmetrised``, ``jitter``
-                   or ``refused`` (:func:`weighted_update`)
-=================  ===========================================================
-
-REPS adds ``active`` (bool, the KL constraint is active).  The Adapter adds
-``kl_step_a``, ``kl_step_a_sample``, ``ess_a`` and ``update_a`` (the same for
-lambda(a)), ``dual`` and ``dual_status`` (the joint dual at ``(eta_w,
-eta_a)`` and how it was solved, :meth:`mpadapt.adapter.Adapter._solve`) and
-``reward_joint_mean`` (mean of the rewards ``R(w_i, a_i)``).
+:meth:`REPS.tell` and :meth:`mpadapt.adapter.Adapter.tell` return the keys of the
+method protocol (:data:`INFO_KEYS`, documented in :mod:`mpadapt.methods.protocol`; ``eta_a``
+is NaN for REPS).  REPS adds ``active`` (bool, the KL constraint is active).  The Adapter
+adds ``kl_step_a``, ``kl_step_a_sample``, ``ess_a`` and ``update_a`` (the same for
+lambda(a)), ``dual`` and ``dual_status`` (the joint dual at ``(eta_w, eta_a)`` and how it
+was solved, :meth:`mpadapt.adapter.Adapter._solve`) and ``reward_joint_mean`` (mean of the
+rewards ``R(w_i, a_i)``).
 """
 
 from __future__ import annotations
@@ -61,6 +45,7 @@ from .gaussian import (
     unbiased_normaliser,
     weighted_moments,
 )
+from .methods.protocol import INFO_KEYS, Method
 
 __all__ = [
     "REPS", "INFO_KEYS", "REPS_INFO_KEYS", "ADAPTER_INFO_KEYS",
@@ -68,8 +53,6 @@ __all__ = [
     "weighted_update", "check_hyperparameters", "check_rewards", "forced_support", "log_eta_bounds", "pinned_start",
 ]
 
-#: Keys of ``info`` that :meth:`REPS.tell` and :meth:`mpadapt.adapter.Adapter.tell` share (module docstring).
-INFO_KEYS = ("eta_w", "eta_a", "kl_step", "kl_step_sample", "kl_target", "ess", "update")
 #: Keys only :meth:`REPS.tell` returns.
 REPS_INFO_KEYS = ("active",)
 #: Keys only :meth:`mpadapt.adapter.Adapter.tell` returns.
@@ -518,8 +501,8 @@ def forced_support(dim, forced_zero):
 
 
 # -------------------------------------------------------------------- REPS
-class REPS:
-    """Episodic REPS with an optional KL penalty to a target (Appendix A.4), ask/tell.
+class REPS(Method):
+    """Episodic REPS with an optional KL penalty to a target (Appendix A.4), ask/tell (``algorithm=reps``).
 
     Parameters
     ----------
@@ -562,6 +545,16 @@ class REPS:
         self._asked = AskedNormals()
         self._eta = None  # the last eta: where the next dual search starts
         self.iteration = 0
+
+    @classmethod
+    def from_task(cls, task, gamma: float, epsilon_w: float, delta: float) -> REPS:
+        """``algorithm=reps`` on ``task``: from its initial policy, KL-penalised towards its ``pi_d``.
+
+        Reads the top-level keys ``gamma``, ``epsilon_w`` and ``delta`` (not ``epsilon_a``: one policy);
+        no ``algorithm.*`` keys.
+        """
+        return cls(task.init_policy_w(), epsilon_w, target=task.demo_policy, gamma=gamma, delta=delta,
+                   forced_zero=task.forced_zero)
 
     def ask(self, n: int, rng: np.random.Generator) -> np.ndarray:
         """Draw ``n`` samples of the current policy.

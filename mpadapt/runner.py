@@ -8,25 +8,19 @@ depend on its seed and repeat index only (not on how many processes run it).
 
 from __future__ import annotations
 
-import inspect
 import time
 from dataclasses import dataclass
 
 import numpy as np
 
-from . import tasks
-from .adapter import Adapter
-from .cmaes import CMAES
+from . import methods, tasks
+from .methods import BUILTIN, algorithm_options
 from .primitives import trajectory_kl
-from .reps import REPS
 
 __all__ = ["RunResult", "execute", "make_rng", "build_optimizer", "algorithm_options", "ALGORITHMS"]
 
-ALGORITHMS = ("adapter", "reps", "cmaes")
-
-#: Arguments of the optimisers that :func:`build_optimizer` sets itself (from the task and the top-level keys).
-_SET_BY_RUNNER = ("init", "init_w", "init_a", "target", "target_w", "epsilon", "gamma", "epsilon_w", "epsilon_a",
-                  "delta", "forced_zero")
+#: the names of this package's methods (:func:`mpadapt.methods.names` adds the installed ones)
+ALGORITHMS = BUILTIN
 
 
 @dataclass
@@ -61,87 +55,40 @@ def make_rng(seed, repeat):
     return np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(int(repeat),)))
 
 
-def algorithm_options(name):
-    """The ``algorithm.*`` keys of optimiser ``name`` and their defaults, read from its signature.
-
-    Parameters
-    ----------
-    name : {"adapter", "reps", "cmaes"}
-
-    Returns
-    -------
-    dict of str -> default
-        The keyword arguments beyond those :func:`build_optimizer` sets, with their defaults
-        (empty for REPS).
-
-    Raises
-    ------
-    ValueError
-        For an unknown ``name``.
-    """
-    if name not in ALGORITHMS:
-        raise ValueError(f"algorithm={name!r} is unknown; known: {', '.join(ALGORITHMS)}")
-    cls = {"adapter": Adapter, "reps": REPS, "cmaes": CMAES}[name]
-    params = inspect.signature(cls).parameters
-    return {p: v.default for p, v in params.items() if p not in _SET_BY_RUNNER}
-
-
 def build_optimizer(task, algorithm, gamma, epsilon_w, epsilon_a, delta):
-    """Construct the optimiser named in ``algorithm`` (a mapping with ``name``) for ``task``.
+    """Construct the method named in ``algorithm`` (a mapping with ``name``) for ``task``.
+
+    :func:`mpadapt.methods.build` with the top-level keys; ``n_samples`` and ``n_iterations`` are the
+    runner's (:func:`execute`).
 
     Parameters
     ----------
     task : Task
     algorithm : dict
-        ``name`` in {"adapter", "reps", "cmaes"} plus that optimiser's extra keyword arguments.
+        ``name`` (a name of :func:`mpadapt.methods.names`, or any name with ``target``) plus that method's
+        ``algorithm.*`` keys.
     gamma, epsilon_w, epsilon_a, delta : float
 
     Returns
     -------
-    REPS, Adapter or CMAES
+    Method
+        REPS, Adapter, CMAES or a method of your own.
 
     Raises
     ------
     ValueError
         Naming the key, the value and what is allowed: for an unknown ``algorithm`` name, a key that is
         not one of :func:`algorithm_options`, ``algorithm=adapter`` on a task without activations, and
-        (from the optimiser) values out of range.
+        (from the method) values out of range.
     """
-    opts = dict(algorithm)
-    name = opts.pop("name")
-    known = algorithm_options(name)
-    for key in opts:
-        if key not in known:
-            raise ValueError(f"algorithm.{key} is not a key of algorithm={name}; "
-                             f"known: {', '.join(known) if known else '(none)'}")
-    if name == "reps":
-        return REPS(task.init_policy_w(), epsilon_w, target=task.demo_policy, gamma=gamma, delta=delta,
-                    forced_zero=task.forced_zero)
-    if name == "adapter":
-        if task.activation is None:
-            raise ValueError(f"algorithm=adapter needs activations and task={task.name!r} has none; "
-                             "allowed: algorithm=reps, or enable the task's activations")
-        return Adapter(task.init_policy_w(), task.init_policy_a(), task.demo_policy, gamma, epsilon_w, epsilon_a,
-                       delta=delta, forced_zero=task.forced_zero, **opts)
-    if name == "cmaes":  # ignores pi_d, epsilon and delta while optimising; the runner still records the KLs
-        if gamma != 0:
-            raise ValueError(f"gamma={gamma:g} is not allowed with algorithm=cmaes (CMA-ES has no KL penalty); "
-                             "allowed: gamma=0")
-        return CMAES(task.init_policy_w(), task.init_policy_a(), task.demo_policy, forced_zero=task.forced_zero,
-                     **opts)
-    raise AssertionError(name)  # unreachable: algorithm_options checked the name
-
-
-def _has_activations(optimizer):
-    """Whether the optimiser asks for ``(w, a)`` pairs (the Adapter; CMA-ES on a task with activations)."""
-    return getattr(optimizer, "policy_a", None) is not None
+    return methods.build(task, algorithm, gamma=gamma, epsilon_w=epsilon_w, epsilon_a=epsilon_a, delta=delta)
 
 
 def _combined_policy(task, optimizer):
-    """``pi+`` from the current policies (eq. 2.10), or ``pi*`` without activations."""
-    if not _has_activations(optimizer):
+    """``pi+`` from the current policies (eq. 2.10), or ``pi*`` for a method without ``lambda(a)``."""
+    if optimizer.policy_a is None:
         return optimizer.policy
-    return task.combined_policy(optimizer.policy_w, optimizer.policy_a.mean)
+    return task.combined_policy(optimizer.policy, optimizer.policy_a.mean)
 
 
 def trajectory_kl_to_target(task, policy):
@@ -182,10 +129,10 @@ def _check_rewards(task, out, n_rows):
 def _step(task, optimizer, n_samples, rng):
     """One ask-evaluate-tell cycle; returns (info, evaluation of the pairs, seconds in ask + evaluate, seconds in tell).
 
-    ``info`` has the keys :data:`mpadapt.reps.INFO_KEYS` for either optimiser.
+    ``info`` has the keys :data:`mpadapt.methods.INFO_KEYS` (:mod:`mpadapt.methods.protocol`).
     """
     start = time.perf_counter()
-    if _has_activations(optimizer):
+    if optimizer.policy_a is not None:  # the method samples (w, a) pairs
         w, a = optimizer.ask(n_samples, rng)
         out = task.evaluate(w, a, rng)
         _check_rewards(task, out, w.shape[0])
@@ -201,6 +148,43 @@ def _step(task, optimizer, n_samples, rng):
     return info, out, sampled - start, time.perf_counter() - sampled
 
 
+def _info_value(info, key):
+    """``info[key]`` as a float, NaN where the method's ``info`` has no such key."""
+    value = info.get(key)
+    return float("nan") if value is None else float(value)
+
+
+def _record(task, optimizer, info, out, iteration, start, evaluate_s, update_s):
+    """One metrics row (the columns of :func:`execute`) from a step's ``info`` and its samples' evaluation.
+
+    ``out`` is None for a rollout-free method: the sample columns are then NaN.
+    """
+    combined = _combined_policy(task, optimizer)
+    at_mean = task.evaluate(combined.mean[None, :])
+    kl_target = info.get("kl_target")
+    return {
+        "iteration": iteration,
+        "reward_mean": float(np.mean(out["reward"])) if out is not None else float("nan"),
+        "reward_max": float(np.max(out["reward"])) if out is not None else float("nan"),
+        "reward_policy_mean": float(at_mean["reward"][0]),
+        "kl_target": float(optimizer.policy.kl(task.demo_policy) if kl_target is None else kl_target),
+        "kl_combined": float(combined.kl(task.demo_policy)),
+        "kl_traj": trajectory_kl_to_target(task, optimizer.policy),
+        "kl_traj_combined": trajectory_kl_to_target(task, combined),
+        "kl_step": _info_value(info, "kl_step"),
+        "kl_step_sample": _info_value(info, "kl_step_sample"),
+        "eta_w": _info_value(info, "eta_w"),
+        "eta_a": _info_value(info, "eta_a"),
+        "ess": _info_value(info, "ess"),
+        "collision_rate": _rate(out, "collision", task.has_collisions) if out is not None else float("nan"),
+        "success_rate": _rate(out, "success", True) if out is not None else float("nan"),
+        "update": str(info.get("update", "ok")),
+        "wall_s": time.perf_counter() - start,
+        "evaluate_s": evaluate_s,
+        "update_s": update_s,
+    }
+
+
 def execute(task_cfg, algorithm, gamma, epsilon_w, epsilon_a, delta, n_samples, n_iterations, seed, repeat,
             eval_samples=500, progress=None, run_id=""):
     """Run one optimisation and evaluate its policies.
@@ -213,6 +197,7 @@ def execute(task_cfg, algorithm, gamma, epsilon_w, epsilon_a, delta, n_samples, 
         See :func:`build_optimizer`.
     gamma, epsilon_w, epsilon_a, delta : float
     n_samples, n_iterations : int
+        Ignored by a rollout-free method (it is solved once).
     seed, repeat : int
     eval_samples : int
         Samples per policy in the post-hoc evaluation.
@@ -227,7 +212,9 @@ def execute(task_cfg, algorithm, gamma, epsilon_w, epsilon_a, delta, n_samples, 
         kl_traj_combined (the same KLs between per-step joint-position marginals, averaged over time),
         kl_step, kl_step_sample, eta_w, eta_a, ess, collision_rate, success_rate (of the iteration's
         samples; NaN where the task defines none), update, wall_s (since the start of the run), evaluate_s
-        (this iteration's seconds in sampling and ``task.evaluate``) and update_s (in the optimiser's ``tell``).
+        (this iteration's seconds in sampling and ``task.evaluate``) and update_s (in the method's ``tell``).
+        A rollout-free method has one record (iteration 1, update_s its ``solve``) with NaN in the columns
+        of the iteration's samples and evaluate_s 0.
     """
     start = time.perf_counter()
     cfg = dict(task_cfg)
@@ -236,37 +223,21 @@ def execute(task_cfg, algorithm, gamma, epsilon_w, epsilon_a, delta, n_samples, 
     optimizer = build_optimizer(task, algorithm, gamma, epsilon_w, epsilon_a, delta)
     init_policy = optimizer.policy
     metrics = []
-    for it in range(1, int(n_iterations) + 1):
-        info, out, evaluate_s, update_s = _step(task, optimizer, int(n_samples), rng)
-        combined = _combined_policy(task, optimizer)
-        at_mean = task.evaluate(combined.mean[None, :])
-        record = {
-            "iteration": it,
-            "reward_mean": float(np.mean(out["reward"])),
-            "reward_max": float(np.max(out["reward"])),
-            "reward_policy_mean": float(at_mean["reward"][0]),
-            "kl_target": float(info["kl_target"]),
-            "kl_combined": float(combined.kl(task.demo_policy)),
-            "kl_traj": trajectory_kl_to_target(task, optimizer.policy),
-            "kl_traj_combined": trajectory_kl_to_target(task, combined),
-            "kl_step": float(info["kl_step"]),
-            "kl_step_sample": float(info["kl_step_sample"]),
-            "eta_w": float(info["eta_w"]),
-            "eta_a": float(info["eta_a"]),
-            "ess": float(info["ess"]),
-            "collision_rate": _rate(out, "collision", task.has_collisions),
-            "success_rate": _rate(out, "success", True),
-            "update": str(info["update"]),
-            "wall_s": time.perf_counter() - start,
-            "evaluate_s": evaluate_s,
-            "update_s": update_s,
-        }
-        metrics.append(record)
+    if optimizer.rollouts:
+        for it in range(1, int(n_iterations) + 1):
+            info, out, evaluate_s, update_s = _step(task, optimizer, int(n_samples), rng)
+            metrics.append(_record(task, optimizer, info, out, it, start, evaluate_s, update_s))
+            if progress is not None:
+                progress(run_id, it, int(n_iterations), metrics[-1])
+    else:  # rollout-free: one solve, one record
+        solved = time.perf_counter()
+        info = optimizer.solve(rng)
+        metrics.append(_record(task, optimizer, info, None, 1, start, 0.0, time.perf_counter() - solved))
         if progress is not None:
-            progress(run_id, it, int(n_iterations), record)
+            progress(run_id, 1, 1, metrics[-1])
     policies = {"demo": task.demo_policy, "demo_replay": task.demo_replay, "init": init_policy,
                 "optimized": optimizer.policy, "combined": _combined_policy(task, optimizer)}
-    if _has_activations(optimizer):
+    if optimizer.policy_a is not None:
         policies["activation"] = optimizer.policy_a
     evaluation = [evaluate_policy(task, name, policies[name], eval_samples, rng)
                   for name in ("demo", "demo_replay", "optimized", "combined")]

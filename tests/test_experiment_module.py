@@ -10,7 +10,6 @@ from mpadapt.experiment import (
     KEYS,
     OPERATIONAL_KEYS,
     ConfigError,
-    algorithm_options,
     identity,
     normalise,
     run_id,
@@ -81,7 +80,6 @@ def test_normalise_builds_the_optimizer_once(tmp_path):
 
 def test_keys_and_options_come_from_one_place():
     assert suggest("gama", KEYS) == "; did you mean gamma?" and suggest("zzz", KEYS) == ""
-    assert set(algorithm_options("adapter")) == {"delta_a", "reward_estimator", "expectation_term"}
     assert all(spec.meaning and spec.allowed for spec in KEYS.values())
 
 

@@ -139,24 +139,15 @@ def _group_rows(factory, yaml_path, skip=()):
 
 def algorithm_sections():
     """[(name, description, rows)] for each ``conf/algorithm/NAME.yaml``."""
-    from mpadapt import runner
+    from mpadapt import methods
 
     out = []
     for path in sorted((CONF / "algorithm").glob("*.yaml")):
-        name = path.stem
-        cls = _algorithm_class(name)
-        options = runner.algorithm_options(name)
-        skip = [p for p in inspect.signature(cls).parameters if p not in options]
-        out.append((name, _yaml_header(path), _group_rows(cls, path, skip=skip)))
+        spec = methods.find(path.stem)  # the registry: its class, its algorithm.* keys, the top-level keys it reads
+        skip = [p for p in inspect.signature(spec.cls).parameters if p not in spec.options]
+        description = f"{_yaml_header(path)} It {spec.describe_reads().split(' ', 1)[1]}."
+        out.append((spec.name, description, _group_rows(spec.cls, path, skip=skip)))
     return out
-
-
-def _algorithm_class(name):
-    from mpadapt.adapter import Adapter
-    from mpadapt.cmaes import CMAES
-    from mpadapt.reps import REPS
-
-    return {"adapter": Adapter, "reps": REPS, "cmaes": CMAES}[name]
 
 
 def task_sections():

@@ -15,13 +15,13 @@ Tasks from the last two are checked against :mod:`mpadapt.tasks.protocol`.
 from __future__ import annotations
 
 import importlib
-import os
-import sys
 from collections.abc import Callable
-from importlib import metadata
 from typing import Any
 
 from ..gaussian import pin_dimensions
+from ..plugins import entry_point, registered
+from ..plugins import import_module as import_module  # gym_task imports it from here
+from ..plugins import load as load_path
 from .base import Task
 from .protocol import TaskProtocol, as_task
 
@@ -57,12 +57,7 @@ def plugins() -> dict[str, str]:
 
     Names that :data:`_REGISTRY` already has are left out (the package's own tasks win).
     """
-    out = {}
-    for ep in metadata.entry_points(group=ENTRY_POINT_GROUP):
-        if ep.name not in _REGISTRY and ep.name not in out:
-            dist = getattr(ep, "dist", None)
-            out[ep.name] = f"{ep.value} ({dist.name})" if dist is not None else ep.value
-    return out
+    return registered(ENTRY_POINT_GROUP, _REGISTRY)
 
 
 def names() -> list[str]:
@@ -70,46 +65,15 @@ def names() -> list[str]:
     return sorted({*_REGISTRY, *plugins()})
 
 
-def import_module(module_name: str):
-    """``importlib.import_module``, finding a module in the current folder too (as with ``python -m``).
-
-    Raises
-    ------
-    ModuleNotFoundError
-        If the module is found neither on ``sys.path`` nor in the current folder.
-    """
-    try:
-        return importlib.import_module(module_name)
-    except ModuleNotFoundError as exc:
-        if exc.name != module_name.split(".")[0] or os.getcwd() in sys.path:
-            raise
-    sys.path.append(os.getcwd())
-    return importlib.import_module(module_name)
-
-
 def load(target: str) -> Callable[..., Any]:
-    """The object at import path ``"package.module:attr"`` (``attr`` may be dotted).
-
-    A module in the current folder is found too (:func:`import_module`).
+    """The object at import path ``"package.module:attr"`` of ``task.target`` (:func:`mpadapt.plugins.load`).
 
     Raises
     ------
     ValueError
         For a malformed path, a missing module or a missing attribute.
     """
-    if not isinstance(target, str) or target.count(":") != 1 or not all(target.split(":")):
-        raise ValueError(f"task.target={target!r} is not an import path; allowed: 'package.module:Name'")
-    module_name, attr = target.split(":")
-    try:
-        module = import_module(module_name)
-    except ModuleNotFoundError as exc:
-        raise ValueError(f"task.target={target!r}: cannot import {module_name!r} ({exc})") from None
-    obj = module
-    for part in attr.split("."):
-        if not hasattr(obj, part):
-            raise ValueError(f"task.target={target!r}: module {module_name!r} has no {attr!r}")
-        obj = getattr(obj, part)
-    return obj
+    return load_path(target, "task.target")
 
 
 def _checked(make_it, where):
@@ -129,9 +93,9 @@ def factory(name: str) -> Callable[..., Task]:
     if name in _REGISTRY:
         module, attr = _REGISTRY[name].split(":")
         return getattr(importlib.import_module(module), attr)
-    for ep in metadata.entry_points(group=ENTRY_POINT_GROUP):
-        if ep.name == name:
-            return _checked(ep.load(), f"task {name!r} ({ep.value})")
+    ep = entry_point(ENTRY_POINT_GROUP, name)
+    if ep is not None:
+        return _checked(ep.load(), f"task {name!r} ({ep.value})")
     raise UnknownTaskError(f"task {name!r} is unknown; known tasks: {', '.join(names())}")
 
 

@@ -66,14 +66,3 @@ def test_skipped_run_made_with_other_versions_says_so(tmp_path):
     path.write_text(json.dumps(man))
     again = run_one(cfg, 0)
     assert again["skipped"] and again["versions_changed"].startswith("numpy 0.1 -> ")
-
-
-def test_adapter_options_are_the_adapters_own_arguments():
-    import inspect
-
-    from mpadapt import Adapter
-    from mpadapt.experiment import algorithm_options
-
-    top_level = {"init_w", "init_a", "target_w", "gamma", "epsilon_w", "epsilon_a", "delta", "forced_zero"}
-    assert set(algorithm_options("adapter")) == set(inspect.signature(Adapter).parameters) - top_level
-    assert algorithm_options("reps") == {}

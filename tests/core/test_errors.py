@@ -36,10 +36,8 @@ def test_unknown_activation_kind():
         tasks.make("hole_reach", activation_kind="per_joint")
 
 
-def test_algorithm_options_read_from_the_signatures():
-    assert algorithm_options("adapter") == {"delta_a": 0.0, "reward_estimator": "joint", "expectation_term": True}
-    assert list(algorithm_options("adapter")) == ["delta_a", "reward_estimator", "expectation_term"]
-    assert algorithm_options("reps") == {}
+def test_algorithm_options_of_an_unknown_method():
+    """(What the options are: tests/methods/test_protocol.py.)"""
     with pytest.raises(ValueError, match=r"^algorithm='cma' is unknown; known: adapter, reps, cmaes$"):
         algorithm_options("cma")
 
@@ -48,8 +46,14 @@ def test_algorithm_options_read_from_the_signatures():
     ({}, {"name": "cma"}, r"^algorithm='cma' is unknown; known: adapter, reps, cmaes$"),
     ({}, {"name": "adapter", "reward_estimatr": "mean"},
      r"^algorithm\.reward_estimatr is not a key of algorithm=adapter; known: delta_a, reward_estimator, "
-     r"expectation_term$"),
-    ({}, {"name": "reps", "delta_a": 0.1}, r"^algorithm\.delta_a is not a key of algorithm=reps; known: \(none\)$"),
+     r"expectation_term \(algorithm=adapter reads gamma, epsilon_w, epsilon_a, delta, n_samples, n_iterations of "
+     r"the top-level keys\)$"),
+    ({}, {"name": "reps", "delta_a": 0.1}, r"^algorithm\.delta_a is not a key of algorithm=reps; known: \(none\) "
+     r"\(algorithm=reps reads gamma, epsilon_w, delta, n_samples, n_iterations of the top-level keys, not "
+     r"epsilon_a\)$"),
+    ({}, {"name": "cmaes", "epsilon": 0.5}, r"^algorithm\.epsilon is not a key of algorithm=cmaes; known: sigma0, "
+     r"search \(algorithm=cmaes reads gamma, n_samples, n_iterations of the top-level keys, not epsilon, "
+     r"epsilon_w, epsilon_a, delta\)$"),
     ({}, {"name": "adapter", "reward_estimator": "best"}, r"^algorithm\.reward_estimator='best' is unknown"),
     ({"use_activation": False}, {"name": "adapter"},
      r"^algorithm=adapter needs activations and task='hole_reach' has none; allowed: algorithm=reps"),

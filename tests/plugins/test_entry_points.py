@@ -1,4 +1,4 @@
-"""A user package with one task, installed into this environment: it is listed by --help and runs by name."""
+"""A user package with one task and one method, installed into this environment: listed by --help, run by name."""
 
 import importlib
 import shutil
@@ -16,12 +16,12 @@ def _pip(*args):
     return subprocess.run([sys.executable, "-m", "pip", *args], capture_output=True, text=True, timeout=300)
 
 
-@pytest.fixture
-def installed(tmp_path):
+@pytest.fixture(scope="module")
+def installed(tmp_path_factory):
     """tests/plugins/user_pkg installed (from a copy, so no build files land in the repository), then removed."""
     if _pip("--version").returncode != 0:
         pytest.skip("pip is not available in this environment")
-    src = tmp_path / "user_pkg"
+    src = tmp_path_factory.mktemp("build") / "user_pkg"
     shutil.copytree(PKG, src)
     done = _pip("install", "--no-deps", "--no-build-isolation", "--no-index", "-q", str(src))
     if done.returncode != 0:
@@ -57,7 +57,32 @@ def test_installed_task_is_listed_and_runs_by_name(installed, tmp_path):
     assert task.dim_w == 2 and task.evaluate([[1.5, 0.0]])["success"][0]
 
 
-def test_entry_point_names_do_not_shadow_the_packages_tasks():
-    from mpadapt import tasks
+@pytest.mark.slow
+def test_installed_method_is_listed_and_runs_by_name(installed, tmp_path):
+    from mpadapt import methods
+
+    assert "hill_climb" in methods.names() and "mpadapt_user_tasks:HillClimb" in methods.plugins()["hill_climb"]
+    assert methods.algorithm_options("hill_climb") == {"shrink": 0.8}
+    results = tmp_path / "results"
+    help_text = mpadapt(["run", "algorithm=hill_climb", "--help"], tmp_path, results).stdout
+    assert "algorithm=hill_climb is installed by a package: mpadapt_user_tasks:HillClimb" in help_text
+    assert "algorithm.shrink: [now 0.8]" in help_text  # the class's default is the key's (no yaml)
+    mpadapt(["run", "-m", "task=ring_reach", "algorithm=hill_climb", "algorithm.shrink=0.5,0.9", "n_iterations=8",
+             "n_samples=20", "eval_samples=50", "verbose=0"], tmp_path, results)
+    bad = mpadapt(["run", "task=ring_reach", "algorithm=hill_climb", "algorithm.shrnk=1", "verbose=0"], tmp_path,
+                  results, check=False)
+    assert bad.returncode == 2 and "did you mean shrink" in bad.stderr
+    from mpadapt.store import Store
+
+    store = Store(results)
+    ev = store.read_table("eval").merge(store.runs_frame(), on="run_id")
+    opt = ev[ev["policy"] == "optimized"]
+    assert sorted(opt["algorithm.shrink"]) == [0.5, 0.9] and (opt["algorithm.name"] == "hill_climb").all()
+    assert (opt["reward_mean"] > ev[ev["policy"] == "demo"]["reward_mean"].max()).all()  # it climbs towards the ring
+
+
+def test_entry_point_names_do_not_shadow_the_packages_tasks_and_methods():
+    from mpadapt import methods, tasks
 
     assert set(tasks.plugins()).isdisjoint(tasks._REGISTRY)
+    assert set(methods.plugins()).isdisjoint(methods.BUILTIN)
