@@ -13,11 +13,11 @@ import json
 import logging
 import os
 import sys
-from pathlib import Path
 
 import hydra
 from omegaconf import DictConfig, OmegaConf
 
+from mpadapt.configs import conf_dir
 from mpadapt.experiment import run_one
 from mpadapt.runner import TaskOutputError
 from mpadapt.store import Store, StoreError
@@ -26,8 +26,8 @@ from .errors import CliError
 from .progress import EVENTS_ENV, EventLog, Progress, SweepMonitor
 from .validate import force_params, validate
 
-#: the Hydra configs: the repository's conf/ (installs are editable), or $MPADAPT_CONF
-CONF_DIR = os.environ.get("MPADAPT_CONF") or str(Path(__file__).resolve().parent.parent / "conf")
+#: the Hydra configs (:func:`mpadapt.configs.conf_dir`: $MPADAPT_CONF, else the package's conf/), as at import
+CONF_DIR = str(conf_dir())
 #: seconds to wait for a Dask scheduler before giving up
 DASK_TIMEOUT_S = 4
 

@@ -155,7 +155,7 @@ def _selected(store, entry):
 
 def entry_key(store, entry, run_ids, dpi=DPI):
     """str: hash of the entry's inputs (run ids + manifests, experiment file, module and helper sources)."""
-    from .sweeps import conf_dir
+    from mpadapt.configs import conf_dir
 
     h = hashlib.sha256()
     h.update(f"{entry.name}\n{entry.kind}\n{dpi}\n".encode())

@@ -8,16 +8,13 @@ and a run with any other setting does not.
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 from omegaconf import OmegaConf
 
 from mpadapt import tasks
+from mpadapt.configs import conf_dir, file_stamp
 
 from . import MissingRuns
-
-TASK_CONF = Path(__file__).resolve().parent.parent / "conf" / "task"
 
 
 def _equal(column, value):
@@ -61,10 +58,8 @@ def select_runs(store, command, task, default_task=True, **criteria):
     given = {key.replace("__", "."): value for key, value in criteria.items()}
     wanted = {}
     if default_task:
-        from .sweeps import _stamp, conf_dir
-
         path = conf_dir() / "task" / f"{task}.yaml"
-        key = (str(path), _stamp(path))
+        key = (str(path), file_stamp(path))
         if key not in _TASK_DEFAULTS:
             _TASK_DEFAULTS[key] = OmegaConf.to_container(OmegaConf.load(path))
         wanted.update({f"task.{k}": v for k, v in _TASK_DEFAULTS[key].items() if k != "name"})

@@ -8,26 +8,25 @@ holds settings that only the report reads (e.g. the rule that picks "ours").
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import yaml
 from omegaconf import OmegaConf
 
 from mpadapt import methods
+from mpadapt.configs import PACKAGED_CONF, conf_dir, file_stamp
 from mpadapt.methods import RUN_KEYS
 
-#: the repository's conf/ (or $MPADAPT_CONF, as for ``mpadapt run``)
-CONF = Path(__file__).resolve().parent.parent / "conf"
+from . import MissingRuns
+from .selection import _equal, select_runs
+
+#: the package's conf/ (``conf_dir()`` is what the figures read: $MPADAPT_CONF, as for ``mpadapt run``, or this)
+CONF = PACKAGED_CONF
 
 #: run keys whose config.yaml default applies when an experiment file does not set them
 _DEFAULTED = ("n_samples", "n_iterations", "eval_samples", "delta", "epsilon")
 
 
-def conf_dir():
-    """Path: the Hydra config folder, ``$MPADAPT_CONF`` if set, else the repository's ``conf/``."""
-    return Path(os.environ["MPADAPT_CONF"]) if os.environ.get("MPADAPT_CONF") else CONF
 
 #: keys of an experiment file that are not selection criteria
 _NOT_CRITERIA = ("defaults", "hydra", "experiment", "repeats", "report", "n_jobs", "verbose", "results_dir")
@@ -90,15 +89,6 @@ def _float_like(v):
 _SWEEPS: dict = {}
 
 
-def _stamp(path):
-    """(mtime_ns, size) of a file, or None if it is missing."""
-    try:
-        st = path.stat()
-        return st.st_mtime_ns, st.st_size
-    except OSError:
-        return None
-
-
 def load_sweep(name):
     """Read ``conf/experiment/<name>.yaml``, again only when a file it reads changed.
 
@@ -112,8 +102,8 @@ def load_sweep(name):
         If there is no such experiment file.
     """
     conf = conf_dir()
-    key = (str(conf), name, _stamp(conf / "experiment" / f"{name}.yaml"), _stamp(conf / "config.yaml"),
-           tuple(sorted((p.name, _stamp(p)) for p in (conf / "algorithm").glob("*.yaml"))))
+    key = (str(conf), name, file_stamp(conf / "experiment" / f"{name}.yaml"), file_stamp(conf / "config.yaml"),
+           tuple(sorted((p.name, file_stamp(p)) for p in (conf / "algorithm").glob("*.yaml"))))
     if key not in _SWEEPS:
         _SWEEPS[key] = _read_sweep(conf, name)
     return _SWEEPS[key]
@@ -178,9 +168,6 @@ def select_sweep(store, sweep, **extra):
     MissingRuns
         If none match.
     """
-    from . import MissingRuns
-    from .selection import _equal, select_runs
-
     criteria = {k.replace(".", "__"): v for k, v in sweep.criteria.items()}
     criteria.update(extra)
     runs = select_runs(store, sweep.command, sweep.task, **criteria)

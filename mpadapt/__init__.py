@@ -6,7 +6,7 @@ KL-regularised REPS (A.12-A.26) and the two-sub-policy Adapter (Algorithm 1,
 eq. 2.3-2.9, A.27-A.41), the linear combination of primitives (2.10) and ProMP
 blending (A.10-A.11).
 
-The names below are imported on first use (PEP 562), so that ``import mpadapt.cli.main``
+The names below are imported on first use (PEP 562), so that ``import mpadapt.process`` (and the CLI)
 does not load numpy: the command line pins BLAS to one thread through the environment
 before numpy's OpenBLAS starts (a pool limited afterwards keeps a spinning thread).
 """

@@ -18,7 +18,6 @@ callback.
 
 from __future__ import annotations
 
-import difflib
 import functools
 import inspect
 import math
@@ -33,6 +32,7 @@ from .methods import algorithm_options
 from .reps import GAMMA_MAX
 from .runner import build_optimizer, execute
 from .store import Store, run_id_of
+from .text import suggest
 
 __all__ = ["ConfigError", "KEYS", "OPERATIONAL_KEYS", "Key", "algorithm_options", "identity", "normalise",
            "package_versions", "run_id", "run_one", "suggest"]
@@ -102,12 +102,6 @@ KEYS = {
     "report": Key("settings only the report reads, set by some experiment files (not part of the run identity)",
                   "a mapping or null"),
 }
-
-
-def suggest(key, known):
-    """``"; did you mean X?"`` for the nearest of ``known`` (difflib), or ``""``."""
-    close = difflib.get_close_matches(str(key), [str(k) for k in known], n=1, cutoff=0.6)
-    return f"; did you mean {close[0]}?" if close else ""
 
 
 def _number(cfg, key, spec, prefix=""):

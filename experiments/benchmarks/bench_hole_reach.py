@@ -9,7 +9,7 @@ per-step Python loop (forward kinematics and segment tests with ``math``), on a
 few samples, extrapolated.  Not a test; prints a small table.
 """
 
-from mpadapt.cli.main import prepare_process
+from mpadapt.process import prepare_process
 
 prepare_process()  # one BLAS thread and the CLI's malloc settings, before numpy loads
 

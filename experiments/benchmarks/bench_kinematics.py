@@ -19,7 +19,7 @@ other jobs on a shared machine), rollouts/s (one rollout = one sample's
 against float64.  Not a test.
 """
 
-from mpadapt.cli.main import prepare_process
+from mpadapt.process import prepare_process
 
 prepare_process()  # one BLAS thread and the CLI's malloc settings, before numpy loads
 

@@ -13,7 +13,7 @@ import sys
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", ".."))
 
-from mpadapt.cli.main import prepare_process  # noqa: E402
+from mpadapt.process import prepare_process  # noqa: E402
 
 prepare_process()  # one BLAS thread and the CLI's malloc settings, before numpy loads
 

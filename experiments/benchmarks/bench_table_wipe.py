@@ -13,7 +13,7 @@ few samples, extrapolated.  Not a test; prints a small table.  The target is
 < 0.3 s per iteration.
 """
 
-from mpadapt.cli.main import prepare_process
+from mpadapt.process import prepare_process
 
 prepare_process()  # one BLAS thread and the CLI's malloc settings, before numpy loads
 

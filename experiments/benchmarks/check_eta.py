@@ -13,7 +13,7 @@ import sys
 import tempfile
 import time
 
-from mpadapt.cli.main import prepare_process  # loads no numpy: the process is set up first (main)
+from mpadapt.process import prepare_process  # loads no numpy: the process is set up first (main)
 
 
 def measure(overrides):

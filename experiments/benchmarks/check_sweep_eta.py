@@ -16,7 +16,7 @@ import subprocess
 import sys
 import tempfile
 
-from mpadapt.cli.main import prepare_process  # loads no numpy: the process is set up first (main)
+from mpadapt.process import prepare_process  # loads no numpy: the process is set up first (main)
 
 
 def replay(events, jobs):

@@ -5,7 +5,7 @@ thread, runs each case for ``--iterations`` ask+tell steps (or evaluate calls) u
 prints the hottest functions by self time.  Needs ``pip install pyinstrument``.  Not a test.
 """
 
-from mpadapt.cli.main import prepare_process
+from mpadapt.process import prepare_process
 
 prepare_process()  # one BLAS thread and the CLI's malloc settings, before numpy loads
 

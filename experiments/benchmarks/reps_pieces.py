@@ -20,7 +20,7 @@ Prints (median CPU time of the 15 iterations of a fresh run, the bench's problem
 Not a test; docs/performance.md quotes it.
 """
 
-from mpadapt.cli.main import prepare_process
+from mpadapt.process import prepare_process
 
 prepare_process()  # one BLAS thread and the CLI's malloc settings, before numpy loads
 

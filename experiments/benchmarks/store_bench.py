@@ -56,8 +56,9 @@ def source_runs(store):
 
 def make_source(folder, log, quick=False):
     """Make one run of the first job of each experiment file into ``folder`` (kept for the next bench)."""
+    from mpadapt.configs import conf_dir
     from mpadapt.experiment import normalise, run_one
-    from mpadapt.experiments.sweeps import conf_dir, sweep_configs
+    from mpadapt.experiments.sweeps import sweep_configs
 
     names = sorted(p.stem for p in (conf_dir() / "experiment").glob("*.yaml"))
     if quick:

@@ -11,6 +11,7 @@ from __future__ import annotations
 import inspect
 from collections.abc import Mapping
 
+from ..text import suggest
 from .protocol import as_task
 
 __all__ = ["custom", "parameters_of"]
@@ -62,8 +63,6 @@ def custom(target: str | None = None, params: Mapping | None = None):
     if not any_key:
         for key in params:
             if key not in known:
-                from ..experiment import suggest
-
                 raise ValueError(f"task.params.{key} is not a parameter of {target}{suggest(key, known)}; "
                                  f"known: {', '.join(known) or '(none)'}")
     try:

@@ -8,10 +8,10 @@ matplotlib.use("Agg")
 
 from omegaconf import OmegaConf  # noqa: E402
 
+from mpadapt.configs import PACKAGED_CONF  # noqa: E402
 from mpadapt.experiment import normalise as validate  # noqa: E402
 from mpadapt.experiment import run_one  # noqa: E402
 from mpadapt.experiments import registry  # noqa: E402
-from mpadapt.experiments.selection import TASK_CONF  # noqa: E402
 from mpadapt.experiments.sweeps import load_sweep  # noqa: E402
 from mpadapt.store import Store  # noqa: E402
 
@@ -20,7 +20,7 @@ BASE = {"epsilon": 0.25, "epsilon_w": 0.25, "epsilon_a": 0.25, "delta": 0.9, "ev
 
 
 def _run(root, task, algorithm="adapter", repeat=0, **kw):
-    task = dict(OmegaConf.to_container(OmegaConf.load(TASK_CONF / f"{task['name']}.yaml")), **task)
+    task = dict(OmegaConf.to_container(OmegaConf.load(PACKAGED_CONF / "task" / f"{task['name']}.yaml")), **task)
     algo = {"name": algorithm}
     if algorithm == "adapter":
         algo.update(reward_estimator="joint", expectation_term=True, delta_a=0.0)
