@@ -50,7 +50,8 @@ from scipy.linalg import cho_factor, cho_solve
 from .chance import gamma_mass, sigma_points, ut_weights
 from .gaussian import Gaussian
 
-__all__ = ["ChanceConstraint", "Problem", "Solution", "solve", "KINDS"]
+__all__ = ["ChanceConstraint", "Problem", "Solution", "solve", "violation_rates", "sampled_violation_rates",
+           "binomial_margin", "KINDS"]
 
 KINDS = ("repeller", "waypoint")
 
@@ -72,6 +73,9 @@ class ChanceConstraint:
     threshold : float
         ``r`` >= 0; the event is ``u <= r``.
     alpha : float in (0, 1)
+    event : callable, optional
+        ``event(q) -> bool (...)``: whether ``u(q) <= threshold``, by a faster exact test (e.g. the task's
+        collision check for a repeller with margin 0); :func:`violation_rates` uses it.
     """
 
     name: str
@@ -80,6 +84,7 @@ class ChanceConstraint:
     quantity: Callable
     threshold: float
     alpha: float
+    event: Callable | None = None
 
     def __post_init__(self):
         if self.kind not in KINDS:
@@ -183,6 +188,9 @@ class Problem:
         self.wm, self.wc, self.spread = ut_weights(int(varying.sum()), *(ut or ()))
         self._tril = np.tril_indices(self.m, -1)
         self.n_constraint_values = sum(int(np.size(c.steps)) for c in self.constraints)
+        steps = [np.asarray(c.steps, dtype=int).reshape(-1) for c in self.constraints]
+        self._union = np.unique(np.concatenate(steps)) if steps else np.zeros(0, int)
+        self._where = [np.searchsorted(self._union, s) for s in steps]  # each constraint's steps in the union
         self.evaluations = 0
 
     # ---------------------------------------------------------------- parameters
@@ -223,8 +231,10 @@ class Problem:
     # ---------------------------------------------------------------- pieces
     def kl(self, mean: np.ndarray, chol: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
         """KL(q || target) (eq. A.5) and its gradients in the mean and in L."""
+        from scipy.linalg.blas import dtrmm
+
         dm = mean - self.target.mean
-        pl = self._t_prec @ chol
+        pl = dtrmm(1.0, np.asfortranarray(chol), self._t_prec, side=1, lower=1)  # P L, L triangular: half a GEMM
         tr = float(np.sum(pl * chol))  # tr(P L L^T)
         quad = float(dm @ self._t_prec @ dm)
         logdet_q = 2.0 * float(np.sum(np.log(np.diag(chol))))
@@ -252,14 +262,18 @@ class Problem:
         m_bar = np.zeros_like(q_mean)
         r_bar = np.zeros_like(root)
         offset = 0
-        for con in self.constraints:
+        # the sigma points of every constrained step, once: each constraint's quantity sees the same array (so a
+        # task's kinematics can be computed once for all of them) and keeps its own steps
+        union = self._union
+        pts_v = sigma_points(q_mean[union][:, vj], root[union], spread)  # (n_u, P, Jv)
+        pts_all = np.broadcast_to(q_mean[union][:, None, :], pts_v.shape[:2] + (self.n_dofs,)).copy()
+        pts_all[..., vj] = pts_v
+        for con, where in zip(self.constraints, self._where, strict=True):
             steps = np.asarray(con.steps, dtype=int)
             lam = lambdas[offset:offset + steps.size]
             offset += steps.size
-            pts_v = sigma_points(q_mean[steps][:, vj], root[steps], spread)  # (n_c, P, Jv)
-            pts = np.broadcast_to(q_mean[steps][:, None, :], pts_v.shape[:2] + (self.n_dofs,)).copy()
-            pts[..., vj] = pts_v
-            u, du = con.quantity(pts)
+            u, du = con.quantity(pts_all)
+            u, du = u[where], du[where]
             g = u * u
             mean_g = g @ wm
             dev = g - mean_g[:, None]
@@ -326,6 +340,21 @@ class Problem:
         grad = np.concatenate([mean_bar, np.diag(chol_bar) * np.diag(chol) - 1.0, chol_bar[self._tril]])
         return value, grad, {"kl": kl, "c": c}
 
+    def initial_multipliers(self, lambda0: float) -> np.ndarray:
+        """Multipliers that give every constraint the same total weight ``lambda0 * n_steps`` at the start.
+
+        A constraint on every step starts at ``lambda0`` per step, one on a single step (a goal) at
+        ``lambda0 * n_steps``: with one multiplier per step and the same start, 200 repeller steps outweigh a
+        one-step waypoint 200 to 1, and the first L-BFGS solve gives the goal up (the Gamma's tail leaves it no
+        slope to come back: seen on hole reaching, the tip 1.3 m from the goal after the first solve).
+
+        Returns
+        -------
+        array, shape (n_constraint_values,)
+        """
+        return np.concatenate([np.full(np.size(c.steps), lambda0 * self.n_steps / np.size(c.steps))
+                               for c in self.constraints]) if self.constraints else np.zeros(0)
+
     def constraint_values(self, x: ArrayLike) -> np.ndarray:
         """array, shape (n_constraint_values,): ``c_t`` of every constraint and step (<= 0 where satisfied)."""
         return self.lagrangian(x, np.zeros(self.n_constraint_values), want_grad=False)[2]["c"]
@@ -384,7 +413,7 @@ def solve(problem: Problem, lr: float = 1.0, lambda0: float = 20.0, max_outer: i
     lr : float, > 0
         Learning rate of the multipliers.
     lambda0 : float, > 0
-        Initial multipliers.
+        Initial multiplier per step of a constraint on every step (:meth:`Problem.initial_multipliers`).
     max_outer, sub_iters : int
     gtol, f_tol, c_tol : float
     x0 : array, optional
@@ -399,7 +428,7 @@ def solve(problem: Problem, lr: float = 1.0, lambda0: float = 20.0, max_outer: i
     from scipy.optimize import minimize
 
     x = problem.initial() if x0 is None else np.asarray(x0, dtype=float)
-    lambdas = np.full(problem.n_constraint_values, float(lambda0))
+    lambdas = problem.initial_multipliers(float(lambda0))
     history, lbfgs_iters, converged = [], 0, False
     outer = 0
     for outer in range(1, int(max_outer) + 1):
@@ -425,3 +454,76 @@ def solve(problem: Problem, lr: float = 1.0, lambda0: float = 20.0, max_outer: i
     kl = problem.kl(mean, chol)[0]
     return Solution(problem.gaussian(x), x, kl, problem.constraint_values(x), lambdas, converged, outer, lbfgs_iters,
                     problem.evaluations, history)
+
+
+def violation_rates(constraint: ChanceConstraint, q: ArrayLike, chunk: int = 2000) -> np.ndarray:
+    """Empirical per-step violation rates of a constraint on sampled joint trajectories.
+
+    A repeller is violated at a step when ``u <= threshold`` (near the obstacle), a waypoint when
+    ``u > threshold`` (away from the goal).
+
+    Parameters
+    ----------
+    constraint : ChanceConstraint
+    q : array, shape (n_samples, n_steps, n_dofs)
+        Joint trajectories of samples of q (e.g. ``basis.trajectories(policy.sample(n, rng), n_dofs)``).
+    chunk : int
+        Samples per evaluation of the constraint's quantity.
+
+    Returns
+    -------
+    array, shape (n_c,)
+        The share of samples that violate it, per constrained step.
+    """
+    q = np.asarray(q, dtype=float)
+    steps = np.asarray(constraint.steps, dtype=int)
+    count = np.zeros(steps.size)
+    for lo in range(0, q.shape[0], int(chunk)):
+        block = q[lo:lo + int(chunk)][:, steps]
+        if constraint.event is not None:
+            near = np.asarray(constraint.event(block), dtype=bool)
+        else:
+            near = constraint.quantity(block)[0] <= float(constraint.threshold)
+        count += (near if constraint.kind == "repeller" else ~near).sum(axis=0)
+    return count / q.shape[0]
+
+
+def binomial_margin(alpha: float, n: int, level: float = 0.99) -> float:
+    """The one-sided normal margin of a binomial rate at ``alpha`` over ``n`` samples: ``z sqrt(alpha (1 - alpha) / n)``
+    with ``z`` the ``level`` quantile (2.326 for 99 %)."""
+    from scipy.stats import norm
+
+    return float(norm.ppf(level) * np.sqrt(alpha * (1.0 - alpha) / n))
+
+
+def sampled_violation_rates(constraints: Sequence[ChanceConstraint], policy: Gaussian, phi: ArrayLike, n_dofs: int,
+                            n_samples: int, rng: np.random.Generator, chunk: int = 5000) -> list[np.ndarray]:
+    """:func:`violation_rates` of every constraint on ``n_samples`` samples of ``policy``, drawn chunk by chunk.
+
+    Parameters
+    ----------
+    constraints : sequence of ChanceConstraint
+    policy : Gaussian
+        Over joint-major weights.
+    phi : array, shape (n_steps, n_basis)
+    n_dofs : int
+    n_samples : int
+    rng : numpy.random.Generator
+    chunk : int
+        Samples per chunk (a chunk's trajectories are ``chunk x n_steps x n_dofs`` floats).
+
+    Returns
+    -------
+    list of arrays, shape (n_c,) each
+    """
+    phi = np.asarray(phi, dtype=float)
+    counts = [np.zeros(np.size(c.steps)) for c in constraints]
+    done = 0
+    while done < n_samples:
+        m = min(int(chunk), n_samples - done)
+        w = policy.sample(m, rng).reshape(m, int(n_dofs), phi.shape[1])
+        q = np.matmul(phi, w.transpose(0, 2, 1))  # (m, n_steps, n_dofs), eq. 2.1
+        for count, con in zip(counts, constraints, strict=True):
+            count += violation_rates(con, q) * m
+        done += m
+    return [count / n_samples for count in counts]

@@ -48,6 +48,19 @@ __all__ = ["arm_distance", "chance_constraints", "conditioning_spec", "GROUND_OF
 GROUND_OFFSET = 1.0
 
 
+_LAST = {}
+
+
+def _kinematics(task, q):
+    """Forward kinematics and its Jacobian of ``q``, kept for the last array (the constraints of one evaluation
+    share their sigma points)."""
+    if _LAST.get("task") is task and _LAST.get("q") is q:
+        return _LAST["value"]
+    value = planar.forward_kinematics(q, task.link_lengths), planar.forward_kinematics_jacobian(q, task.link_lengths)
+    _LAST.update(task=task, q=q, value=value)
+    return value
+
+
 def _chain(g, jac):
     """``g^T J``: a point gradient (..., 2) through its Jacobian (..., 2, n) to the joints (..., n)."""
     return g[..., 0, None] * jac[..., 0, :] + g[..., 1, None] * jac[..., 1, :]
@@ -71,8 +84,7 @@ def arm_distance(task, q, boxes, mounted=False):
     grad : array, shape (..., 5)
     """
     q = np.asarray(q, dtype=float)
-    pts = planar.forward_kinematics(q, task.link_lengths)  # (..., 6, 2)
-    jac = planar.forward_kinematics_jacobian(q, task.link_lengths)  # (..., 6, 2, 5)
+    pts, jac = _kinematics(task, q)  # (..., 6, 2), (..., 6, 2, 5)
     best = np.full(q.shape[:-1], np.inf)
     grad = np.zeros(q.shape)
     first = 1 if mounted else 0
@@ -83,17 +95,18 @@ def arm_distance(task, q, boxes, mounted=False):
             sd = np.concatenate([s1[..., None], sd], axis=-1)
             g0 = np.concatenate([np.zeros_like(h1)[..., None, :], g0], axis=-2)
             g1 = np.concatenate([h1[..., None, :], g1], axis=-2)
-        k = np.argmin(sd, axis=-1)  # the nearest link, from point k to point k + 1
-        val = np.take_along_axis(sd, k[..., None], -1)[..., 0]
+        val = sd.min(axis=-1)
         better = val < best
         if not better.any():
             continue
-        gk0 = np.take_along_axis(g0, k[..., None, None], -2)[..., 0, :]
-        gk1 = np.take_along_axis(g1, k[..., None, None], -2)[..., 0, :]
-        j0 = np.take_along_axis(jac, k[..., None, None, None], -3)[..., 0, :, :]
-        j1 = np.take_along_axis(jac, (k + 1)[..., None, None, None], -3)[..., 0, :, :]
+        nearest = (sd == val[..., None])  # the nearest link (one-hot; a tie takes the first)
+        nearest &= np.cumsum(nearest, axis=-1) == 1
+        # link k runs from point k to point k + 1: its gradient through both ends' Jacobians, for every link, and
+        # the nearest one's kept
+        per_link = _chain(g0, jac[..., :-1, :, :]) + _chain(g1, jac[..., 1:, :, :])  # (..., links, 5)
+        g = np.sum(per_link * nearest[..., None], axis=-2)
         best = np.where(better, val, best)
-        grad = np.where(better[..., None], _chain(gk0, j0) + _chain(gk1, j1), grad)
+        grad = np.where(better[..., None], g, grad)
     return best, grad
 
 
@@ -107,13 +120,37 @@ def _offset_distance(task, boxes, offset, mounted=False):
     return quantity
 
 
+def _touches(task, box):
+    """``event(q)``: a link touches ``box`` (the task's exact separating-axis test), for a repeller with margin 0.
+
+    Links that cannot reach the box from the base (``sum_{j<=k} l_j`` below its distance) are not tested."""
+    gap = float(np.hypot(max(box[0], 0.0, -box[2]), max(box[1], 0.0, -box[3])))
+    first = int(np.searchsorted(np.cumsum(task.link_lengths), gap))  # the first link that can reach it
+
+    def event(q):
+        pts = planar.forward_kinematics(np.asarray(q, dtype=float), task.link_lengths)[..., first:, :]
+        return planar.segment_hits_box(pts[..., :-1, 0], pts[..., :-1, 1], pts[..., 1:, 0], pts[..., 1:, 1],
+                                       box).any(-1)
+    return event
+
+
+def _touches_ground(task):
+    """``event(q)``: a link touches the solid ground or the hole walls: the task's own per-step check (its float32
+    hot path, :func:`mpadapt.tasks.planar.step_collisions`), for q of shape (n, n_steps, 5)."""
+    def event(q):
+        q = np.asarray(q, dtype=float)
+        phi = np.cumsum(q, axis=-1).transpose(0, 2, 1).astype(np.float32)  # absolute link angles (n, 5, steps)
+        return planar.step_collisions(phi, task.link_lengths, task.hole_x, task.hole_width, task.hole_depth, None)
+    return event
+
+
 def _tip_distance(task, centre):
     centre = np.asarray(centre, dtype=float)
 
     def quantity(q):
         q = np.asarray(q, dtype=float)
-        tip = planar.forward_kinematics(q, task.link_lengths)[..., -1, :]
-        jac = planar.forward_kinematics_jacobian(q, task.link_lengths)[..., -1, :, :]  # (..., 2, 5)
+        pts, jacs = _kinematics(task, q)
+        tip, jac = pts[..., -1, :], jacs[..., -1, :, :]  # (..., 2), (..., 2, 5)
         d = tip - centre
         u = np.sqrt(np.sum(d * d, axis=-1))
         unit = d / np.where(u > 0, u, 1.0)[..., None]
@@ -141,10 +178,11 @@ def chance_constraints(task, alpha=0.05, margin=0.0):
         x0, y0, x1, y1 = task.obstacle
         offset = 0.5 * min(x1 - x0, y1 - y0)  # the inradius: sd >= -offset inside the box
         out.append(ChanceConstraint("block", "repeller", steps, _offset_distance(task, [task.obstacle], offset),
-                                    offset + margin, alpha))
+                                    offset + margin, alpha, _touches(task, task.obstacle) if margin == 0 else None))
     ground = ground_boxes(task.hole_x, task.hole_width, task.hole_depth)
     ground_distance = _offset_distance(task, ground, GROUND_OFFSET, mounted=True)
-    out.append(ChanceConstraint("ground", "repeller", steps, ground_distance, GROUND_OFFSET + margin, alpha))
+    out.append(ChanceConstraint("ground", "repeller", steps, ground_distance, GROUND_OFFSET + margin, alpha,
+                                _touches_ground(task) if margin == 0 else None))
     out.append(ChanceConstraint("goal", "waypoint", [task.n_steps - 1], _tip_distance(task, task.goal),
                                 task.goal_tolerance, alpha))
     return out

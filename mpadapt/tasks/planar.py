@@ -117,13 +117,13 @@ def forward_kinematics_jacobian(q, link_lengths):
     if lengths.shape != (n,):
         raise ValueError(f"q has {n} joints but there are {lengths.shape[0]} link lengths")
     phi = link_angles(q)
-    d = np.stack((-lengths * np.sin(phi), lengths * np.cos(phi)), axis=-1)  # d(l_i (cos, sin) phi_i) / d phi_i
-    jac = np.zeros(q.shape[:-1] + (n + 1, 2, n))
-    for k in range(1, n + 1):
-        # column j of point k: the sum of d_i over j <= i < k (a reversed cumulative sum over i)
-        tail = np.cumsum(d[..., k - 1::-1, :], axis=-2)[..., ::-1, :]  # (..., k, 2): sum_{i=j}^{k-1} d_i
-        jac[..., k, :, :k] = np.swapaxes(tail, -1, -2)
-    return jac
+    d = np.stack((-lengths * np.sin(phi), lengths * np.cos(phi)), axis=-2)  # (..., 2, n): d(l_i (cos, sin)) / d phi_i
+    prefix = np.zeros(q.shape[:-1] + (2, n + 1))
+    np.cumsum(d, axis=-1, out=prefix[..., 1:])  # C_m = sum_{i<m} d_i
+    # dp_k / dq_j = sum_{j<=i<k} d_i = C_k - C_j for j < k, 0 otherwise
+    jac = prefix[..., :, :, None] - prefix[..., :, None, :n]  # (..., 2, n + 1, n): [.., c, k, j] = C_k - C_j
+    jac = np.swapaxes(jac, -3, -2)  # (..., n + 1, 2, n)
+    return np.where(np.arange(n)[None, None, :] < np.arange(n + 1)[:, None, None], jac, 0.0)
 
 
 # ---------------------------------------------------------------- primitives

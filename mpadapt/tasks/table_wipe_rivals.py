@@ -31,7 +31,8 @@ import numpy as np
 from ..conditioning import ConditioningSpec, TaskViaPoint
 from ..cpromp import ChanceConstraint
 from ..geometry import point_item_sd
-from ..kinematics import iiwa14_tool_jacobian
+from ..kinematics import iiwa14_tool_jacobian, iiwa14_tool_positions
+from .table_wipe import item_hits
 
 __all__ = ["items", "chance_constraints", "conditioning_spec", "sponge_item_distance"]
 
@@ -41,6 +42,19 @@ def items(task):
     out = [("box", b, 0.5 * min(b[3], b[4], b[5])) for b in task.boxes]
     out += [("cylinder", c, min(c[2], 0.5 * c[3])) for c in task.cylinders]
     return out
+
+
+_LAST = {}
+
+
+def _tool(task, q):
+    """Sponge positions and Jacobians of ``q``, kept for the last array (the constraints of one evaluation share
+    their sigma points)."""
+    if _LAST.get("task") is task and _LAST.get("q") is q:
+        return _LAST["value"]
+    value = iiwa14_tool_jacobian(q, task._tool)
+    _LAST.update(task=task, q=q, value=value)
+    return value
 
 
 def sponge_item_distance(task, q, item):
@@ -57,7 +71,7 @@ def sponge_item_distance(task, q, item):
     sd : array, shape (...)
     grad : array, shape (..., 7)
     """
-    pos, jac = iiwa14_tool_jacobian(q, task._tool)  # (..., 3), (..., 3, 7)
+    pos, jac = _tool(task, q)  # (..., 3), (..., 3, 7)
     sd, g = point_item_sd(pos, item[1], item[0], task.table_height)
     return sd, np.einsum("...i,...ij->...j", g, jac)
 
@@ -73,9 +87,27 @@ def _offset_item(task, item):
     return quantity
 
 
+def _sponge_event(task, item, margin):
+    """``event(q)``: the sponge within ``margin`` of the item (margin 0: the task's own collision test)."""
+    boxes = np.array([item[1]]) if item[0] == "box" else np.zeros((0, 6))
+    cylinders = np.array([item[1]]) if item[0] == "cylinder" else np.zeros((0, 4))
+
+    def event(q):
+        p = iiwa14_tool_positions(q, task._tool)
+        return item_hits(p, boxes, cylinders, task.table_height, task.sponge_radius + margin)
+    return event
+
+
+def _on_table(task):
+    """``event(q)``: the sponge within ``contact_tolerance`` of its height on the table (the task's contact test)."""
+    def event(q):
+        return np.abs(iiwa14_tool_positions(q, task._tool)[..., 2] - task.contact_z) <= task.contact_tolerance
+    return event
+
+
 def _contact_error(task):
     def quantity(q):
-        pos, jac = iiwa14_tool_jacobian(q, task._tool)
+        pos, jac = _tool(task, q)
         dz = pos[..., 2] - task.contact_z
         u = np.abs(dz)
         return u, np.where(dz >= 0, 1.0, -1.0)[..., None] * jac[..., 2, :]
@@ -103,11 +135,11 @@ def chance_constraints(task, alpha=0.05, margin=0.0):
     out = []
     for i, item in enumerate(items(task)):
         out.append(ChanceConstraint(f"{item[0]}{i}", "repeller", steps, _offset_item(task, item),
-                                    item[2] + task.sponge_radius + margin, alpha))
+                                    item[2] + task.sponge_radius + margin, alpha, _sponge_event(task, item, margin)))
     contact = contact_steps_clear_of_items(task)
     if contact.size:
         out.append(ChanceConstraint("contact", "waypoint", contact, _contact_error(task), task.contact_tolerance,
-                                    alpha))
+                                    alpha, _on_table(task)))
     return out
 
 
