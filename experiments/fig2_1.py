@@ -22,8 +22,8 @@ from matplotlib.patches import Patch, Rectangle
 from mpadapt.primitives import trajectory_moments
 
 from . import figure, table
-from .hole_reach_store import stored_basis, task_of
 from .stats import mean_std
+from .stored_trajectories import stored_basis, task_of
 from .sweeps import load_sweep, select_sweep
 
 NAME = "fig2_1"

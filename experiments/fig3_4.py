@@ -19,9 +19,9 @@ from matplotlib.patches import Patch
 
 from . import figure, table
 from .fig2_1 import draw_rectangle, policy_moments
-from .hole_reach_store import stored_basis, task_of
 from .plot_style import plain_log_ticks
 from .stats import mean_std, repeats_label
+from .stored_trajectories import stored_basis, task_of
 from .sweeps import load_sweep, select_sweep
 
 NAME = "fig3_4"

@@ -22,9 +22,9 @@ from matplotlib.figure import Figure
 
 from . import MissingRuns, figure, table
 from .hole_reach_plots import arm_legend_handles, draw_arm, draw_scene, draw_tip_paths
-from .hole_reach_store import joint_mean_and_std, task_of
 from .plot_style import plain_log_ticks
 from .stats import mean_std, paired_difference, repeats_label
+from .stored_trajectories import joint_mean_and_std, task_of
 from .sweeps import load_sweep, select_sweep
 
 FIG, GAMMA_SWEEP, ESTIMATORS, CMAES = "fig4_1", "fig4_1_gamma", "fig4_1_estimators", "fig4_1_cmaes"

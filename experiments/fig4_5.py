@@ -20,8 +20,8 @@ from matplotlib.patches import Circle, Polygon, Rectangle
 
 from . import CannotDraw, MissingRuns, figure, table
 from .fig_activations import activations
-from .hole_reach_store import joint_mean_and_std, task_of
 from .stats import mean_std
+from .stored_trajectories import joint_mean_and_std, task_of
 from .sweeps import load_sweep, select_sweep
 
 NAME = "fig4_5"

@@ -166,7 +166,7 @@ def factor_or_repair(cov, min_rcond=1e-12, margin=1e3, suspect=False):
     With ``suspect`` (the previous covariance of the same optimiser needed a repair, as every step of a
     REPS run with fewer effective samples than dimensions does), the jittered matrix is factorised first
     and the repair proven from its factor: ``eig_min(cov) = eig_min(cov + c I) - c``, and up to six steps of
-    inverse iteration bound ``eig_min(cov + c I)`` from above (:func:`_smallest_eigenvalue_bound`).  That
+    inverse iteration bound ``eig_min(cov + c I)`` from above (:func:`_eig_min_upper`).  That
     skips the factorisation of ``cov`` itself and its condition estimate; the result is the same as
     without ``suspect`` (a repair that is certain is made on every path, with the same jitter).  If the
     bound proves nothing, the usual path decides, reusing the jittered factor.
@@ -201,8 +201,8 @@ def factor_or_repair(cov, min_rcond=1e-12, margin=1e3, suspect=False):
         fixed, chol, info = jittered
         # eig_min(cov) = eig_min(cov + c I) - c <= bound - c < min_rcond * (lower bound of eig_max): certain
         if info == 0:
-            below = jitter + min_rcond * _largest_eigenvalue_bound(cov)
-            if _smallest_eigenvalue_bound(chol, iterations=6, below=below) < below:
+            below = jitter + min_rcond * _eig_max_lower(cov)
+            if _eig_min_upper(chol, iterations=6, below=below) < below:
                 return fixed, chol, PSDRepair("jitter", jitter)
     chol, verdict = _factor_check(cov, min_rcond, margin, anorm)
     if verdict == "fine" or (verdict == "unsure" and _clearly_well_conditioned(cov, min_rcond, anorm)):
@@ -291,8 +291,8 @@ def _factor_check(cov, min_rcond, margin=1e3, anorm=None):
     if info == 0 and rcond < min_rcond / cov.shape[0]:
         return chol, "repair"
     # eig_min <= (inverse-iteration bound) < min_rcond * (lower bound of eig_max): certain as well
-    below = min_rcond * _largest_eigenvalue_bound(cov)
-    if _smallest_eigenvalue_bound(chol, below=below) < below:
+    below = min_rcond * _eig_max_lower(cov)
+    if _eig_min_upper(chol, below=below) < below:
         return chol, "repair"
     return chol, "unsure"
 
@@ -302,7 +302,7 @@ def _norm_inf(a):
     return float(np.abs(a).sum(axis=0).max())
 
 
-#: seed of the start vectors of :func:`_smallest_eigenvalue_bound` and :func:`_largest_eigenvalue_bound`
+#: seed of the start vectors of :func:`_eig_min_upper` and :func:`_eig_max_lower`
 _ITERATION_SEED = 20261215
 _start_vectors = {}
 
@@ -318,7 +318,7 @@ def _start_vector(d):
     return x
 
 
-def _largest_eigenvalue_bound(a, iterations=3):
+def _eig_max_lower(a, iterations=3):
     """A lower bound of ``eig_max(a)`` (symmetric): the largest diagonal entry or a power iteration's
     Rayleigh quotient ``x^T a x / x^T x``, whichever is larger; O(d^2) per iteration."""
     x = _start_vector(a.shape[0])
@@ -333,13 +333,13 @@ def _largest_eigenvalue_bound(a, iterations=3):
     return bound
 
 
-def _smallest_eigenvalue_bound(chol, iterations=3, below=None):
+def _eig_min_upper(chol, iterations=3, below=None):
     """An upper bound of ``eig_min(L L^T)`` from a few steps of inverse iteration, O(d^2) each.
 
     For any ``x``, ``x^T A^-1 x <= ||x||^2 / eig_min``, so ``eig_min <= ||x||^2 / ||L^-1 x||^2``; inverse
     iteration (``x <- A^-1 x``, two triangular solves) turns ``x`` towards the eigenvectors of the
     smallest eigenvalues, where the bound is tight.  Together with a lower bound of ``eig_max``
-    (:func:`_largest_eigenvalue_bound`) it can prove that a matrix needs a repair, at a fraction of the
+    (:func:`_eig_max_lower`) it can prove that a matrix needs a repair, at a fraction of the
     cost of a factorisation.
 
     Parameters

@@ -161,7 +161,7 @@ def test_eigenvalue_bounds_bracket_the_spectrum():
     """The inverse-iteration bound is >= eig_min, within 2x of it after three steps on a dense geometric
     spectrum and within 1e-3 when eig_min is separated; the power-iteration bound is <= eig_max; the pair
     proves a repair that max(diag) alone would miss."""
-    from mpadapt.gaussian import _largest_eigenvalue_bound, _smallest_eigenvalue_bound
+    from mpadapt.gaussian import _eig_max_lower, _eig_min_upper
 
     rng = np.random.default_rng(9)
     for cond in (1e3, 1e9, 1e14):
@@ -173,15 +173,15 @@ def test_eigenvalue_bounds_bracket_the_spectrum():
             a = (q * lam) @ q.T
             a = 0.5 * (a + a.T)
             eig = np.linalg.eigvalsh(a)
-            small = _smallest_eigenvalue_bound(np.linalg.cholesky(a))
+            small = _eig_min_upper(np.linalg.cholesky(a))
             rounding = 50 * 2.2e-16 * eig[-1]  # eigvalsh's own absolute accuracy
             assert eig[0] - rounding <= small <= (1.001 if separated else 2.0) * eig[0] + rounding
-            assert np.max(np.diag(a)) <= _largest_eigenvalue_bound(a) <= eig[-1] * (1 + 1e-12)
+            assert np.max(np.diag(a)) <= _eig_max_lower(a) <= eig[-1] * (1 + 1e-12)
     # a spectrum whose largest eigenvalue is spread over all coordinates: max(diag) is 50 x too small
     v = np.ones(50) / np.sqrt(50)
     a = 1e-13 * np.eye(50) + np.outer(v, v)
     assert np.max(np.diag(a)) == pytest.approx(0.02, rel=1e-9)
-    assert _largest_eigenvalue_bound(a) == pytest.approx(1.0, rel=1e-9)
+    assert _eig_max_lower(a) == pytest.approx(1.0, rel=1e-9)
 
 
 def test_sum_of_squares_in_any_memory_order_and_the_inverse_trace():
@@ -205,9 +205,9 @@ def test_sum_of_squares_in_any_memory_order_and_the_inverse_trace():
 
 
 def test_inverse_iteration_stopping_early_answers_the_same_question():
-    """``_smallest_eigenvalue_bound(..., below=b) < b`` equals the full run's answer, and the early bound is one
+    """``_eig_min_upper(..., below=b) < b`` equals the full run's answer, and the early bound is one
     of the full run's (the bound only falls), on 200 random spectra around the threshold."""
-    from mpadapt.gaussian import _smallest_eigenvalue_bound
+    from mpadapt.gaussian import _eig_min_upper
 
     rng = np.random.default_rng(11)
     agree = 0
@@ -215,9 +215,9 @@ def test_inverse_iteration_stopping_early_answers_the_same_question():
         d = int(rng.integers(2, 40))
         a = _spd(rng, d, 10 ** rng.uniform(0, 14))
         chol = np.linalg.cholesky(a)
-        full = _smallest_eigenvalue_bound(chol, iterations=6)
+        full = _eig_min_upper(chol, iterations=6)
         below = full * 10 ** rng.uniform(-0.3, 0.3)
-        early = _smallest_eigenvalue_bound(chol, iterations=6, below=below)
+        early = _eig_min_upper(chol, iterations=6, below=below)
         assert (early < below) == (full < below)
         assert early >= full
         agree += early == full

@@ -81,7 +81,7 @@ def test_broken_joint_ours_keeps_start_and_reaches_hole(hole_store):
 @pytest.mark.slow
 def test_rescoring_from_the_store_alone(hole_store):
     """Sample the stored pi+ and map it through the stored basis: the collision-free rate agrees with eval."""
-    from mpadapt.experiments.hole_reach_store import stored_basis, task_of
+    from mpadapt.experiments.stored_trajectories import stored_basis, task_of
 
     runs = hole_store.runs_frame()
     rid = runs[(runs["task.name"] == "hole_reach") & (runs["gamma"] > 0) & (runs["gamma"] < 0.3)

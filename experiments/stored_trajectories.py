@@ -1,4 +1,4 @@
-"""Rebuild what hole-reaching figures need from the store alone: joint trajectories of stored policies."""
+"""Joint trajectories of stored policies from the store alone (hole-reaching, toy and table-wiping figures)."""
 
 from __future__ import annotations
 
