@@ -12,7 +12,7 @@ from omegaconf import OmegaConf
 
 from mpadapt.experiment import KEYS
 
-from .sweep import _compose, overrides_of
+from .sweep import _compose, _expand_or_explain, overrides_of
 
 
 def _comments(path):
@@ -54,7 +54,7 @@ def _reads(algorithm):
 
 def run_help(argv, conf_dir):
     """str: the help of ``mpadapt run`` for the config that ``argv``'s overrides select (first job of a sweep)."""
-    overrides = [o.split(",")[0] if "=" in o else o for o in overrides_of(argv)]
+    overrides = _expand_or_explain(overrides_of(argv))[0]  # the first job of a sweep
     GlobalHydra.instance().clear()
     try:
         with initialize_config_dir(config_dir=conf_dir, version_base="1.3"):

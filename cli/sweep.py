@@ -8,16 +8,15 @@ cartesian product (a key given on the command line wins over the experiment).
 
 from __future__ import annotations
 
-import itertools
 import re
 
 from hydra import compose, initialize_config_dir
 from hydra.core.global_hydra import GlobalHydra
-from hydra.core.override_parser.overrides_parser import OverridesParser
 from hydra.errors import HydraException
 from omegaconf import OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
+from mpadapt.experiments.overrides import expand
 from mpadapt.store import Store, StoreError
 
 from .errors import CliError
@@ -25,17 +24,9 @@ from .validate import validate
 
 
 def _expand(overrides):
-    """List of override lists: the cartesian product of the sweeps in ``overrides``."""
-    parser = OverridesParser.create()
-    parsed = parser.parse_overrides(overrides)
-    choices = []
-    for ov in parsed:
-        key = ov.get_key_element()
-        if ov.is_sweep_override():
-            choices.append([f"{key}={v}" for v in ov.sweep_string_iterator()])
-        else:
-            choices.append([ov.input_line])
-    return [list(c) for c in itertools.product(*choices)]
+    """List of override lists: the jobs of ``overrides``, as Hydra's basic sweeper makes them
+    (:func:`mpadapt.experiments.overrides.expand`)."""
+    return expand(overrides)
 
 
 def _expand_or_explain(overrides):

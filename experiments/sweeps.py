@@ -10,7 +10,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-import yaml
 from omegaconf import OmegaConf
 
 from mpadapt import methods
@@ -18,6 +17,7 @@ from mpadapt.configs import PACKAGED_CONF, conf_dir, file_stamp
 from mpadapt.methods import RUN_KEYS
 
 from . import MissingRuns
+from .overrides import values as sweep_values
 from .selection import _equal, select_runs
 
 #: the package's conf/ (``conf_dir()`` is what the figures read: $MPADAPT_CONF, as for ``mpadapt run``, or this)
@@ -68,11 +68,6 @@ class Sweep:
     report: dict = field(default_factory=dict)
     per_algorithm: dict = field(default_factory=dict)
     unread: tuple = ()
-
-
-def _parse_values(text):
-    """Hydra's ``a,b,c`` sweep syntax -> list of YAML-typed values."""
-    return [yaml.safe_load(v.strip()) if v.strip() not in ("null", "~") else None for v in str(text).split(",")]
 
 
 def _float_like(v):
@@ -137,8 +132,8 @@ def _read_sweep(conf, name):
         criteria.setdefault("epsilon_w", criteria["epsilon"])
         criteria.setdefault("epsilon_a", criteria["epsilon"])
         criteria.pop("epsilon")
-    params = {k: [_float_like(v) for v in _parse_values(v)]
-              for k, v in ((raw.get("hydra") or {}).get("sweeper") or {}).get("params", {}).items()}
+    swept = ((raw.get("hydra") or {}).get("sweeper") or {}).get("params", {})
+    params = {k: sweep_values(k, v) for k, v in swept.items()}
     per_algorithm = {}
     for key in params:
         criteria.pop(key, None)
