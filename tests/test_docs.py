@@ -145,3 +145,32 @@ def test_sphinx_roles_become_code_spans_on_the_site():
         "see `mpadapt.reps.dual` and `tell`."
     assert roles.plain(":data:`INFO_KEYS` (:py:class:`Gaussian`)") == "`INFO_KEYS` (`Gaussian`)"
     assert roles.plain("no role: ``x``") == "no role: ``x``"
+
+
+def _resolve(dotted):
+    """The object a dotted ``mpadapt....`` name refers to (the longest importable module, then attributes)."""
+    parts = dotted.split(".")
+    for i in range(len(parts), 0, -1):
+        try:
+            obj = importlib.import_module(".".join(parts[:i]))
+        except ImportError:
+            continue
+        for attr in parts[i:]:
+            obj = getattr(obj, attr)
+        return obj
+    raise ImportError(dotted)
+
+
+def test_every_code_name_the_docs_give_exists():
+    """Each `mpadapt.x.y` that README and the docs name (the method page's code beside each equation) resolves."""
+    pages = [ROOT / "README.md", *sorted(DOCS.glob("*.md"))]
+    names = {n.rstrip(".") for p in pages for n in re.findall(r"`(mpadapt(?:\.\w+)+)(?:\(|`)", p.read_text())}
+    names -= {"mpadapt.conf"}  # the YAML configs: package data, not a module
+    assert len(names) >= 20
+    missing = []
+    for name in sorted(names):
+        try:
+            _resolve(name)
+        except (ImportError, AttributeError):
+            missing.append(name)
+    assert not missing, missing
