@@ -54,22 +54,24 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.optimize import minimize
 
+from .dual import (
+    dual,
+    dual_moments,
+    dual_terms,
+    effective_sample_size,
+    log_eta_bounds,
+    normalised_weights,
+    sample_kl,
+    solve_dual,
+)
 from .gaussian import Gaussian
 from .methods.protocol import Method
 from .reps import (
     AskedNormals,
-    _dual_moments,
-    _dual_terms,
     check_hyperparameters,
     check_rewards,
-    dual,
-    effective_sample_size,
     log_density_ratio,
-    log_eta_bounds,
-    normalised_weights,
     pinned_start,
-    sample_kl,
-    solve_dual,
     update_with_kl,
 )
 
@@ -159,7 +161,7 @@ def joint_dual_log_tau(y, f_w, r_a, r_joint, epsilon_w, epsilon_a, gamma):
     hess = np.zeros((2, 2))
     g = float(f_w.max()) + float(r_a.max())  # the shifts: tau log mean exp((f - k) / tau) + k
     for k, (vals, tau, eta, eps) in enumerate(((fs, tau1, tau1 - gamma, epsilon_w), (rs, eta2, eta2, epsilon_a))):
-        value, grad[k], hess[k, k] = _dual_terms(tau, eta, _dual_moments(vals), log_n, eps)  # A and B, eq. A.26
+        value, grad[k], hess[k, k] = dual_terms(tau, eta, dual_moments(vals), log_n, eps)  # A and B, eq. A.26
         g += value  # eq. 2.6, the REPS terms
     log_psi = fs / tau1 + rs / eta2  # eq. A.41
     psi = np.exp(log_psi - log_psi.max())
@@ -302,8 +304,8 @@ class Adapter(Method):
         if int(n) < 2:
             raise ValueError(f"n_samples={n!r} must be >= 2")
         n = int(n)
-        w, z_w = self.policy_w._sample_normals(n, rng)
-        a, z_a = self.policy_a._sample_normals(n, rng)
+        w, z_w = self.policy_w.sample_normals(n, rng)
+        a, z_a = self.policy_a.sample_normals(n, rng)
         self._n = n
         # tell reuses the normals (log q, O(n d) KL steps) if the samples come back unchanged
         self._asked_w.remember(z_w, self.policy_w, w)

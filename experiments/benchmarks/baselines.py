@@ -22,12 +22,12 @@ from scipy.optimize import brentq
 def loop_sample(policy, n, rng):
     """``n`` samples of a full-support Gaussian, one ``mean + L z`` at a time (the same draws as ``sample``)."""
     z = rng.standard_normal((int(n), policy.dim))
-    chol, mean = policy._chol, policy.mean
+    chol, mean = policy.chol, policy.mean
     return np.array([mean + chol @ z[i] for i in range(int(n))])
 
 
 def _loop_logpdf(policy, x):
-    chol, mean = policy._chol, policy.mean
+    chol, mean = policy.chol, policy.mean
     d = policy.dim
     out = np.empty(x.shape[0])
     const = -0.5 * (2.0 * float(np.sum(np.log(np.diag(chol)))) + d * math.log(2.0 * math.pi))

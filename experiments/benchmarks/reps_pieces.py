@@ -31,6 +31,7 @@ import numpy as np  # noqa: E402
 from scipy.linalg import blas, lapack, solve_triangular  # noqa: E402
 
 from mpadapt import REPS, Gaussian  # noqa: E402
+from mpadapt import dual as D  # noqa: E402
 from mpadapt import gaussian as G  # noqa: E402
 from mpadapt import reps as R  # noqa: E402
 from mpadapt.experiments.benchmarks.timing import samples  # noqa: E402
@@ -78,7 +79,7 @@ def pieces(d, n, iterations=15):
         t = tick("eigenvalue bounds (<= 6 inverse, 3 power steps)", t)
         G._jittered(cov, G._bounded_jitter(cov, 1e-12, anorm))
         t = tick("jittered copy + its Cholesky", t)
-        G._sum_of_squares(G.lower_triangular_inverse(opt.policy._chol))
+        G._sum_of_squares(G.lower_triangular_inverse(opt.policy.chol))
         t = tick("tr(Sigma_old^-1): triangular inverse, ||.||_F^2", t)
         np.einsum("ij,ij->i", z, z)
         np.array_equal(x, x.copy())
@@ -98,9 +99,9 @@ def _no_suspect_path():
 def _no_inverse_trace():
     """Patch: ``tr(Sigma_old^-1)`` taken as 0, i.e. ``kl_step`` without its exact term after a repair (wrong by
     ``jitter tr(Sigma_old^-1)``; only ``info`` changes, not the step); returns the undo."""
-    real = Gaussian._inverse_trace
-    Gaussian._inverse_trace = lambda self: 0.0
-    return lambda: setattr(Gaussian, "_inverse_trace", real)
+    real = Gaussian.inverse_trace
+    Gaussian.inverse_trace = lambda self: 0.0
+    return lambda: setattr(Gaussian, "inverse_trace", real)
 
 
 def paired_tells(d, n, rounds, variant, iterations=15):
@@ -186,11 +187,11 @@ def verdicts(d, n, iterations=15):
             old = opt.policy
             x = opt.ask(n, rng)
             info = opt.tell(x, reward(x))
-            jitter = opt.policy._jitter
+            jitter = opt.policy.jitter
             out.append({"it": it, "update": info["update"], "rcond": step.get("rcond"), "true": step.get("true"),
                         "shifted": step.get("shifted", False), "kl_step": info["kl_step"],
                         "kl_step_sample": info["kl_step_sample"], "ess": info["ess"],
-                        "trace_term": 0.5 * jitter * old._inverse_trace() if jitter > 0.0 else 0.0})  # eq. A.5
+                        "trace_term": 0.5 * jitter * old.inverse_trace() if jitter > 0.0 else 0.0})  # eq. A.5
     finally:
         G._factor_check, G._clearly_well_conditioned = real_check, real_shifted
     return out
@@ -203,7 +204,7 @@ def evaluations(d, n, iterations=15):
     from mpadapt import adapter as A
 
     counts = {"reps": 0, "joint": 0, "newton": 0, "adapter_tells": 0}
-    real_slope, real_joint, real_newton = R._slope_and_curvature, A.joint_dual_log_tau, A._projected_newton
+    real_slope, real_joint, real_newton = D.dual_slope_and_curvature, A.joint_dual_log_tau, A._projected_newton
 
     def slope(*a, **k):
         counts["reps"] += 1
@@ -218,7 +219,7 @@ def evaluations(d, n, iterations=15):
         counts["newton"] += y is not None
         return y
 
-    R._slope_and_curvature, A.joint_dual_log_tau, A._projected_newton = slope, joint, newton
+    D.dual_slope_and_curvature, A.joint_dual_log_tau, A._projected_newton = slope, joint, newton
     try:
         opt, reward, rng = _problem(d, n)
         for _ in range(iterations):
@@ -234,7 +235,7 @@ def evaluations(d, n, iterations=15):
             ad.tell(w, a, task.evaluate(w, a, rng)["reward"])
             counts["adapter_tells"] += 1
     finally:
-        R._slope_and_curvature, A.joint_dual_log_tau, A._projected_newton = real_slope, real_joint, real_newton
+        D.dual_slope_and_curvature, A.joint_dual_log_tau, A._projected_newton = real_slope, real_joint, real_newton
     return counts
 
 

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from mpadapt import REPS, Gaussian, reps, tasks
+from mpadapt import REPS, Gaussian, dual, reps, tasks
 from mpadapt.experiments.benchmarks.baselines import (
     _loop_kl,
     loop_hole_reach_collisions,
@@ -70,7 +70,7 @@ def test_dual_slope_and_curvature_are_the_derivatives():
     fs = f - f.max()
     for gamma in (0.0, 0.7):
         x, h = np.log(0.8), 1e-5
-        s, c = reps._slope_and_curvature(x, reps._dual_moments(fs), np.log(f.size), 0.5, gamma)
+        s, c = dual.dual_slope_and_curvature(x, dual.dual_moments(fs), np.log(f.size), 0.5, gamma)
         assert s == pytest.approx(reps.dual(np.exp(x), f, 0.5, gamma)[1], rel=1e-12)
         num = (reps.dual(np.exp(x + h), f, 0.5, gamma)[1] - reps.dual(np.exp(x - h), f, 0.5, gamma)[1]) / (2 * h)
         assert np.exp(x) * c == pytest.approx(num, rel=1e-6)
@@ -80,7 +80,7 @@ def test_solver_falls_back_to_brent(monkeypatch):
     """If the Newton steps report failure, the Brent path gives the same root."""
     f = np.random.default_rng(4).standard_normal(200)
     fast = reps.solve_dual(f, 0.4)
-    monkeypatch.setattr(reps, "_newton_log_eta", lambda *a, **k: None)
+    monkeypatch.setattr(dual, "newton_log_eta", lambda *a, **k: None)
     slow = reps.solve_dual(f, 0.4)
     assert slow[1] == fast[1] and slow[0] == pytest.approx(fast[0], rel=1e-9)
 
@@ -148,7 +148,8 @@ def test_rank_deficient_weighted_covariances_are_jittered_without_eigenvalues(n,
     x = rng.standard_normal((n, d)) @ np.diag(np.geomspace(1.0, 1e-3, d))
     p = np.exp(spread * rng.standard_normal(n))  # effective sample size far below d
     mean, cov = weighted_moments(x, p)
-    monkeypatch.setattr(gaussian, "_eigen_jitter", lambda *a: pytest.fail("eigendecomposition on the fast path"))
+    monkeypatch.setattr(gaussian._covariance, "_eigen_jitter",
+                        lambda *a: pytest.fail("eigendecomposition on the fast path"))
     fixed, chol, rep = factor_or_repair(cov)
     assert rep.action == "jitter"
     eig_max = np.linalg.eigvalsh(cov)[-1]
@@ -201,7 +202,7 @@ def test_sum_of_squares_in_any_memory_order_and_the_inverse_trace():
     cov = _spd(rng, 60, 1e6)
     g = Gaussian(np.zeros(60), cov)
     assert g._inverse_factor().flags.f_contiguous
-    assert g._inverse_trace() == pytest.approx(float(np.trace(np.linalg.inv(cov))), rel=1e-9)
+    assert g.inverse_trace() == pytest.approx(float(np.trace(np.linalg.inv(cov))), rel=1e-9)
 
 
 def test_inverse_iteration_stopping_early_answers_the_same_question():
@@ -254,7 +255,7 @@ def test_whitening_by_the_inverse_factor_equals_triangular_solves():
     np.testing.assert_allclose(g.logpdf(x_many), ref.logpdf(x_many), rtol=1e-10)  # computes L^-1
     assert g._inv_chol is not None
     np.testing.assert_allclose(g.logpdf(x_few), few_solve, rtol=1e-11)  # now through the cached inverse
-    assert g._inverse_trace() == pytest.approx(np.trace(np.linalg.inv(g.cov)), rel=1e-9)
+    assert g.inverse_trace() == pytest.approx(np.trace(np.linalg.inv(g.cov)), rel=1e-9)
 
 
 @pytest.mark.parametrize("d", [1, 5, 60])
@@ -266,9 +267,9 @@ def test_kl_with_cached_precision_equals_triangular_and_textbook(d):
     fast = p.kl(q)
     from scipy.linalg import solve_triangular
 
-    a = solve_triangular(q._chol, p._chol, lower=True)
-    dm = solve_triangular(q._chol, q.mean - p.mean, lower=True)
-    tri = 0.5 * (q._logdet - p._logdet + np.sum(a * a) + dm @ dm - d)
+    a = solve_triangular(q.chol, p.chol, lower=True)
+    dm = solve_triangular(q.chol, q.mean - p.mean, lower=True)
+    tri = 0.5 * (q.logdet - p.logdet + np.sum(a * a) + dm @ dm - d)
     assert fast == pytest.approx(tri, rel=1e-10)
     assert fast == pytest.approx(_loop_kl(p, q), rel=1e-9)
     assert p.kl(p) == pytest.approx(0.0, abs=1e-10)
@@ -280,7 +281,7 @@ def test_trmm_sampling_equals_mean_plus_z_lt():
     g = Gaussian(rng.standard_normal(9), _spd(rng, 9, 50.0))
     x = g.sample(33, np.random.default_rng(1))
     z = np.random.default_rng(1).standard_normal((33, 9))
-    np.testing.assert_allclose(x, g.mean + z @ g._chol.T, rtol=1e-13, atol=1e-14)
+    np.testing.assert_allclose(x, g.mean + z @ g.chol.T, rtol=1e-13, atol=1e-14)
     np.testing.assert_allclose(loop_sample(g, 33, np.random.default_rng(1)), x, rtol=1e-13, atol=1e-14)
     assert x.flags.c_contiguous and x.shape == (33, 9)
 
@@ -407,7 +408,7 @@ def test_kl_step_from_the_normals_of_ask_equals_the_gaussian_kl(n, delta, gamma,
         x = opt.ask(n, rng)
         z = opt._asked.of(x, opt.policy)
         assert z is not None
-        log_q = (logpdf_exact if opt.policy._jitter else logpdf)(opt.policy.mean, opt.policy.cov, x)
+        log_q = (logpdf_exact if opt.policy.jitter else logpdf)(opt.policy.mean, opt.policy.cov, x)
         np.testing.assert_allclose(opt.log_ratio(x, z), logpdf(pd.mean, pd.cov, x) - log_q if gamma else 0.0,
                                    rtol=1e-10, atol=1e-9)
         old = opt.policy
@@ -508,12 +509,13 @@ def test_suspected_repair_is_proven_from_the_jittered_factor_and_changes_nothing
         np.testing.assert_array_equal(got[0], ref[0])
         np.testing.assert_array_equal(got[1], ref[1])
     assert factor_or_repair(deficient)[2].action == "jitter" and factor_or_repair(fine)[2].action == "none"
-    monkeypatch.setattr(gaussian, "_factor_check", lambda *a, **k: pytest.fail("factorised the matrix itself"))
+    monkeypatch.setattr(gaussian._covariance, "_factor_check",
+                        lambda *a, **k: pytest.fail("factorised the matrix itself"))
     assert factor_or_repair(deficient.copy(), suspect=True)[2].action == "jitter"
 
 
 def test_reps_tries_the_repair_first_only_after_a_repair(monkeypatch):
-    """REPS passes suspect=True exactly when the previous update was jittered (Gaussian._jitter)."""
+    """REPS passes suspect=True exactly when the previous update was jittered (Gaussian.jitter)."""
     d = 40
     opt = REPS(Gaussian(np.zeros(d), np.eye(d)), 0.5)
     rng = np.random.default_rng(3)
@@ -531,4 +533,4 @@ def test_reps_tries_the_repair_first_only_after_a_repair(monkeypatch):
         statuses.append(opt.tell(x, -np.sum((x - 1) ** 2, axis=1))["update"])
     assert statuses == ["jitter"] * 4
     assert seen == [False, True, True, True]
-    assert opt.policy._jitter > 0
+    assert opt.policy.jitter > 0
