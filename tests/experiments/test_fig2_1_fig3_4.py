@@ -19,6 +19,7 @@ from mpadapt.experiments import MissingRuns, registry  # noqa: E402
 from mpadapt.experiments.sweeps import load_sweep  # noqa: E402
 from mpadapt.store import Store  # noqa: E402
 
+from .artists import errorbar_xy, lines, ydata  # noqa: E402
 from .pixels import pixels as _image  # noqa: E402
 
 
@@ -90,3 +91,60 @@ def test_missing_runs_name_the_command(tmp_path):
     for name, exp in (("fig2_1", "fig2_1"), ("table2_1", "fig2_1"), ("fig3_4", "fig3_4"), ("table3_4", "fig3_4")):
         with pytest.raises(MissingRuns, match=rf"mpadapt run -m \+experiment={exp}"):
             registry()[name].func(empty)
+
+
+def _toy_runs(store, algorithm):
+    runs = store.runs_frame()
+    runs = runs[(runs["task.name"] == "toy_traj1d") & (runs["algorithm.name"] == algorithm)]
+    return runs.sort_values(["seed", "repeat"])
+
+
+def _basis(store, run_id):
+    frame = store.read_table("basis", [run_id]).sort_values("step")
+    return np.stack(frame["phi"].to_numpy())  # (n_steps, n_basis)
+
+
+def test_fig2_1_lines_are_the_stored_policy_means(small, drawn):
+    """Panel a's lines, read back from the figure, are Phi @ mean of the stored Gaussians (1e-12): pi_d once,
+    then pi* of every run, then pi+ of every run, in seed and repeat order, over t = 0..duration.  Fails if a
+    line comes from another policy (pi* drawn where pi+ belongs), another run, or the basis of another step."""
+    runs = _toy_runs(small, "adapter")
+    ids = list(runs["run_id"])
+    ax = drawn["fig2_1"].get_axes()[0]
+    phi = _basis(small, ids[0])
+    expected = [phi @ small.policies(ids[0])["demo_replay"].mean]
+    for policy in ("optimized", "combined"):
+        expected += [_basis(small, rid) @ small.policies(rid)[policy].mean for rid in ids]
+    got = ydata(ax)
+    assert len(got) == len(expected) == 1 + 2 * len(ids)
+    for k, (y, ref) in enumerate(zip(got, expected, strict=True)):
+        np.testing.assert_allclose(y, ref, rtol=0, atol=1e-12, err_msg=f"line {k}")
+    np.testing.assert_allclose(lines(ax)[0].get_xdata(), np.linspace(0.0, 1.0, phi.shape[0]))  # t in [0, 1 s]
+
+
+def test_fig3_4_panels_and_kl_points_are_the_stored_ones(small, drawn):
+    """Each gamma panel holds pi_d's mean and then Phi @ mean of pi* of exactly that gamma's runs (1e-12); the
+    last panel's KL points are the mean over repeats of each run's last kl_target and kl_traj in metrics.parquet.
+    Fails if a panel draws another gamma's runs, or the KL panel plots kl_step (or kl_traj) where kl_target
+    belongs."""
+    runs = _toy_runs(small, "reps")
+    runs = runs.assign(g=runs["gamma"].astype(float))
+    gammas = sorted(runs["g"].unique())
+    axes = drawn["fig3_4"].get_axes()
+    demo = _basis(small, runs["run_id"].iloc[0]) @ small.policies(runs["run_id"].iloc[0])["demo"].mean
+    for ax, g in zip(axes, gammas, strict=False):
+        assert f"gamma = {g:g}:" in ax.get_title()
+        sel = runs[runs["g"] == g]
+        expected = [demo] + [_basis(small, rid) @ small.policies(rid)["optimized"].mean for rid in sel["run_id"]]
+        got = ydata(ax)
+        assert len(got) == len(expected)
+        for y, ref in zip(got, expected, strict=True):
+            np.testing.assert_allclose(y, ref, rtol=0, atol=1e-12)
+    last = small.read_table("metrics", list(runs["run_id"])).sort_values("iteration").groupby("run_id").tail(1)
+    last = last.merge(runs[["run_id", "g"]], on="run_id").groupby("g")[["kl_target", "kl_traj"]].mean()
+    kl_ax = axes[len(gammas)]
+    x = np.arange(len(gammas))
+    np.testing.assert_allclose(errorbar_xy(kl_ax, "final KL(pi* || pi_d), weights"),
+                               np.c_[x, last["kl_target"].to_numpy()], rtol=1e-12)
+    np.testing.assert_allclose(errorbar_xy(kl_ax, "final KL, trajectories"),
+                               np.c_[x, last["kl_traj"].to_numpy()], rtol=1e-12)

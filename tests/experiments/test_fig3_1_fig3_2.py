@@ -18,6 +18,7 @@ from mpadapt.experiments.sweeps import load_sweep  # noqa: E402
 from mpadapt.store import Store  # noqa: E402
 from mpadapt.tasks.combination_task import PrimitiveCombination, min_jerk  # noqa: E402
 
+from .artists import points, same_rows  # noqa: E402
 from .pixels import pixels as _pixels  # noqa: E402
 
 
@@ -145,3 +146,63 @@ def test_fig3_1_draws_its_panels(small, drawn):
     assert len(axes) == 9  # a, b, f, c-e and the three activation plots
     assert sum(ax.get_xlabel() == "x (reach units)" for ax in axes) == 6
     assert _pixels(fig).std() > 10
+
+
+def test_fig3_2_marks_the_stored_final_means_of_each_cells_runs(small, drawn):
+    """The "+" of every panel, read back from the figure, are the stored final means of pi* of exactly the runs of
+    that panel's method, N_i and I (1e-12, any order).  Fails if a panel draws another cell's or another method's
+    runs, or the initial policy instead of the final one."""
+    panels = [ax for ax in drawn["fig3_2"].get_axes() if ax.get_xlabel() == "w1"]
+    for ax in panels:
+        head = ax.get_title().split("\n")[0]  # "a) REPS (gamma = 0), N_i = 10, I = 10"
+        gamma = float(head.split("gamma = ")[1].split(")")[0])
+        n = int(head.split("N_i = ")[1].split(",")[0])
+        iters = int(head.split("I = ")[1])
+        means, _ = _final_means(small, gamma, n, iters)
+        same_rows(points(ax, "+"), means, rtol=0, atol=1e-12)
+
+
+def _fig3_3_runs(store):
+    runs = store.runs_frame()
+    runs = runs[(runs["task.name"] == "toy_gamma") & (runs["algorithm.name"] == "adapter")]
+    return runs.assign(g=runs["gamma"].astype(float))
+
+
+def test_fig3_3_marks_the_stored_final_means_and_plots_the_stored_kls(small, drawn):
+    """a-f) the "+" of each gamma panel are the final means of pi* of that gamma's runs (1e-12); g) the line of
+    each gamma is the per-iteration mean of kl_target of its runs in metrics.parquet (1e-12).  Fails if a panel
+    shows another gamma's runs or the KL panel plots kl_step or a single run."""
+    runs = _fig3_3_runs(small)
+    fig = drawn["fig3_3"]
+    panels = [ax for ax in fig.get_axes() if ax.get_xlabel() == "w1"]
+    kl_ax = next(ax for ax in fig.get_axes() if ax.get_title() == "g) KL to the target")
+    assert panels
+    metrics = small.read_table("metrics", list(runs["run_id"]))
+    for ax in panels:
+        g = float(ax.get_title().split("gamma = ")[1].split(" ")[0])
+        sel = runs[np.isclose(runs["g"], g)]
+        assert len(sel)
+        same_rows(points(ax, "+"), np.stack([small.policies(r)["optimized"].mean[:2] for r in sel["run_id"]]),
+                  rtol=0, atol=1e-12)
+        line = next(ln for ln in kl_ax.get_lines() if ln.get_label().startswith(f"gamma = {g:g} ("))
+        per_it = metrics[metrics["run_id"].isin(sel["run_id"])].groupby("iteration")["kl_target"].mean()
+        np.testing.assert_allclose(line.get_xydata(), np.c_[per_it.index, per_it.to_numpy()], rtol=1e-12)
+
+
+def test_fig3_1_paths_are_eq_2_10_of_the_stored_primitives(small, drawn):
+    """Panel b's mean paths, read back from the figure, are Phi @ the eq. 2.10 mean of the stored primitives with
+    constant activation a (x weights a right + (1 - a) up, y weights (1 - a) right + a up), for every a of the
+    experiment file (1e-12).  Fails if the combination swaps its two policies (the thesis's printed mean) or a
+    path is drawn from another a."""
+    runs = small.runs_frame()
+    rid = runs[runs["task.name"] == "combination"].sort_values("repeat")["run_id"].iloc[0]
+    right, up = small.policies(rid)["init"], small.policies(rid)["demo"]
+    task = PrimitiveCombination()
+    phi, n = task.basis.phi, task.basis.n_basis
+    panel = next(ax for ax in drawn["fig3_1"].get_axes() if ax.get_title().startswith("b) "))
+    by_label = {ln.get_label(): ln for ln in panel.get_lines()}
+    for a in load_sweep("fig3_1").report["constant_activations"]:
+        w_x = a * right.mean[:n] + (1 - a) * up.mean[:n]
+        w_y = (1 - a) * right.mean[n:] + a * up.mean[n:]
+        np.testing.assert_allclose(by_label[f"a = {a:g}"].get_xydata(), np.c_[phi @ w_x, phi @ w_y],
+                                   rtol=0, atol=1e-12)
