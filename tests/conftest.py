@@ -13,3 +13,15 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 # Headless MuJoCo rendering (fig4_5_render) whichever test loads mujoco first; where EGL is missing the figure
 # says "no render: ..." instead (tests/experiments/test_report_tiny.py accepts that).
 os.environ.setdefault("MUJOCO_GL", "egl")
+
+# Property tests (hypothesis): the same examples on every run and machine (derandomize: the examples follow from
+# each test's source), no deadline (timings on a shared machine vary), no example database written to the
+# working tree.  HYPOTHESIS_PROFILE=explore searches with fresh random examples instead.
+try:
+    from hypothesis import settings
+
+    settings.register_profile("mpadapt", derandomize=True, deadline=None, database=None, print_blob=True)
+    settings.register_profile("explore", deadline=None, database=None, max_examples=1000)
+    settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "mpadapt"))
+except ImportError:  # hypothesis is in the dev extra; without it the property tests are skipped
+    pass
