@@ -38,6 +38,38 @@ A.37, where the bilinear reward is counted once per sub-policy;
 ``expectation_term=False`` gives two independent REPS duals that meet both
 bounds exactly.  The default follows the thesis.
 
+The activation prior
+--------------------
+Where switching a basis function to ``pi*`` does not change the reward, ``R(a_i)``
+carries no signal about it and its activation drifts; binarised at 0.5 it becomes
+noise.  ``gamma_a > 0`` adds ``- gamma_a KL(lambda || lambda_0)`` to the objective
+(eq. 2.3), with a prior ``lambda_0`` centred on "off" (the demonstration,
+:meth:`mpadapt.combination.ActivationMap.off_policy`), the way ``gamma`` does for
+``pi`` (Appendix A.4).  The derivation of A.5 goes through unchanged: the
+stationarity condition of the Lagrangian (A.29) for ``lambda`` becomes
+
+    R(a) - gamma_a log(lambda / lambda_0) - gamma_a - eta_2 log(lambda / q_a) - eta_2 - alpha_2 = 0,
+
+so (as A.15 for ``pi``)
+
+    lambda*(a) propto [lambda_0(a)^gamma_a q_a(a)^eta_2 exp(R(a))]^(1 / (gamma_a + eta_2))
+              propto q_a(a) [exp(R(a)) lambda_0(a)^gamma_a q_a(a)^-gamma_a]^(1 / (gamma_a + eta_2)).
+
+Putting it back into the Lagrangian, the ``lambda`` part of A.36 is
+``-int lambda* R(a) da + gamma_a + eta_2`` (instead of ``... + eta_2``), and with the
+normaliser ``gamma_a + eta_2 + alpha_2 = (gamma_a + eta_2) log int q_a [...]^(1 / (gamma_a + eta_2))``
+the dual (A.38) becomes
+
+    g = -E[R]_{pi* lambda*} + eta_1 eps_1 + eta_2 eps_2
+        + (gamma + eta_1) log int q_w [exp(R(w)) pi_d^gamma q_w^-gamma]^(1 / (gamma + eta_1)) dw
+        + (gamma_a + eta_2) log int q_a [exp(R(a)) lambda_0^gamma_a q_a^-gamma_a]^(1 / (gamma_a + eta_2)) da.
+
+The two sub-policies now enter symmetrically: with ``f_a = R(a_i) + gamma_a (log lambda_0(a_i) -
+log q_a(a_i))`` the sample-based dual is :func:`joint_dual` with ``f_a`` in place of ``R(a_i)``, its
+REPS term is eq. A.24 with ``gamma_a`` for ``gamma``, the importance weights (A.40, A.41) are
+``log psi = f_w / (gamma + eta_1) + f_a / (gamma_a + eta_2)``, and the weights of the update are
+``phi_a(a_i) = exp(f_a / (gamma_a + eta_2))``.  ``gamma_a = 0`` is the thesis's update.
+
 The joint dual is minimised in normalised units (rewards shifted by their
 maximum and divided by their spread, see :meth:`Adapter._solve`), so the update
 does not change when a constant is added to the rewards, or when the rewards
@@ -55,7 +87,6 @@ from numpy.typing import ArrayLike
 from scipy.optimize import minimize
 
 from .dual import (
-    dual,
     dual_moments,
     dual_terms,
     effective_sample_size,
@@ -80,23 +111,38 @@ __all__ = ["Adapter", "joint_dual", "REWARD_ESTIMATORS"]
 REWARD_ESTIMATORS = ("joint", "mean")
 
 
-def joint_dual(log_eta, f_w, r_a, r_joint, epsilon_w, epsilon_a, gamma, expectation_term=True):
-    """The sample-based joint dual (eq. 2.6 with 2.8) and its gradient in ``log eta``.
+def joint_dual(y, f_w, f_a, r_joint, epsilon_w, epsilon_a, gamma_w=0.0, gamma_a=0.0, expectation_term=True):
+    """The sample-based joint dual (eq. 2.6 with 2.8), its gradient and its Hessian in ``y = (log tau_1, log tau_2)``.
 
-    Without the expectation term it is the sum of two REPS duals (eq. A.24,
-    :func:`mpadapt.reps.dual`), one per sub-policy.
+    ``tau_1 = gamma_w + eta_1`` and ``tau_2 = gamma_a + eta_2`` are the temperatures of the two weightings
+    ``phi_w = exp(f_w / tau_1)`` and ``phi_a = exp(f_a / tau_2)`` (Algorithm 1; ``gamma_a`` is the weight of
+    the activation prior, :class:`Adapter`, 0 in the thesis).  The dual depends on ``eta_k`` only through
+    ``tau_k``, and is flat in ``log eta_k`` for ``eta_k << gamma_k``, so ``log tau`` is the coordinate that
+    :meth:`Adapter._solve` searches.
+
+    With ``p`` the softmax of ``f_w / tau_1``, ``q`` that of ``f_a / tau_2`` and ``psi`` that of their sum
+    (eq. A.41), the dual is ``A(tau_1) + B(tau_2) - E_psi[R]`` with the REPS terms ``A = (tau_1 - gamma_w)
+    eps_1 + tau_1 log 1/N sum exp(f_w / tau_1)`` (``A'' = Var_p(f_w) / tau_1^3``, eq. A.24, A.26) and ``B``
+    likewise; without the expectation term it is ``A + B``, two independent REPS duals
+    (:func:`mpadapt.reps.dual`).  For ``log psi = s + const``, ``dE_psi[R] / dtheta = Cov_psi(R, s_theta)``
+    and ``d^2 E_psi[R] / dtheta dphi = Cov_psi(R, s_theta,phi) + E_psi[(R - E R)(s_theta - E s_theta)(s_phi -
+    E s_phi)]``, with ``s_tau1 = -f_w / tau_1^2``, ``s_tau1,tau1 = 2 f_w / tau_1^3``, the same for ``tau_2``
+    and ``f_a``, and no mixed second derivative.  In log coordinates ``H_y = D H D + diag(D grad)`` with
+    ``D = diag(tau_1, tau_2)``.
 
     Parameters
     ----------
-    log_eta : array, shape (2,)
-        ``(log eta_1, log eta_2)``.
+    y : array, shape (2,)
+        ``(log tau_1, log tau_2)``.
     f_w : array, shape (n,)
-        ``R(w_i) + gamma (log pi_d(w_i) - log q_w(w_i))``.
-    r_a : array, shape (n,)
-        ``R(a_i)``.
+        ``R(w_i) + gamma_w (log pi_d(w_i) - log q_w(w_i))``.
+    f_a : array, shape (n,)
+        ``R(a_i) + gamma_a (log lambda_0(a_i) - log q_a(a_i))`` (``R(a_i)`` for ``gamma_a = 0``).
     r_joint : array, shape (n,)
         ``R(w_i, a_i)`` for the expectation term.
-    epsilon_w, epsilon_a, gamma : float
+    epsilon_w, epsilon_a : float
+        ``epsilon_1``, ``epsilon_2`` of eq. 2.3.
+    gamma_w, gamma_a : float, >= 0
     expectation_term : bool
         Include ``-E[R]_{pi* lambda*}``.
 
@@ -104,81 +150,37 @@ def joint_dual(log_eta, f_w, r_a, r_joint, epsilon_w, epsilon_a, gamma, expectat
     -------
     g : float
     grad : array, shape (2,)
-        ``(eta_1 dg/deta_1, eta_2 dg/deta_2)``.
-    """
-    eta1, eta2 = np.exp(log_eta)
-    g1, d1 = dual(eta1, f_w, epsilon_w, gamma)  # (gamma + eta_1) log-term of eq. 2.6
-    g2, d2 = dual(eta2, r_a, epsilon_a, 0.0)  # eta_2 log-term of eq. 2.6
-    g = g1 + g2
-    if expectation_term:
-        tau1 = gamma + eta1
-        s_w = (f_w - np.max(f_w)) / tau1  # log of phi_w up to a constant
-        s_a = (r_a - np.max(r_a)) / eta2  # log of phi_a up to a constant
-        log_psi = s_w + s_a  # eq. A.41
-        psi = np.exp(log_psi - np.max(log_psi))
-        psi /= psi.sum()
-        e_r = float(psi @ r_joint)  # eq. 2.8 / A.39, self-normalised
-        g -= e_r
-        # d E / d eta = Cov_psi(R, d log psi / d eta), d log psi / d eta_1 = -s_w / tau1 (up to a constant)
-        u1, u2 = -s_w / tau1, -s_a / eta2
-        d1 -= float(psi @ (r_joint * u1)) - e_r * float(psi @ u1)
-        d2 -= float(psi @ (r_joint * u2)) - e_r * float(psi @ u2)
-    return float(g), np.array([eta1 * d1, eta2 * d2])
-
-
-def joint_dual_log_tau(y, f_w, r_a, r_joint, epsilon_w, epsilon_a, gamma):
-    """The joint dual with the expectation term (eq. 2.6 with 2.8), its gradient and its Hessian in
-    ``y = (log tau_1, log eta_2)``, ``tau_1 = gamma + eta_1``: what :meth:`Adapter._solve`'s Newton steps use.
-
-    With ``p`` the softmax of ``f_w / tau_1``, ``q`` that of ``r_a / eta_2`` and ``psi`` that of their sum
-    (eq. A.41), the dual is ``A(tau_1) + B(eta_2) - E_psi[R]`` with the REPS terms ``A = (tau_1 - gamma)
-    eps_1 + tau_1 log 1/N sum exp(f / tau_1)`` (``A'' = Var_p(f) / tau_1^3``, eq. A.26) and ``B`` likewise.
-    For ``log psi = s + const``, ``dE_psi[R] / dtheta = Cov_psi(R, s_theta)`` and ``d^2 E_psi[R] / dtheta
-    dphi = Cov_psi(R, s_theta,phi) + E_psi[(R - E R)(s_theta - E s_theta)(s_phi - E s_phi)]``, with
-    ``s_tau = -f / tau_1^2``, ``s_tau,tau = 2 f / tau_1^3``, ``s_eta = -r_a / eta_2^2``, ``s_eta,eta = 2 r_a
-    / eta_2^3`` and no mixed second derivative.  In log coordinates ``H_y = D H D + diag(D grad)`` with
-    ``D = diag(tau_1, eta_2)``.
-
-    Parameters
-    ----------
-    y : array, shape (2,)
-    f_w, r_a, r_joint : array, shape (n,)
-        As :func:`joint_dual` (best shifted so that their maxima are 0).
-    epsilon_w, epsilon_a, gamma : float
-
-    Returns
-    -------
-    g : float
-    grad : array, shape (2,)
-        ``(tau_1 dg/dtau_1, eta_2 dg/deta_2)``.
+        ``(tau_1 dg/dtau_1, tau_2 dg/dtau_2)``.
     hess : array, shape (2, 2)
+        The Hessian in ``y``, exactly symmetric.
     """
-    tau1, eta2 = math.exp(y[0]), math.exp(y[1])
+    tau1, tau2 = math.exp(y[0]), math.exp(y[1])
     log_n = math.log(f_w.shape[0])
-    fs, rs = f_w - f_w.max(), r_a - r_a.max()
-    x = np.array([tau1, eta2])
+    fs, fa = f_w - f_w.max(), f_a - f_a.max()
+    x = np.array([tau1, tau2])
     grad = np.empty(2)
     hess = np.zeros((2, 2))
-    g = float(f_w.max()) + float(r_a.max())  # the shifts: tau log mean exp((f - k) / tau) + k
-    for k, (vals, tau, eta, eps) in enumerate(((fs, tau1, tau1 - gamma, epsilon_w), (rs, eta2, eta2, epsilon_a))):
-        value, grad[k], hess[k, k] = dual_terms(tau, eta, dual_moments(vals), log_n, eps)  # A and B, eq. A.26
-        g += value  # eq. 2.6, the REPS terms
-    log_psi = fs / tau1 + rs / eta2  # eq. A.41
-    psi = np.exp(log_psi - log_psi.max())
-    psi /= psi.sum()
-    e_r = float(psi @ r_joint)  # eq. 2.8 / A.39
-    rc = r_joint - e_r
-    s1, s2 = -fs / tau1 ** 2, -rs / eta2 ** 2  # d log psi / dtau_1, / deta_2 (up to constants)
-    s1 -= float(psi @ s1)
-    s2 -= float(psi @ s2)
-    prc = psi * rc
-    de = np.array([float(prc @ s1), float(prc @ s2)])  # Cov_psi(R, s_theta)
-    d2e = np.array([[float(prc @ (2.0 * fs / tau1 ** 3)) + float(prc @ (s1 * s1)), float(prc @ (s1 * s2))],
-                    [0.0, float(prc @ (2.0 * rs / eta2 ** 3)) + float(prc @ (s2 * s2))]])
-    d2e[1, 0] = d2e[0, 1]
-    g -= e_r
-    grad -= de
-    hess -= d2e
+    g = float(f_w.max()) + float(f_a.max())  # the shifts: tau log mean exp((f - k) / tau) + k
+    for k, (vals, tau, gam, eps) in enumerate(((fs, tau1, gamma_w, epsilon_w), (fa, tau2, gamma_a, epsilon_a))):
+        value, grad[k], hess[k, k] = dual_terms(tau, tau - gam, dual_moments(vals), log_n, eps)  # eq. A.24, A.26
+        g += value  # eq. 2.6, the two REPS terms
+    if expectation_term:
+        log_psi = fs / tau1 + fa / tau2  # eq. A.41
+        psi = np.exp(log_psi - log_psi.max())
+        psi /= psi.sum()
+        e_r = float(psi @ r_joint)  # eq. 2.8 / A.39
+        rc = r_joint - e_r
+        s1, s2 = -fs / tau1 ** 2, -fa / tau2 ** 2  # d log psi / dtau_1, / dtau_2 (up to constants)
+        s1 -= float(psi @ s1)
+        s2 -= float(psi @ s2)
+        prc = psi * rc
+        de = np.array([float(prc @ s1), float(prc @ s2)])  # Cov_psi(R, s_theta)
+        d2e = np.array([[float(prc @ (2.0 * fs / tau1 ** 3)) + float(prc @ (s1 * s1)), float(prc @ (s1 * s2))],
+                        [0.0, float(prc @ (2.0 * fa / tau2 ** 3)) + float(prc @ (s2 * s2))]])
+        d2e[1, 0] = d2e[0, 1]
+        g -= e_r
+        grad -= de
+        hess -= d2e
     grad_y = x * grad
     hess_y = x[:, None] * hess * x[None, :] + np.diag(grad_y)
     hess_y[1, 0] = hess_y[0, 1]  # exactly symmetric
@@ -209,14 +211,20 @@ class Adapter(Method):
         How ``R(w_i)`` and ``R(a_i)`` are approximated (module docstring).
     expectation_term : bool
         Keep ``-E[R]`` in the dual (eq. 2.6 as printed).
+    gamma_a : float in [0, 1e100]
+        Weight of ``KL(lambda || lambda_0)`` in the objective: a prior on the activations, 0 in the thesis
+        (module docstring, "The activation prior").
+    prior_a : Gaussian, optional
+        ``lambda_0``, of dimension ``dim_a``; needed for ``gamma_a > 0`` (the runner passes the task's
+        :meth:`mpadapt.tasks.Task.activation_prior`, centred on "off").
 
     Raises
     ------
     ValueError
         For a value out of range, naming the config key, the value and what is allowed:
         ``gamma``, ``epsilon_w``, ``epsilon_a``, ``delta`` (top-level keys) and
-        ``algorithm.delta_a``, ``algorithm.reward_estimator``, ``algorithm.expectation_term``
-        (e.g. ``algorithm.reward_estimator='best' is unknown; known: joint, mean``).
+        ``algorithm.delta_a``, ``algorithm.reward_estimator``, ``algorithm.expectation_term``,
+        ``algorithm.gamma_a`` (e.g. ``algorithm.reward_estimator='best' is unknown; known: joint, mean``).
 
     Examples
     --------
@@ -232,11 +240,21 @@ class Adapter(Method):
     True
     """
 
+    #: keys added after runs were stored, at the value that reproduces the update from before them: left out of
+    #: a run's identity at that value (:func:`mpadapt.experiment.neutral_defaults`)
+    identity_defaults = {"gamma_a": 0.0}
+
     def __init__(self, init_w: Gaussian, init_a: Gaussian, target_w: Gaussian, gamma: float, epsilon_w: float,
                  epsilon_a: float, delta: float = 0.0, delta_a: float = 0.0, forced_zero: ArrayLike | None = None,
-                 reward_estimator: str = "joint", expectation_term: bool = True) -> None:
+                 reward_estimator: str = "joint", expectation_term: bool = True, gamma_a: float = 0.0,
+                 prior_a: Gaussian | None = None) -> None:
         check_hyperparameters(gamma=gamma, epsilon_w=epsilon_w, epsilon_a=epsilon_a, delta=delta,
-                              **{"algorithm.delta_a": delta_a})
+                              **{"algorithm.delta_a": delta_a, "algorithm.gamma_a": gamma_a})
+        if gamma_a > 0 and prior_a is None:
+            raise ValueError(f"algorithm.gamma_a={gamma_a!r} > 0 needs an activation prior lambda_0 (prior_a); "
+                             "allowed: gamma_a=0, or a task with activations")
+        if prior_a is not None and prior_a.dim != init_a.dim:
+            raise ValueError(f"prior_a has dimension {prior_a.dim}, init_a has {init_a.dim}")
         if not isinstance(reward_estimator, str) or reward_estimator not in REWARD_ESTIMATORS:
             raise ValueError(f"algorithm.reward_estimator={reward_estimator!r} is unknown; known: "
                              f"{', '.join(REWARD_ESTIMATORS)}")
@@ -246,6 +264,7 @@ class Adapter(Method):
         if target_w.dim != init_w.dim:
             raise ValueError(f"target_w has dimension {target_w.dim}, init_w has {init_w.dim}")
         self.gamma, self.epsilon_w, self.epsilon_a = float(gamma), float(epsilon_w), float(epsilon_a)
+        self.gamma_a, self.prior_a = float(gamma_a), prior_a
         self.delta, self.delta_a = float(delta), float(delta_a)
         self.target_w = target_w
         self.reward_estimator = reward_estimator
@@ -348,9 +367,12 @@ class Adapter(Method):
         if self.gamma > 0:
             log_ratio = log_density_ratio(self.target_w, self.policy_w, w, zz_w)
         f_w = r_w + self.gamma * log_ratio  # exponent of phi_w, Algorithm 1
-        eta_w, eta_a, g, dual_status = self._solve(f_w, r_a, r_joint)
+        f_a = r_a
+        if self.gamma_a > 0:  # the activation prior: the exponent of phi_a gets its own log ratio (docstring)
+            f_a = r_a + self.gamma_a * log_density_ratio(self.prior_a, self.policy_a, a, zz_a)
+        eta_w, eta_a, g, dual_status = self._solve(f_w, f_a, r_joint)
         p_w = normalised_weights(f_w, self.gamma + eta_w)  # phi_w, Algorithm 1
-        p_a = normalised_weights(r_a, eta_a)  # phi_a, Algorithm 1
+        p_a = normalised_weights(f_a, self.gamma_a + eta_a)  # phi_a, Algorithm 1 (and its prior)
         self.policy_w, status_w, kl_step = update_with_kl(self.policy_w, w, p_w, self.delta, self._support, z_w,
                                                           zz_w)  # eq. 2.9, eq. A.5
         self.policy_a, status_a, kl_step_a = update_with_kl(self.policy_a, a, p_a, self.delta_a, None, z_a, zz_a)
@@ -372,7 +394,7 @@ class Adapter(Method):
             "reward_joint_mean": float(np.mean(r_joint)),
         }
 
-    def _solve(self, f_w, r_a, r_joint):
+    def _solve(self, f_w, f_a, r_joint):
         """Minimise the joint dual from the two separate REPS solutions; return (eta_w, eta_a, g, status).
 
         A sub-policy whose values are all equal (e.g. activations that do not
@@ -381,37 +403,37 @@ class Adapter(Method):
 
         The dual is minimised in normalised units, so that no tolerance of the
         solver depends on the units of the rewards: each input is shifted by
-        its maximum ``k`` and all of them, and ``gamma``, are divided by one
-        common scale ``s``, the largest spread of ``f_w``, ``r_a`` and
+        its maximum ``k`` and all of them, and ``gamma`` and ``gamma_a``, are divided by one
+        common scale ``s``, the largest spread of ``f_w``, ``f_a`` and
         ``r_joint`` (1 if all are constant).  The dual is shift-equivariant in
         each input separately (the weights are softmaxes; ``E[R]`` moves by
         ``k_joint``) and positively homogeneous of degree one in ``(eta, f_w,
-        r_a, r_joint, gamma)``, so with hats for normalised quantities
+        f_a, r_joint, gamma, gamma_a)``, so with hats for normalised quantities
 
             g(eta) = s g^(eta / s) + k_w + k_a - k_joint    (``- k_joint`` only with the expectation term)
 
         and the minimiser is ``eta = s eta^``, the same as without the
-        normalisation.  Scaling the rewards and ``gamma`` by ``c > 0`` scales
+        normalisation.  Scaling the rewards and both gammas by ``c > 0`` scales
         ``s`` by ``c`` and leaves ``eta^`` unchanged; adding a constant to the
         rewards changes only the ``k``.
 
-        ``eta_1`` is searched as ``log(gamma + eta_1)``, since the dual depends
-        on it only through ``tau_1 = gamma + eta_1`` and is flat in ``log eta_1``
-        for ``eta_1 << gamma``.  The search starts at the separate solutions with
-        Newton steps on the analytic Hessian (:func:`joint_dual_log_tau`,
-        :func:`_projected_newton`; about 5 evaluations).  Where the Hessian is
-        not positive definite (the expectation term can make the dual
-        non-convex), L-BFGS-B takes over and its result is polished by Newton
-        steps with difference Hessians (:func:`_newton_polish`), so that it does
-        not depend on where the solver stopped; both paths reach the same
-        stationary point to about 1e-9.
+        Both temperatures are searched as ``y_k = log(gamma_k + eta_k)``
+        (:func:`joint_dual`), since the dual depends on ``eta_k`` only through
+        ``tau_k = gamma_k + eta_k`` and is flat in ``log eta_k`` for ``eta_k <<
+        gamma_k``.  The search starts at the separate solutions with Newton
+        steps on the analytic Hessian (:func:`_projected_newton`; about 5
+        evaluations).  Where the Hessian is not positive definite (the
+        expectation term can make the dual non-convex), L-BFGS-B takes over
+        and its result is polished by Newton steps with difference Hessians
+        (:func:`_newton_polish`), so that it does not depend on where the
+        solver stopped; both paths reach the same stationary point to about 1e-9.
 
         Parameters
         ----------
         f_w : array, shape (n,)
             ``R(w_i) + gamma (log pi_d(w_i) - log q_w(w_i))``.
-        r_a : array, shape (n,)
-            ``R(a_i)``.
+        f_a : array, shape (n,)
+            ``R(a_i) + gamma_a (log lambda_0(a_i) - log q_a(a_i))``.
         r_joint : array, shape (n,)
             ``R(w_i, a_i)``.
 
@@ -426,66 +448,56 @@ class Adapter(Method):
             constant), ``"joint"`` or ``"fallback"`` (the optimiser did not
             improve on the separate solution).
         """
-        s = _reward_scale(f_w, r_a, r_joint)
-        k_w, k_a, k_joint = float(np.max(f_w)), float(np.max(r_a)), float(np.max(r_joint))
-        f_n, r_a_n, r_joint_n = (f_w - k_w) / s, (r_a - k_a) / s, (r_joint - k_joint) / s  # all in [-1, 0]
-        gamma_n = self.gamma / s
+        s = _reward_scale(f_w, f_a, r_joint)
+        k_w, k_a, k_joint = float(np.max(f_w)), float(np.max(f_a)), float(np.max(r_joint))
+        f_n, f_a_n, r_joint_n = (f_w - k_w) / s, (f_a - k_a) / s, (r_joint - k_joint) / s  # all in [-1, 0]
+        gam = np.array([self.gamma, self.gamma_a]) / s
         offset = k_w + k_a - (k_joint if self.expectation_term else 0.0)  # g = s g^ + offset
 
-        eta_w, _ = solve_dual(f_n, self.epsilon_w, gamma_n)  # eq. A.25 for pi alone
-        eta_a, _ = solve_dual(r_a_n, self.epsilon_a, 0.0)  # eq. A.25 for lambda alone
-        args = (f_n, r_a_n, r_joint_n, self.epsilon_w, self.epsilon_a, gamma_n, self.expectation_term)
-        x0 = np.log([eta_w, eta_a])
-        g0 = joint_dual(x0, *args)[0]  # eq. 2.6 with 2.8
-        bounds = [log_eta_bounds(f_n), log_eta_bounds(r_a_n)]
+        eta0 = np.array([solve_dual(f_n, self.epsilon_w, gam[0])[0],  # eq. A.25 for pi alone
+                         solve_dual(f_a_n, self.epsilon_a, gam[1])[0]])  # eq. A.25 for lambda alone
+
+        def dual_at(y):  # eq. 2.6 with 2.8: value, gradient and Hessian in y = log(gamma + eta)
+            return joint_dual(y, f_n, f_a_n, r_joint_n, self.epsilon_w, self.epsilon_a, gam[0], gam[1],
+                              self.expectation_term)
+
+        y0 = np.log(gam + eta0)
+        g0 = dual_at(y0)[0]
+        bounds = [log_eta_bounds(f_n), log_eta_bounds(f_a_n)]
         idx = [i for i, b in enumerate(bounds) if b is not None]
         if not self.expectation_term or not idx:
-            return s * eta_w, s * eta_a, s * g0 + offset, "separate"
-        tau_coordinate = gamma_n > 0 and idx[0] == 0  # y_1 = log tau_1 rather than log eta_1
+            return s * eta0[0], s * eta0[1], s * g0 + offset, "separate"
+        lo = np.array([np.log(gam[i] + np.exp(bounds[i][0])) for i in idx])  # the eta bounds as tau bounds
+        hi = np.array([np.log(gam[i] + np.exp(bounds[i][1])) for i in idx])
 
-        def log_eta(y):
-            x = x0.copy()
-            x[idx] = y
-            if tau_coordinate:
-                x[0] = np.log(max(np.exp(y[0]) - gamma_n, np.exp(bounds[0][0])))
-            return x
-
-        def objective(y):
-            x = log_eta(y)
-            g, grad = joint_dual(x, *args)  # eq. 2.6 with 2.8; grad = (eta_1 dg/deta_1, eta_2 dg/deta_2)
-            if tau_coordinate:
-                grad[0] *= (gamma_n + np.exp(x[0])) / np.exp(x[0])  # tau_1 dg/dtau_1
-            return g, grad[idx]
-
-        y_bounds = np.array([bounds[i] for i in idx])
-        y_start = x0[idx]
-        if tau_coordinate:
-            y_bounds[0] = np.log(gamma_n + np.exp(y_bounds[0]))
-            y_start[0] = np.log(gamma_n + eta_w)
-        lo, hi = y_bounds[:, 0], y_bounds[:, 1]
-        y_full = np.array([np.log(gamma_n + eta_w), x0[1]])  # (log tau_1, log eta_2); with gamma = 0 that is x0
-
-        def newton_terms(y):  # the dual, gradient and Hessian in the searched coordinates (eq. 2.6 with 2.8)
-            y_all = y_full.copy()
+        def full(y):
+            y_all = y0.copy()
             y_all[idx] = y
-            g, grad, hess = joint_dual_log_tau(y_all, f_n, r_a_n, r_joint_n, self.epsilon_w, self.epsilon_a,
-                                               gamma_n)
+            return y_all
+
+        def newton_terms(y):  # the dual, gradient and Hessian in the searched coordinates
+            g, grad, hess = dual_at(full(y))
             return g, grad[idx], hess[np.ix_(idx, idx)]
 
-        y = _projected_newton(newton_terms, np.clip(y_start, lo, hi), lo, hi)
+        def objective(y):
+            g, grad, _ = dual_at(full(y))
+            return g, grad[idx]
+
+        start = np.clip(y0[idx], lo, hi)
+        y = _projected_newton(newton_terms, start, lo, hi)
         if y is None:  # not converged: quasi-Newton, then Newton steps with difference Hessians
-            res = minimize(objective, np.clip(y_start, lo, hi), jac=True, method="L-BFGS-B", bounds=y_bounds,
+            res = minimize(objective, start, jac=True, method="L-BFGS-B", bounds=np.stack([lo, hi], 1),
                            options={"ftol": 1e-12, "gtol": 1e-9})  # g^ is O(1): tolerances in normalised units
             y = _newton_polish(objective, res.x, lo, hi) if np.all(np.isfinite(res.x)) else None
         g = np.nan
+        eta = eta0.copy()
         if y is not None:
-            x = log_eta(y)
-            if tau_coordinate and y[0] <= lo[0]:
-                x[0] = bounds[0][0]  # eta_1 on its lower bound
-            g = joint_dual(x, *args)[0]
+            g = objective(y)[0]
+            for j, i in enumerate(idx):  # eta = tau - gamma; on its lower bound exactly exp(lower bound)
+                eta[i] = np.exp(bounds[i][0]) if y[j] <= lo[j] else max(np.exp(y[j]) - gam[i], np.exp(bounds[i][0]))
         if not (np.isfinite(g) and g <= g0):
-            return s * eta_w, s * eta_a, s * g0 + offset, "fallback"
-        return s * float(np.exp(x[0])), s * float(np.exp(x[1])), s * float(g) + offset, "joint"
+            return s * eta0[0], s * eta0[1], s * g0 + offset, "fallback"
+        return s * float(eta[0]), s * float(eta[1]), s * float(g) + offset, "joint"
 
 
 def _reward_scale(f_w, r_a, r_joint):

@@ -209,7 +209,7 @@ GAMMA_MAX = 1e100
 def check_hyperparameters(**values):
     """Validate optimiser hyper-parameters by name; raise ValueError naming key, value and range.
 
-    Known keys: ``epsilon*`` (> 0), ``gamma`` (in [0, :data:`GAMMA_MAX`]), ``delta*`` (in [0, 1)); a key may carry the
+    Known keys: ``epsilon*`` (> 0), ``gamma*`` (in [0, :data:`GAMMA_MAX`]), ``delta*`` (in [0, 1)); a key may carry the
     prefix of its config group (``algorithm.delta_a``), which is kept in the message.
     """
     for key, value in values.items():
@@ -224,7 +224,7 @@ def check_hyperparameters(**values):
             raise ValueError(f"{key}={value!r} must be finite")
         if name.startswith("epsilon") and not v > 0:
             raise ValueError(f"{key}={value!r} must be > 0")
-        if name == "gamma" and not 0 <= v <= GAMMA_MAX:
+        if name.startswith("gamma") and not 0 <= v <= GAMMA_MAX:
             raise ValueError(f"{key}={value!r} must lie in [0, {GAMMA_MAX:g}]")
         if name.startswith("delta") and not 0 <= v < 1:
             raise ValueError(f"{key}={value!r} must lie in [0, 1)")

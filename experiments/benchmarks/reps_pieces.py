@@ -198,13 +198,14 @@ def verdicts(d, n, iterations=15):
 
 
 def evaluations(d, n, iterations=15):
-    """Mean dual evaluations per ``tell``: REPS's Newton search (this size) and the Adapter's joint Newton
-    steps on hole reaching (250 samples, gamma 0.01), with the share of Adapter steps Newton decided."""
+    """Mean dual evaluations per ``tell``: REPS's Newton search (this size) and the Adapter's joint dual on hole
+    reaching (250 samples, gamma 0.01: the separate start, the Newton steps and the result), with the share of
+    Adapter steps Newton decided."""
     from mpadapt import Adapter, tasks
     from mpadapt import adapter as A
 
     counts = {"reps": 0, "joint": 0, "newton": 0, "adapter_tells": 0}
-    real_slope, real_joint, real_newton = D.dual_slope_and_curvature, A.joint_dual_log_tau, A._projected_newton
+    real_slope, real_joint, real_newton = D.dual_slope_and_curvature, A.joint_dual, A._projected_newton
 
     def slope(*a, **k):
         counts["reps"] += 1
@@ -219,7 +220,7 @@ def evaluations(d, n, iterations=15):
         counts["newton"] += y is not None
         return y
 
-    D.dual_slope_and_curvature, A.joint_dual_log_tau, A._projected_newton = slope, joint, newton
+    D.dual_slope_and_curvature, A.joint_dual, A._projected_newton = slope, joint, newton
     try:
         opt, reward, rng = _problem(d, n)
         for _ in range(iterations):
@@ -235,7 +236,7 @@ def evaluations(d, n, iterations=15):
             ad.tell(w, a, task.evaluate(w, a, rng)["reward"])
             counts["adapter_tells"] += 1
     finally:
-        D.dual_slope_and_curvature, A.joint_dual_log_tau, A._projected_newton = real_slope, real_joint, real_newton
+        D.dual_slope_and_curvature, A.joint_dual, A._projected_newton = real_slope, real_joint, real_newton
     return counts
 
 
@@ -274,7 +275,8 @@ def main(argv=None):
               + kl)
     c = evaluations(d, n)
     print(f"REPS dual: {c['reps_per_tell']:.1f} evaluations per tell at {d} x {n}; Adapter on hole reaching: "
-          f"{c['joint'] / c['adapter_tells']:.1f} joint Newton evaluations per tell, Newton decided "
+          f"{c['joint'] / c['adapter_tells']:.1f} joint-dual evaluations per tell (start, Newton steps, result), "
+          f"Newton decided "
           f"{c['newton']} of {c['adapter_tells']} tells")
 
 

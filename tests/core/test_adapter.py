@@ -7,26 +7,42 @@ from mpadapt import Adapter, Gaussian
 from mpadapt.adapter import joint_dual
 
 
+def _direct_dual(eta1, eta2, f, fa, rj, eps_w, eps_a, gamma_w, gamma_a, expectation_term=True):
+    """eq. 2.6 with 2.8 (and the activation prior's gamma_a), written out without any shift or log-sum-exp."""
+    t1, t2 = gamma_w + eta1, gamma_a + eta2
+    psi = np.exp(f / t1 + fa / t2)  # eq. 2.8 / A.41
+    g = (eta1 * eps_w + eta2 * eps_a + t1 * np.log(np.mean(np.exp(f / t1)))
+         + t2 * np.log(np.mean(np.exp(fa / t2))))  # eq. 2.6
+    return g - (psi @ rj) / psi.sum() if expectation_term else g
+
+
 @pytest.mark.parametrize("expectation_term", [True, False])
-def test_joint_dual_gradient_matches_finite_differences(expectation_term):
+@pytest.mark.parametrize("gamma_a", [0.0, 0.3])
+def test_joint_dual_gradient_and_hessian_match_finite_differences(expectation_term, gamma_a):
+    """The gradient and Hessian in y = log(gamma + eta) equal central differences of the value (1e-6)."""
     rng = np.random.default_rng(0)
-    f, ra, rj = rng.normal(size=(3, 200))
-    x = np.log([0.7, 0.3])
-    args = (f, ra, rj, 0.5, 0.4, 0.2, expectation_term)
-    _, grad = joint_dual(x, *args)
-    h = 1e-6
-    fd = [(joint_dual(x + h * e, *args)[0] - joint_dual(x - h * e, *args)[0]) / (2 * h) for e in np.eye(2)]
-    np.testing.assert_allclose(grad, fd, rtol=1e-5, atol=1e-8)
+    f, fa, rj = rng.normal(size=(3, 200))
+    y = np.log([0.2 + 0.7, gamma_a + 0.3])
+    args = (f, fa, rj, 0.5, 0.4, 0.2, gamma_a, expectation_term)
+    _, grad, hess = joint_dual(y, *args)
+    h = 1e-5
+    for i, e in enumerate(h * np.eye(2)):
+        up, down = joint_dual(y + e, *args), joint_dual(y - e, *args)
+        assert grad[i] == pytest.approx((up[0] - down[0]) / (2 * h), rel=1e-6, abs=1e-9)
+        np.testing.assert_allclose(hess[:, i], (up[1] - down[1]) / (2 * h), rtol=1e-6, atol=1e-9)
+    assert np.array_equal(hess, hess.T)
+    if not expectation_term:
+        assert hess[0, 1] == 0.0  # two independent REPS duals
 
 
-def test_joint_dual_value_against_direct_formula():
+@pytest.mark.parametrize("expectation_term", [True, False])
+def test_joint_dual_value_against_direct_formula(expectation_term):
     rng = np.random.default_rng(1)
-    f, ra, rj = rng.normal(size=(3, 50))
-    e1, e2, g = 0.6, 1.3, 0.4
-    psi = np.exp(f / (g + e1) + ra / e2)  # eq. 2.8
-    direct = (-(psi @ rj) / psi.sum() + e1 * 0.5 + e2 * 0.4 + (g + e1) * np.log(np.mean(np.exp(f / (g + e1))))
-              + e2 * np.log(np.mean(np.exp(ra / e2))))  # eq. 2.6
-    assert joint_dual(np.log([e1, e2]), f, ra, rj, 0.5, 0.4, g)[0] == pytest.approx(direct, rel=1e-12)
+    f, fa, rj = rng.normal(size=(3, 50))
+    e1, e2, g, ga = 0.6, 1.3, 0.4, 0.25
+    direct = _direct_dual(e1, e2, f, fa, rj, 0.5, 0.4, g, ga, expectation_term)
+    value = joint_dual(np.log([g + e1, ga + e2]), f, fa, rj, 0.5, 0.4, g, ga, expectation_term)[0]
+    assert value == pytest.approx(direct, rel=1e-12)
 
 
 def test_without_expectation_term_steps_meet_both_epsilons():
@@ -112,9 +128,10 @@ def test_joint_dual_optimum_is_stationary():
     r = -np.sum((w - 1) ** 2, 1) - np.sum((a + 1) ** 2, 1)
     info = opt.tell(w, a, r)
     assert info["dual_status"] == "joint"
-    _, grad = joint_dual(np.log([info["eta_w"], info["eta_a"]]), r, r, r, 0.3, 0.3, 0.0)
+    y = np.log([info["eta_w"], info["eta_a"]])  # gamma = 0: tau = eta
+    _, grad, _ = joint_dual(y, r, r, r, 0.3, 0.3)
     np.testing.assert_allclose(grad, 0.0, atol=1e-4)
-    assert info["dual"] < joint_dual(np.log([info["eta_w"], info["eta_a"]]) + 0.1, r, r, r, 0.3, 0.3, 0.0)[0]
+    assert info["dual"] < joint_dual(y + 0.1, r, r, r, 0.3, 0.3)[0]
 
 
 def _toy_run(c=1.0, shift=0.0, expectation_term=True, reward_estimator="joint", iterations=5, seed=10):
@@ -183,8 +200,8 @@ def test_reported_dual_is_the_joint_dual_in_reward_units(expectation_term):
     r = 1e3 * (5.0 - np.sum((w - 1) ** 2, 1) - (a[:, 0] + 1) ** 2)
     f_w = r[300:600] + 2.0 * (pd.logpdf(w[:300]) - opt.policy_w.logpdf(w[:300]))
     info = opt.tell(w, a, r)
-    g, _ = joint_dual(np.log([info["eta_w"], info["eta_a"]]), f_w, r[600:], r[:300], 0.4, 0.3, 2.0,
-                      expectation_term)
+    g = joint_dual(np.log([2.0 + info["eta_w"], info["eta_a"]]), f_w, r[600:], r[:300], 0.4, 0.3, 2.0, 0.0,
+                   expectation_term)[0]
     assert info["dual"] == pytest.approx(g, rel=1e-10)
 
 
@@ -199,9 +216,9 @@ def test_joint_optimum_is_stationary_in_eta_with_gamma():
     f_w = r + 0.3 * (pd.logpdf(w) - opt.policy_w.logpdf(w))
     info = opt.tell(w, a, r)
     assert info["dual_status"] == "joint"
-    eta = np.array([info["eta_w"], info["eta_a"]])
-    _, grad = joint_dual(np.log(eta), f_w, r, r, 0.3, 0.3, 0.3)
-    np.testing.assert_allclose(grad / eta, 0.0, atol=1e-9)  # dg/deta_1, dg/deta_2
+    tau = np.array([0.3 + info["eta_w"], info["eta_a"]])
+    _, grad, _ = joint_dual(np.log(tau), f_w, r, r, 0.3, 0.3, 0.3)
+    np.testing.assert_allclose(grad / tau, 0.0, atol=1e-9)  # dg/dtau = dg/deta
 
 
 def test_constant_weight_rewards_keep_eta_w_and_optimise_eta_a():
@@ -214,30 +231,6 @@ def test_constant_weight_rewards_keep_eta_w_and_optimise_eta_a():
     assert info["dual_status"] == "joint"
     assert info["ess"] == pytest.approx(200, rel=1e-9)  # uniform weights on w
     assert 1e-6 < info["eta_a"] < 1e3 and np.isfinite(opt.policy_a.mean[0])
-
-
-@pytest.mark.parametrize("gamma", [0.0, 0.7])
-def test_joint_dual_hessian_in_log_tau_matches_differences(gamma):
-    """joint_dual_log_tau: the value equals joint_dual, the gradient and Hessian central differences (1e-6)."""
-    from mpadapt.adapter import joint_dual_log_tau
-
-    rng = np.random.default_rng(21)
-    n = 300
-    f = 2.0 * rng.standard_normal(n)
-    r_a = rng.standard_normal(n)
-    r_j = 0.5 * f + 0.5 * r_a + 0.3 * rng.standard_normal(n)
-    y = np.array([np.log(gamma + 0.8), np.log(1.3)])
-    g, grad, hess = joint_dual_log_tau(y, f, r_a, r_j, 0.3, 0.4, gamma)
-    g_ref, _ = joint_dual(np.array([np.log(0.8), y[1]]), f, r_a, r_j, 0.3, 0.4, gamma)
-    assert g == pytest.approx(g_ref, rel=1e-12)
-    h = 1e-5
-    for i in range(2):
-        e = h * np.eye(2)[i]
-        up, down = joint_dual_log_tau(y + e, f, r_a, r_j, 0.3, 0.4, gamma), joint_dual_log_tau(y - e, f, r_a, r_j,
-                                                                                               0.3, 0.4, gamma)
-        assert grad[i] == pytest.approx((up[0] - down[0]) / (2 * h), rel=1e-6, abs=1e-9)
-        np.testing.assert_allclose(hess[:, i], (up[1] - down[1]) / (2 * h), rtol=1e-6, atol=1e-9)
-    assert np.array_equal(hess, hess.T)
 
 
 @pytest.mark.parametrize("seed", range(12))
@@ -297,3 +290,55 @@ def test_newton_joint_dual_gives_up_where_the_dual_is_not_convex():
     # the minimiser outside the box: the bound holds the coordinate
     y = _projected_newton(bowl, np.array([0.0, 0.0]), np.array([0.5, -10.0]), hi)
     assert y[0] == 0.5 and y[1] == pytest.approx((1.0 - 0.5) / 2.0, rel=1e-12)
+
+
+def test_activation_prior_pulls_activations_without_signal_to_the_prior():
+    """A reward that ignores a: with gamma_a > 0 lambda(a)'s mean moves from 0.5 to the prior's 0 (within 0.1 after
+    30 iterations); with gamma_a = 0 it random-walks (the R(a_i) of the joint estimator is the noise of w), and ends
+    far from the prior: the drift behind scattered activations."""
+    def final(gamma_a):
+        rng = np.random.default_rng(30)
+        pd = Gaussian(np.zeros(2), np.eye(2))
+        prior = Gaussian(np.zeros(4), 0.0625 * np.eye(4))
+        opt = Adapter(pd, Gaussian(np.full(4, 0.5), 0.0625 * np.eye(4)), pd, gamma=0.1, epsilon_w=0.5, epsilon_a=0.5,
+                      gamma_a=gamma_a, prior_a=prior)
+        for _ in range(30):
+            w, a = opt.ask(200, rng)
+            opt.tell(w, a, -np.sum((w - 1) ** 2, 1))
+        return opt.policy_a
+
+    with_prior, without = final(0.05), final(0.0)
+    np.testing.assert_allclose(with_prior.mean, 0.0, atol=0.1)
+    assert np.max(np.abs(without.mean - 0.5)) > 0.3
+    assert with_prior.kl(Gaussian(np.zeros(4), 0.0625 * np.eye(4))) < 0.2 * without.kl(
+        Gaussian(np.zeros(4), 0.0625 * np.eye(4)))
+
+
+@pytest.mark.parametrize("c", [1e-3, 1e3])
+def test_scaling_rewards_and_both_gammas_leaves_the_update_unchanged(c):
+    """With the activation prior: rewards, gamma and gamma_a times c give the same policies (1e-8), eta times c."""
+    def run(scale):
+        rng = np.random.default_rng(31)
+        opt = Adapter(Gaussian(np.zeros(4), np.eye(4)), Gaussian(np.full(3, 0.5), np.eye(3)),
+                      Gaussian(np.zeros(4), 0.5 * np.eye(4)), gamma=0.5 * scale, epsilon_w=0.5, epsilon_a=0.4,
+                      gamma_a=0.2 * scale, prior_a=Gaussian(np.zeros(3), 0.3 * np.eye(3)))
+        infos = []
+        for _ in range(4):
+            w, a = opt.ask(100, rng)
+            infos.append(opt.tell(w, a, scale * (-np.sum((w - 1) ** 2, 1) - np.sum((a - 1) ** 2, 1))))
+        return opt, infos
+
+    (ref, ref_infos), (opt, infos) = run(1.0), run(c)
+    for new, old in ((opt.policy_w, ref.policy_w), (opt.policy_a, ref.policy_a)):
+        assert _max_rel(new.mean, old.mean) < 1e-8 and _max_rel(new.cov, old.cov) < 1e-8
+    np.testing.assert_allclose([i["eta_a"] for i in infos], [c * i["eta_a"] for i in ref_infos], rtol=1e-8)
+
+
+def test_activation_prior_needs_a_prior_of_the_right_size():
+    pd = Gaussian(np.zeros(2), np.eye(2))
+    with pytest.raises(ValueError, match=r"algorithm.gamma_a=0.1 > 0 needs an activation prior"):
+        Adapter(pd, Gaussian([0.5], [[0.1]]), pd, 0.0, 0.5, 0.5, gamma_a=0.1)
+    with pytest.raises(ValueError, match=r"prior_a has dimension 2, init_a has 1"):
+        Adapter(pd, Gaussian([0.5], [[0.1]]), pd, 0.0, 0.5, 0.5, gamma_a=0.1, prior_a=pd)
+    with pytest.raises(ValueError, match=r"algorithm.gamma_a=-1 must lie in \[0, 1e\+100\]"):
+        Adapter(pd, Gaussian([0.5], [[0.1]]), pd, 0.0, 0.5, 0.5, gamma_a=-1)
