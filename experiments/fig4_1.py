@@ -22,6 +22,7 @@ from matplotlib.figure import Figure
 
 from . import MissingRuns, figure, table
 from .hole_reach_plots import arm_legend_handles, draw_arm, draw_scene, draw_tip_paths
+from .localised import localisation_percent
 from .plot_style import plain_log_ticks
 from .stats import mean_std, paired_difference, repeats_label
 from .stored_trajectories import joint_mean_and_std, task_of
@@ -37,7 +38,8 @@ THESIS_READ = {"pi_d": 0.8, "gamma = 0": 45.0, "ours": 68.0}
 
 #: per-run quantities of the tables: (column in the per-run frame, label)
 QUANTITIES = (("collision_free", "collision_free_%"), ("success", "success_%"), ("kl", "kl_w"),
-              ("kl_traj", "kl_traj"))
+              ("kl_traj", "kl_traj"), ("activation_inside", "activation_inside_%"),
+              ("activation_outside", "activation_outside_%"), ("match", "match_%"))
 
 
 def _gamma_of(sweep):
@@ -56,7 +58,9 @@ def per_run(store, runs):
     pandas.DataFrame
         run_id, gamma, seed, repeat, collision_free, success (of 500 samples of pi+), kl, kl_traj (final
         KL(pi* || pi_d) in weights and trajectories), kl_combined, kl_traj_combined, demo_collision_free,
-        demo_success (samples of the replayed pi_d), kl_step_sample, kl_step (means over iterations).
+        demo_success (samples of the replayed pi_d), kl_step_sample, kl_step (means over iterations), and pi+'s
+        localisation in % (:mod:`mpadapt.localisation`): activation_inside, activation_outside, match,
+        region_share.
     """
     ids = list(runs["run_id"])
     ev = store.read_table("eval", ids)
@@ -77,6 +81,12 @@ def per_run(store, runs):
     out["demo_success"] = 100 * demo["success_rate"]
     out["demo_kl"], out["demo_kl_traj"] = demo["kl_target"], demo["kl_traj"]
     out[["kl_step_sample", "kl_step"]] = steps
+    loc = {rid: localisation_percent(store, rid, "combined", ev[ev["run_id"] == rid].set_index("policy"))
+           for rid in out.index}  # pi+ against the region where pi_d hits the obstacle (mpadapt.localisation)
+    for col in ("activation_inside", "activation_outside", "match", "region_share"):
+        out[col] = [loc[rid][col] for rid in out.index]
+    out["demo_activation_inside"] = out["demo_activation_outside"] = np.nan
+    out["demo_match"] = 100.0  # pi_d is its own mean
     return out.reset_index()
 
 
@@ -188,14 +198,19 @@ def fig4_1(store):
 @table("table4_1", load_sweep(FIG).command, also=("fig4_1_cmaes",),
        caption="Obstacle study: pi_d replayed, gamma = 0 and ours -- collision-free "
        "and success rates of 500 samples of pi+ (mean, std over repeats), final KL(pi* || pi_d) in weights (kl_w) "
-       "and trajectories (kl_traj), and paired differences to gamma = 0 (same seeds) with 95 % t intervals.")
+       "and trajectories (kl_traj), the localisation of pi+ (the region that needs adapting is where pi_d's "
+       "replayed samples hit the obstacle, widened by one basis width: activation_inside = share of the "
+       "on-activations inside it, activation_outside = share of the basis functions outside it that are on, "
+       "match = share of the steps outside it where every point of pi+'s mean arm is within 5 mm of pi_d's), "
+       "and paired differences to gamma = 0 (same seeds) with 95 % t intervals.")
 def table4_1(store):
     runs, gamma = _fig4_1_runs(store)
     frame = per_run(store, runs)
     base = frame[np.isclose(frame["gamma"], 0.0)]
     ours = frame[np.isclose(frame["gamma"], gamma)]
     demo = frame.assign(collision_free=frame["demo_collision_free"], success=frame["demo_success"],
-                        kl=frame["demo_kl"], kl_traj=frame["demo_kl_traj"])
+                        kl=frame["demo_kl"], kl_traj=frame["demo_kl_traj"], activation_inside=np.nan,
+                        activation_outside=np.nan, match=frame["demo_match"])
     rows = [dict(policy="pi_d", gamma=float("nan"), **_summary_row(demo)),
             dict(policy="gamma = 0", gamma=0.0, **_summary_row(base)),
             dict(policy="ours", gamma=gamma, **_summary_row(ours, base))]

@@ -15,6 +15,7 @@ from matplotlib.figure import Figure
 
 from . import MissingRuns, figure, table
 from .hole_reach_plots import arm_legend_handles, draw_arm, draw_scene, draw_tip_paths
+from .localised import localisation_percent
 from .plot_style import plain_log_ticks
 from .stats import counted, mean_std
 from .stored_trajectories import joint_mean_and_std, task_of
@@ -22,6 +23,8 @@ from .sweeps import load_sweep, select_sweep
 
 NAME = "fig4_2"
 COMMAND = load_sweep(NAME).command
+#: the localisation columns of table4_2 (per cent, :mod:`mpadapt.localisation`)
+LOCALISED = ("activation_inside", "activation_outside", "match")
 
 
 def per_run(store):
@@ -29,7 +32,9 @@ def per_run(store):
 
     Ours executes pi+ (``combined``), REPS pi* (``optimized``; the same without activations).  Columns:
     goal_distance, start_deviation (at the policy's mean), success and collision_free (% of 500 samples),
-    kl, kl_traj (final KL(pi* || pi_d)), demo_goal_distance (pi_d's mean replayed on the broken arm).
+    kl, kl_traj (final KL(pi* || pi_d)), demo_goal_distance (pi_d's mean replayed on the broken arm), and the
+    localisation in % (:mod:`mpadapt.localisation`; the region is where pi_d's replayed samples collide or miss
+    the hole bottom on the broken arm): activation_inside, activation_outside (NaN for REPS), match.
     """
     sweep = load_sweep(NAME)
     runs = select_sweep(store, sweep)
@@ -48,7 +53,8 @@ def per_run(store):
                      "success": 100 * e.loc[pol, "success_rate"],
                      "collision_free": 100 * e.loc[pol, "collision_free_rate"],
                      "kl": last.loc[rid, "kl_target"], "kl_traj": last.loc[rid, "kl_traj"],
-                     "demo_goal_distance": e.loc["demo_replay", "goal_distance_at_mean"]})
+                     "demo_goal_distance": e.loc["demo_replay", "goal_distance_at_mean"],
+                     **{c: v for c, v in localisation_percent(store, rid, pol, e).items() if c in LOCALISED}})
     return sweep, pd.DataFrame(rows)
 
 
@@ -57,7 +63,7 @@ def summary(frame):
     rows = []
     for (algo, g), grp in frame.groupby(["algorithm", "gamma"], sort=True):
         row = {"algorithm": algo, "gamma": g, "runs": len(grp)}
-        for col in ("goal_distance", "start_deviation", "success", "collision_free", "kl", "kl_traj"):
+        for col in ("goal_distance", "start_deviation", "success", "collision_free", "kl", "kl_traj", *LOCALISED):
             row[f"{col}_mean"], row[f"{col}_std"] = mean_std(grp[col])
         rows.append(row)
     return pd.DataFrame(rows)
@@ -93,7 +99,10 @@ def _pair(store):
 
 @table("table4_2", COMMAND, "Broken joint: goal distance and start deviation of the executed policy's mean (pi+ "
        "for the Adapter, pi* for REPS), success and collision-free rates of 500 samples, final KL(pi* || pi_d) in "
-       "weights and trajectories, per algorithm and gamma (mean, std over repeats); ours marked.")
+       "weights and trajectories, the localisation (region: where pi_d's replayed samples collide or miss the hole "
+       "bottom on the broken arm, widened by one basis width; activation_inside/outside, and match = share of the "
+       "steps outside it where the executed mean arm is within 5 mm of pi_d's), per algorithm and gamma (mean, "
+       "std over repeats); ours marked.")
 def table4_2(store):
     sweep, frame = per_run(store)
     out = summary(frame)

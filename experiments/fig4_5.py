@@ -20,6 +20,7 @@ from matplotlib.patches import Circle, Polygon, Rectangle
 
 from . import CannotDraw, MissingRuns, figure, table
 from .fig_activations import activations
+from .localised import localisation_percent
 from .stats import mean_std
 from .stored_trajectories import joint_mean_and_std, task_of
 from .sweeps import load_sweep, select_sweep
@@ -35,8 +36,8 @@ THESIS = {
     "ours": "avoids the item locally, exactly matches pi_d elsewhere; found after 30 x 500 samples",
     "REPS": "(not shown in the thesis)",
 }
-TARGETS = {"pi_d": "collision free <= 10 %", "ours": "collision free >= 90 %, contact >= 90 %, "
-           "activations on for part of the motion"}
+TARGETS = {"pi_d": "collision free <= 10 %", "ours": "collision free >= 90 %, contact >= 90 %, activations on "
+           "for <= 10 % of the basis functions outside the region, match >= 85 % (report.claims)"}
 
 
 def _runs(store):
@@ -65,17 +66,15 @@ def _ours(store):
     return gamma, ids
 
 
-#: A step of the executed policy's mean sponge path "matches" pi_d's mean when it is this close [m].
-MATCH_DISTANCE = 0.005
-
-
 def per_run(store):
     """One row per run and policy: the executed policy (pi+ for the Adapter, pi* for REPS) and pi_d (replayed).
 
     Columns: collision_free, contact, success, joint_limit_violation (% of 500 samples, eval.parquet),
     kl_traj, kl_w (KL(policy || pi_d)), activation_on (% of the inner basis functions on, binarised mean of
-    lambda(a)), match (% of the steps at which the policy's mean sponge path is within
-    :data:`MATCH_DISTANCE` of pi_d's mean path; from the stored means through the kinematics).
+    lambda(a)), and the localisation measures (:mod:`mpadapt.localisation`, in %): activation_inside (share of
+    the on-activations inside the region that needs adapting), activation_outside (share of the basis
+    functions outside it that are on), match (share of the steps outside it at which the policy's mean sponge
+    path is within 5 mm of pi_d's mean path) and region_share (share of the steps in the region).
     """
     sweep, runs = _runs(store)
     ids = list(runs["run_id"])
@@ -86,12 +85,11 @@ def per_run(store):
         e = ev[ev["run_id"] == rid].set_index("policy")
         algo = run["algorithm.name"]
         pol = "combined" if algo == "adapter" else "optimized"
-        task, pols = task_of(store, rid), store.policies(rid)
         on = np.nan
         if algo == "adapter":
+            task, pols = task_of(store, rid), store.policies(rid)
             on = 100 * float(task.activation.per_basis(pols["activation"].mean[None, :])[0, 1:-1].mean())
-        ref = task.sponge_positions(pols["demo_replay"].mean)
-        dev = np.linalg.norm(task.sponge_positions(pols[pol].mean) - ref, axis=1)
+        loc = localisation_percent(store, rid, pol, e)
         for label, p in ((f"{algo} pi{'+' if algo == 'adapter' else '*'}", pol), ("pi_d (replayed)", "demo_replay")):
             mine = p != "demo_replay"
             rows.append({"run_id": rid, "algorithm": algo, "gamma": float(run["gamma"]), "policy": label,
@@ -101,16 +99,23 @@ def per_run(store):
                          "joint_limit_violation": 100 * e.loc[p, "joint_limit_violation_rate"],
                          "kl_traj": e.loc[p, "kl_traj"], "kl_w": e.loc[p, "kl_target"],
                          "activation_on": on if mine else np.nan,
-                         "match": 100 * float(np.mean(dev < MATCH_DISTANCE)) if mine else np.nan})
+                         **{c: loc[c] if mine else np.nan for c in LOCALISED}})
     return sweep, pd.DataFrame(rows)
+
+
+#: the localisation columns of the tables (per cent)
+LOCALISED = ("activation_inside", "activation_outside", "match", "region_share")
 
 
 @table("table4_5", COMMAND, "Table wiping (thesis 4.2): per policy, rates of 500 samples (collision free with "
        "the item, contact = share of the contact steps with the sponge within contact_tolerance = 1 cm of the "
        "table, success = collision free and in contact at >= 90 % of them, joint-limit violations), KL(. || pi_d) "
-       "in trajectories and weights, the share of inner activations on, and match = share of the steps where the "
-       "policy's mean sponge path is within 5 mm of pi_d's (mean, std over repeats); ours is "
-       "the Adapter at report.ours_gamma; pi_d is the same in every run.")
+       "in trajectories and weights, the share of inner activations on, and the localisation: the region that "
+       "needs adapting is where pi_d's replayed samples hit the item, widened by one basis width (region_share of "
+       "the steps); activation_inside = share of pi+'s on-activations inside it, activation_outside = share of the "
+       "basis functions outside it that are on, match = share of the steps outside it where the policy's mean "
+       "sponge path is within 5 mm of pi_d's (mean, std over repeats); ours is the Adapter at "
+       "report.ours_gamma; pi_d is the same in every run.")
 def table4_5(store):
     sweep, frame = per_run(store)
     ours_gamma = _ours_gamma(sweep)
@@ -123,7 +128,7 @@ def table4_5(store):
     for who, label, g, grp in groups:
         row = {"policy": label, "gamma": g, "ours": who == "ours", "runs": int(grp["run_id"].nunique())}
         for col in ("collision_free", "contact", "success", "joint_limit_violation", "kl_traj", "kl_w",
-                    "activation_on", "match"):
+                    "activation_on", *LOCALISED):
             row[f"{col}_mean"], row[f"{col}_std"] = mean_std(grp[col])
         row["thesis"] = THESIS.get(who, "")
         row["target"] = TARGETS.get(who, "")
@@ -166,10 +171,14 @@ def _paths(task, policy, rng):
 @figure("fig4_5", COMMAND, "Table wiping around an item (thesis Figure 4.5). a) the sponge seen from above: pi_d "
         "(replayed demonstrations, grey: 40 samples and the mean) runs through the item, the adapted pi+ (red: 40 "
         "samples of the first repeat, the mean of every repeat) goes around it and follows pi_d elsewhere; the "
-        "dashed line is where the sponge centre touches the item; the seven joints (mean +- 2 sigma, first "
-        "repeat). b) the learned activations: binarised per basis function (mean over repeats, every repeat as "
-        "a raster) and over time; shaded: the steps where pi_d's mean collides.")
+        "dashed line is where the sponge centre touches the item; below it, a zoom of the item (pi_d's mean "
+        "through it, pi+'s means around it); the seven joints (mean +- 2 sigma, first repeat). b) the learned "
+        "activations against phase: binarised per basis function (every repeat as a raster, their mean) and over "
+        "time; shaded: the region that needs adapting (light: where pi_d's replayed samples hit the item, widened "
+        "by one basis width; dark: where they hit it), with the localisation measures of table4_5.")
 def fig4_5(store):
+    from mpadapt.localisation import adaptation_region
+
     ours_gamma, ids = _ours(store)
     task = task_of(store, ids[0])
     rng = np.random.default_rng(0)
@@ -180,24 +189,35 @@ def fig4_5(store):
     ev = store.read_table("eval", ids)
     comb = ev[ev["policy"] == "combined"]
     demo = ev[ev["policy"] == "demo_replay"]
-    hit = task.step_collisions(d_mean)
+    region = adaptation_region(task)
+    loc = pd.DataFrame([localisation_percent(store, rid, "combined", ev[ev["run_id"] == rid].set_index("policy"))
+                        for rid in ids])
     t = task.basis.t
 
-    fig = Figure(figsize=(16, 11), layout="constrained")
-    grid = fig.add_gridspec(9, 3, width_ratios=[1.25, 1, 1])
-    ax = fig.add_subplot(grid[:7, 0])
-    draw_table(ax, task)
-    for p in d_samples:
-        ax.plot(p[:, 0], p[:, 1], color="0.5", lw=0.4, alpha=0.5)
-    ax.plot(d_mean[:, 0], d_mean[:, 1], color="k", lw=1.8, label="pi_d (replayed), mean")
-    for p in c_samples:
-        ax.plot(p[:, 0], p[:, 1], color="C3", lw=0.4, alpha=0.4)
-    for i, p in enumerate(c_means):
-        ax.plot(p[:, 0], p[:, 1], color="C3", lw=1.4, alpha=0.9, label="pi+ (ours), mean of each repeat" if i == 0
-                else None)
+    fig = Figure(figsize=(16, 12), layout="constrained")
+    grid = fig.add_gridspec(10, 3, width_ratios=[1.25, 1, 1])
+    ax = fig.add_subplot(grid[:5, 0])
+    zoom = fig.add_subplot(grid[5:8, 0])
+    for axis in (ax, zoom):
+        draw_table(axis, task)
+        for p in d_samples:
+            axis.plot(p[:, 0], p[:, 1], color="0.5", lw=0.4, alpha=0.5)
+        axis.plot(d_mean[:, 0], d_mean[:, 1], color="k", lw=1.8, label="pi_d (replayed), mean")
+        for p in c_samples:
+            axis.plot(p[:, 0], p[:, 1], color="C3", lw=0.4, alpha=0.4)
+        for i, p in enumerate(c_means):
+            axis.plot(p[:, 0], p[:, 1], color="C3", lw=1.4, alpha=0.9,
+                      label="pi+ (ours), mean of each repeat" if i == 0 else None)
     ax.set_xlim(0.33, 0.76)
     ax.set_ylim(-0.48, 0.34)
     ax.legend(loc="upper left", fontsize=8)
+    (x0, x1), (y0, y1) = _item_window(task)
+    zoom.set_xlim(x0, x1)
+    zoom.set_ylim(y0, y1)
+    zoom.set_aspect("equal", adjustable="datalim")
+    ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fc="none", ec="C0", lw=1.2, ls=":", zorder=4))
+    zoom.set_title("a) zoom on the item (dotted box above): pi_d's mean runs through it, pi+'s means go around",
+                   fontsize=9)
     cf_m, cf_s = mean_std(100 * comb["collision_free_rate"])
     ct_m, _ = mean_std(100 * comb["contact_rate"])
     ax.set_title(f"a) sponge from above; {len(ids)} repeats, gamma = {ours_gamma:g}\n"
@@ -207,45 +227,54 @@ def fig4_5(store):
     # joint trajectories (first repeat): pi_d and pi+
     md, sd = joint_mean_and_std(store, ids[0], "demo_replay")
     mc, sc = joint_mean_and_std(store, ids[0], "combined")
+    joint_axes = []
+    joint_grid = grid[:8, 1].subgridspec(7, 1)
     for j in range(7):
-        axj = fig.add_subplot(grid[j, 1])
-        for m, s, color, label in ((md, sd, "0.3", "pi_d"), (mc, sc, "C3", "pi+")):
-            axj.fill_between(t, m[:, j] - 2 * s[:, j], m[:, j] + 2 * s[:, j], color=color, alpha=0.2, lw=0)
+        axj = fig.add_subplot(joint_grid[j])
+        joint_axes.append(axj)
+        for m, sd_, color, label in ((md, sd, "0.3", "pi_d"), (mc, sc, "C3", "pi+")):
+            axj.fill_between(t, m[:, j] - 2 * sd_[:, j], m[:, j] + 2 * sd_[:, j], color=color, alpha=0.2, lw=0)
             axj.plot(t, m[:, j], color=color, lw=1.4, label=label)
-        _shade(axj, t, hit)
+        _shade_region(axj, t, region)
         axj.set_ylabel(f"q{j + 1}", fontsize=8)
         axj.tick_params(labelsize=7)
         if j < 6:
             axj.set_xticklabels([])
     axj.set_xlabel("phase")
-    fig.axes[1].legend(fontsize=7, ncols=2, loc="upper right")
-    fig.axes[1].set_title("a) joint trajectories [rad], mean +- 2 sigma (first repeat)", fontsize=10)
+    joint_axes[0].legend(fontsize=7, ncols=2, loc="upper right")
+    joint_axes[0].set_title("a) joint trajectories [rad], mean +- 2 sigma (first repeat)", fontsize=10)
 
-    # b) activations
-    act = activations(store, ids)[1]  # binarised per basis function, ends pinned, one row per repeat
+    # b) activations against phase, with the region that needs adapting
+    act = activations(store, ids)[1]  # per basis function as pi+ uses it, ends pinned, one row per repeat
     axb = fig.add_subplot(grid[:4, 2])
     c = task.basis.centers
+    half = 0.5 * float(np.diff(c).mean())
     axb.imshow(act, aspect="auto", cmap="Reds", vmin=0, vmax=1, interpolation="nearest",
-               extent=(c[0], c[-1], len(ids) - 0.5, -0.5))
+               extent=(c[0] - half, c[-1] + half, len(ids) - 0.5, -0.5))
+    _shade_region(axb, t, region, alpha=0.25)
     axb.set_ylabel("repeat")
-    axb.set_title(f"b) binarised activation per basis function ({len(ids)} repeats)", fontsize=10)
+    axb.set_title(f"b) activation per basis function, every repeat (red = pi*; {len(ids)} repeats)", fontsize=10)
     axb.tick_params(labelbottom=False)
-    axt = fig.add_subplot(grid[4:7, 2], sharex=axb)
-    axt.step(c, act.mean(0), where="mid", color="C3", lw=1.5, label="mean over repeats")
+    axt = fig.add_subplot(grid[4:8, 2], sharex=axb)
+    axt.step(c, act.mean(0), where="mid", color="C3", lw=1.5, label="per basis function, mean over repeats")
     phi = task.basis.phi
     time_act = (phi @ act.T) / phi.sum(1, keepdims=True)  # share of each step's weights taken from pi*
     axt.plot(t, time_act.mean(1), color="C0", lw=1.2, label="over time (basis-weighted)")
-    _shade(axt, t, hit)
+    _shade_region(axt, t, region)
     axt.set_ylim(-0.05, 1.05)
     axt.set_xlim(0, 1)
     axt.set_xlabel("phase")
-    axt.set_ylabel("activation")
-    inner = act[:, 1:-1].mean()
-    axt.set_title(f"on for {100 * inner:.0f} % of the inner basis functions; shaded: pi_d collides", fontsize=9)
+    axt.set_ylabel("activation (1 = pi*)")
+    out_m, out_s = mean_std(loc["activation_outside"])
+    in_m, _ = mean_std(loc["activation_inside"])
+    match_m, _ = mean_std(loc["match"])
+    axt.set_title(f"outside the shaded region: {out_m:.0f} +- {out_s:.0f} % of the basis functions on, pi+'s\n"
+                  f"mean within 5 mm of pi_d's on {match_m:.0f} % of the steps; {in_m:.0f} % of the activation "
+                  "inside it", fontsize=9)
     axt.legend(fontsize=7, loc="upper right")
 
     # sponge height (contact) under the plots
-    axz = fig.add_subplot(grid[7:, :])
+    axz = fig.add_subplot(grid[8:, :])
     axz.plot(t, 100 * (d_mean[:, 2] - task.contact_z), color="k", lw=1.2, label="pi_d mean")
     for i, p in enumerate(c_means):
         axz.plot(t, 100 * (p[:, 2] - task.contact_z), color="C3", lw=0.9, label="pi+ means" if i == 0 else None)
@@ -253,7 +282,7 @@ def fig4_5(store):
     axz.axhspan(-tol, tol, color="C2", alpha=0.15, lw=0, label=f"contact tolerance +- {tol:g} cm")
     axz.plot(t[task.contact_steps], np.full(task.contact_steps.size, -1.5 * tol), "|", color="C2", ms=6,
              label="contact steps")
-    _shade(axz, t, hit)
+    _shade_region(axz, t, region)
     axz.set_ylim(-2.5 * tol, 12 * tol)
     axz.set_xlim(0, 1)
     axz.set_xlabel("phase")
@@ -263,12 +292,35 @@ def fig4_5(store):
     return fig
 
 
-def _shade(ax, t, mask):
+def _item_window(task, margin=0.03):
+    """((x0, x1), (y0, y1)): the items with the sponge radius and ``margin`` [m] around them (fig4_5's zoom)."""
+    r = task.sponge_radius + margin
+    xs, ys = [], []
+    for bx, by, _yaw, lx, ly, _h in task.boxes:
+        half = 0.5 * float(np.hypot(lx, ly))
+        xs += [bx - half, bx + half]
+        ys += [by - half, by + half]
+    for x, y, rc, _h in task.cylinders:
+        xs += [x - rc, x + rc]
+        ys += [y - rc, y + rc]
+    if not xs:
+        return (0.33, 0.76), (-0.48, 0.34)
+    return (min(xs) - r, max(xs) + r), (min(ys) - r, max(ys) + r)
+
+
+def _shade_region(ax, t, region, alpha=0.15):
+    """Shade the region that needs adapting (:class:`mpadapt.localisation.Region`): light where it was widened,
+    darker where pi_d's replayed samples fail."""
+    _shade(ax, t, region.steps, alpha=alpha)
+    _shade(ax, t, region.failing, alpha=alpha)
+
+
+def _shade(ax, t, mask, alpha=0.15):
     """Shade the phases where ``mask`` (n_steps,) is true."""
     idx = np.flatnonzero(mask)
     if idx.size:
         for run in np.split(idx, np.flatnonzero(np.diff(idx) > 1) + 1):
-            ax.axvspan(t[run[0]], t[run[-1]], color="C1", alpha=0.15, lw=0)
+            ax.axvspan(t[run[0]], t[run[-1]], color="C1", alpha=alpha, lw=0)
 
 
 @figure("fig4_5_render", COMMAND, "MuJoCo render (headless, MUJOCO_GL=egl) of the iiwa 14 passing the item: top, "

@@ -9,10 +9,12 @@ and a run with any other setting does not.
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 from omegaconf import OmegaConf
 
 from mpadapt import tasks
 from mpadapt.configs import conf_dir, file_stamp
+from mpadapt.experiment import _same_value, neutral_defaults
 
 from . import MissingRuns
 
@@ -28,6 +30,18 @@ def _equal(column, value):
         return column.map(lambda v: isinstance(v, (int, float)) and not isinstance(v, bool)
                           and bool(np.isclose(float(v), float(value), rtol=1e-12, atol=0.0)))
     return column == value
+
+
+def matches(runs, col, value, neutral):
+    """Boolean mask of the runs whose ``col`` equals ``value``; a run without the key (stored before it existed,
+    or left out of its identity at its neutral default, :func:`mpadapt.experiment.neutral_defaults`) counts as
+    having its neutral value."""
+    absent = runs[col].isna() if col in runs.columns else pd.Series(True, index=runs.index)
+    if col in neutral and _same_value(value, neutral[col]):
+        return absent | (_equal(runs[col], value) if col in runs.columns else False)
+    if col not in runs.columns:
+        return absent if value is None else ~absent
+    return _equal(runs[col], value)
 
 
 def select_runs(store, command, task, default_task=True, **criteria):
@@ -64,14 +78,11 @@ def select_runs(store, command, task, default_task=True, **criteria):
             _TASK_DEFAULTS[key] = OmegaConf.to_container(OmegaConf.load(path))
         wanted.update({f"task.{k}": v for k, v in _TASK_DEFAULTS[key].items() if k != "name"})
     wanted.update(given)  # an experiment file's own task keys win over the task's defaults
+    neutral = neutral_defaults(task, given.get("algorithm.name"))
     for col, value in wanted.items():
         if runs.empty:
             break
-        if col not in runs.columns:
-            if value is None:
-                continue
-            raise MissingRuns(command)
-        runs = runs[_equal(runs[col], value)]
+        runs = runs[matches(runs, col, value, neutral)]
     if runs.empty:
         raise MissingRuns(command)
     return runs

@@ -14,11 +14,12 @@ from omegaconf import OmegaConf
 
 from mpadapt import methods
 from mpadapt.configs import PACKAGED_CONF, conf_dir, file_stamp
+from mpadapt.experiment import neutral_defaults
 from mpadapt.methods import RUN_KEYS
 
 from . import MissingRuns
 from .overrides import values as sweep_values
-from .selection import _equal, select_runs
+from .selection import _equal, matches, select_runs
 
 #: the package's conf/ (``conf_dir()`` is what the figures read: $MPADAPT_CONF, as for ``mpadapt run``, or this)
 CONF = PACKAGED_CONF
@@ -181,8 +182,9 @@ def select_sweep(store, sweep, **extra):
         keep = False
         for name, crit in sweep.per_algorithm.items():
             mine = runs["algorithm.name"] == name
+            neutral = neutral_defaults(sweep.task, name)
             for col, value in crit.items():
-                mine = mine & (_equal(runs[col], value) if col in runs.columns else value is None)
+                mine = mine & matches(runs, col, value, neutral)
             keep = keep | mine
         runs = runs[keep]
     if runs.empty:

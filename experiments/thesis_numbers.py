@@ -197,13 +197,57 @@ def claims(tables):
             ko, kb = getattr(o, "kl_w_mean", math.nan), getattr(b, "kl_w_mean", math.nan)
             out.append(_claim("4.1", "ours stays closer to pi_d than gamma = 0 (KL-bounded)", "table4_1",
                               f"final KL(pi* || pi_d): ours {ko:.3g}, gamma = 0 {kb:.3g}", ko < kb))
+    out.extend(_hole_reach_localisation_claims(tables))
     out.extend(_table_wipe_claims(tables.get("table4_5")))
     return out
 
 
+def thresholds(experiment):
+    """dict: the claim thresholds of an experiment file (its ``report.claims`` block; empty if none)."""
+    from .sweeps import load_sweep
+
+    try:
+        return dict(load_sweep(experiment).report.get("claims") or {})
+    except FileNotFoundError:
+        return {}
+
+
+def _localised(row, limits):
+    """(sentence, holds) of pi+'s localisation in a table row against ``activation_outside_max``,
+    ``activation_inside_min`` (% ) of ``limits``; holds is None when a measure or a limit is missing."""
+    inside, outside = float(row.get("activation_inside_mean", math.nan)), float(row.get("activation_outside_mean",
+                                                                                              math.nan))
+    lo_in, hi_out = limits.get("activation_inside_min"), limits.get("activation_outside_max")
+    text = (f"activations on for {outside:.3g} % of the basis functions outside the region that needs adapting "
+            f"(limit {hi_out} %), {inside:.3g} % of pi+'s activation inside it (limit >= {lo_in} %)")
+    if hi_out is None or lo_in is None or not math.isfinite(outside):
+        return text, None
+    # nothing switched on (inside is NaN) is not "activated where necessary": it fails
+    return text, bool(math.isfinite(inside) and outside <= float(hi_out) and inside >= float(lo_in))
+
+
+def _matched(row, limits, what="pi+'s mean"):
+    """(sentence, holds) of ``match_mean`` (%) against ``match_min`` of ``limits``."""
+    match, lo = float(row.get("match_mean", math.nan)), limits.get("match_min")
+    text = f"{what} within 5 mm of pi_d's on {match:.3g} % of the steps outside that region (limit >= {lo} %)"
+    return text, None if lo is None or not math.isfinite(match) else match >= float(lo)
+
+
+def _localisation_claims(figure, table_name, row, limits, what):
+    """The two localisation claims (switches only where needed; matches pi_d elsewhere) of one table row."""
+    loc_text, loc_holds = _localised(row, limits)
+    match_text, match_holds = _matched(row, limits)
+    return [_claim(figure, f"{what}: pi* is switched on only where the context needs it", table_name, loc_text,
+                   loc_holds),
+            _claim(figure, f"{what}: pi+ matches pi_d where no adapting is needed", table_name, match_text,
+                   match_holds)]
+
+
 def _table_wipe_claims(t):
-    """Figure 4.5's claims (with the bars stated in each claim) measured on table4_5: pi+ avoids the item where
-    pi_d collides, keeps contact, matches pi_d where possible, and switches pi* on only where avoidance is needed."""
+    """Figure 4.5's claims measured on table4_5 against the thresholds of ``conf/experiment/fig4_5.yaml``
+    (``report.claims``): a) pi+ avoids the item locally (collision free, contact, pi_d collides) and matches pi_d
+    elsewhere (``match``), with a KL below plain REPS'; b) pi* is switched on only in the region that needs it
+    (``activation_outside``, ``activation_inside``)."""
     if t is None or "ours" not in t.columns:
         return []
     ours = t[t["ours"].astype(str) == "True"]
@@ -211,16 +255,45 @@ def _table_wipe_claims(t):
     if not len(ours) or not len(demo):
         return []
     o, d = ours.iloc[0], demo.iloc[0]
-    return [
-        _claim("4.5", "a) pi+ locally avoids the item (measured as: >= 90 % of pi+'s samples collision free, <= 10 % "
-                      "of pi_d's) and keeps contact (>= 90 %)", "table4_5",
+    lim = thresholds("fig4_5")
+    cf, ct, dm = (float(lim.get(k, v)) for k, v in (("collision_free_min", 90), ("contact_min", 90),
+                                                    ("demo_collision_free_max", 10)))
+    out = [
+        _claim("4.5", f"a) pi+ locally avoids the item (>= {cf:g} % of pi+'s samples collision free, <= {dm:g} % of "
+                      f"pi_d's) and keeps contact (>= {ct:g} %)", "table4_5",
                f"collision free: pi+ {o['collision_free_mean']:.3g} % (+- {o['collision_free_std']:.2g} over "
                f"{int(o['runs'])} repeats), pi_d {d['collision_free_mean']:.3g} %; contact: pi+ "
-               f"{o['contact_mean']:.3g} %", bool(o["collision_free_mean"] >= 90 and d["collision_free_mean"] <= 10
-                                                 and o["contact_mean"] >= 90)),
-        _claim("4.5", "b) pi* is activated for part of the motion only (thesis: only where obstacle avoidance is "
-                      "necessary)", "table4_5",
-               f"activations on for {o['activation_on_mean']:.3g} % of the basis functions; the mean path is "
-               f"within the match tolerance of pi_d's on {o['match_mean']:.3g} % of the steps",
-               bool(0 < o["activation_on_mean"] < 100)),
+               f"{o['contact_mean']:.3g} %", bool(o["collision_free_mean"] >= cf and d["collision_free_mean"] <= dm
+                                                 and o["contact_mean"] >= ct)),
     ]
+    match_text, match_holds = _matched(o, lim)
+    out.append(_claim("4.5", "a) pi+ exactly matches pi_d when possible (outside the region that needs adapting)",
+                      "table4_5", match_text, match_holds))
+    reps = t[(t["policy"].astype(str).str.startswith("reps")) & np.isclose(t["gamma"].astype(float), 0.0)]
+    if len(reps):
+        r = reps.iloc[0]
+        out.append(_claim("4.5", "a) ours stays closer to pi_d than plain REPS (KL(pi* || pi_d), weights)", "table4_5",
+                          f"KL: ours {o['kl_w_mean']:.4g}, plain REPS (gamma = 0) {r['kl_w_mean']:.4g}",
+                          bool(o["kl_w_mean"] < r["kl_w_mean"])))
+    loc_text, loc_holds = _localised(o, lim)
+    out.append(_claim("4.5", "b) pi* is only activated in regions where obstacle avoidance is necessary", "table4_5",
+                      loc_text, loc_holds))
+    return out
+
+
+def _hole_reach_localisation_claims(tables):
+    """The same localisation claims for the obstacle study (table4_1, ours) and the broken joint (table4_2, ours),
+    against the thresholds of their experiment files."""
+    out = []
+    t = tables.get("table4_1")
+    if t is not None and "activation_outside_%_mean" in t.columns:
+        ours = t[t["policy"] == "ours"]
+        if len(ours):
+            row = {k.replace("_%", ""): v for k, v in ours.iloc[0].items()}
+            out.extend(_localisation_claims("4.1", "table4_1", row, thresholds("fig4_1"), "obstacle"))
+    t = tables.get("table4_2")
+    if t is not None and "ours" in t.columns and "activation_outside_mean" in t.columns:
+        ours = t[t["ours"].astype(str) == "True"]
+        if len(ours):
+            out.extend(_localisation_claims("4.2", "table4_2", ours.iloc[0], thresholds("fig4_2"), "broken joint"))
+    return out

@@ -277,11 +277,12 @@ class Adapter(Method):
 
     @classmethod
     def from_task(cls, task, gamma: float, epsilon_w: float, epsilon_a: float, delta: float, delta_a: float = 0.0,
-                  reward_estimator: str = "joint", expectation_term: bool = True) -> Adapter:
+                  reward_estimator: str = "joint", expectation_term: bool = True, gamma_a: float = 0.0) -> Adapter:
         """``algorithm=adapter`` on ``task``: its initial ``pi(w)`` and ``lambda(a)``, ``pi_d`` as the target.
 
         Reads the top-level keys ``gamma``, ``epsilon_w``, ``epsilon_a`` and ``delta``; ``delta_a``,
-        ``reward_estimator`` and ``expectation_term`` are its ``algorithm.*`` keys (defaults as the constructor's).
+        ``reward_estimator``, ``expectation_term`` and ``gamma_a`` are its ``algorithm.*`` keys (defaults as the
+        constructor's).  The activation prior ``lambda_0`` is the task's :meth:`~mpadapt.tasks.Task.activation_prior`.
 
         Raises
         ------
@@ -293,7 +294,7 @@ class Adapter(Method):
                              "allowed: algorithm=reps, or enable the task's activations")
         return cls(task.init_policy_w(), task.init_policy_a(), task.demo_policy, gamma, epsilon_w, epsilon_a,
                    delta=delta, forced_zero=task.forced_zero, delta_a=delta_a, reward_estimator=reward_estimator,
-                   expectation_term=expectation_term)
+                   expectation_term=expectation_term, gamma_a=gamma_a, prior_a=_activation_prior(task))
 
     @property
     def policy(self) -> Gaussian:
@@ -498,6 +499,12 @@ class Adapter(Method):
         if not (np.isfinite(g) and g <= g0):
             return s * eta0[0], s * eta0[1], s * g0 + offset, "fallback"
         return s * float(eta[0]), s * float(eta[1]), s * float(g) + offset, "joint"
+
+
+def _activation_prior(task):
+    """The task's ``lambda_0`` for ``gamma_a`` (None without :meth:`~mpadapt.tasks.Task.activation_prior`)."""
+    prior = getattr(task, "activation_prior", None)
+    return prior() if callable(prior) else None
 
 
 def _reward_scale(f_w, r_a, r_joint):

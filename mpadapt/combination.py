@@ -323,6 +323,28 @@ class ActivationMap:
         std = np.broadcast_to(np.asarray(self.init_std, float), (self.dim,))
         return Gaussian(mean, np.diag(std ** 2))
 
+    def off_policy(self) -> Gaussian:
+        """Gaussian: ``lambda_0``, a prior on the activation parameters centred on "off" (pi_d everywhere).
+
+        The target of ``KL(lambda || lambda_0)`` that ``algorithm.gamma_a`` weighs
+        (:class:`mpadapt.adapter.Adapter`).  Per-weight, per-basis and constant activations: mean 0 (the
+        demonstration), standard deviations those of the initial ``lambda(a)`` (``init_std``), so that a
+        binarised activation is on (``a >= 0.5``) with probability 2 % for the default 0.25.
+        ``sigmoid_diff`` (``a = (t_on, t_off)``): the window's width ``t_off - t_on`` centred on 0 with the
+        standard deviation ``sqrt(2) init_std`` of the initial policy's width, its centre
+        ``(t_on + t_off) / 2`` at the initial centre and uninformative (standard deviation 1, the whole
+        phase), so that the prior says "switch nothing on" without saying where.
+        """
+        std = np.broadcast_to(np.asarray(self.init_std, float), (self.dim,))
+        if self.kind != "sigmoid_diff":
+            return Gaussian(np.zeros(self.dim), np.diag(std ** 2))
+        mean = np.broadcast_to(np.asarray(self.init_mean, float), (2,))
+        centre = 0.5 * (mean[0] + mean[1])
+        width_var = float(std[0] ** 2 + std[1] ** 2)
+        jac = np.array([[1.0, -0.5], [1.0, 0.5]])  # (centre, width) -> (t_on, t_off)
+        cov = jac @ np.diag([1.0, width_var]) @ jac.T
+        return Gaussian(np.full(2, centre), cov)
+
     def per_basis(self, a: ArrayLike) -> np.ndarray:
         """Activations per basis index before sharing across joints.
 

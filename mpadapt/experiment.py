@@ -34,7 +34,8 @@ from .runner import build_optimizer, execute
 from .store import Store, run_id_of
 from .text import suggest
 
-__all__ = ["ConfigError", "KEYS", "OPERATIONAL_KEYS", "Key", "algorithm_options", "identity", "normalise",
+__all__ = ["ConfigError", "KEYS", "OPERATIONAL_KEYS", "Key", "algorithm_options", "identity", "neutral_defaults",
+           "normalise",
            "package_versions", "run_id", "run_one", "suggest"]
 
 #: keys that do not change results: left out of a run's identity (its run_id)
@@ -234,15 +235,56 @@ def normalise(cfg):
     return cfg
 
 
+def _same_value(value, default):
+    """Whether a config value equals a neutral default (numbers by value: 0 and 0.0 are the same)."""
+    if isinstance(value, bool) or isinstance(default, bool):
+        return value is default
+    if isinstance(value, (int, float)) and isinstance(default, (int, float)):
+        return float(value) == float(default)
+    return value == default
+
+
+def neutral_defaults(task_name=None, algorithm_name=None):
+    """dict: flattened keys (``task.activation_cost``, ``algorithm.gamma_a``) -> the value that reproduces the
+    behaviour from before the key existed.
+
+    A task class or an optimiser declares them in ``identity_defaults``: keys added after runs were stored.
+    While such a key holds that value it is left out of the run's identity (:func:`identity`), so the run ids
+    of every existing configuration stay, and a stored run without the key counts as having that value
+    (``experiments.selection``).
+    """
+    out = {}
+    if task_name is not None and task_name in tasks.names():
+        try:
+            factory = tasks.factory(task_name)
+        except Exception:  # noqa: BLE001 -- a plugin that cannot be imported declares nothing
+            factory = None
+        out.update({f"task.{k}": v for k, v in (getattr(factory, "identity_defaults", None) or {}).items()})
+    if isinstance(algorithm_name, str) and algorithm_name in methods.names():
+        try:
+            cls = methods.find(algorithm_name).cls
+        except ValueError:  # a method that cannot be loaded declares nothing
+            cls = None
+        out.update({f"algorithm.{k}": v for k, v in (getattr(cls, "identity_defaults", None) or {}).items()})
+    return out
+
+
 def identity(cfg, repeat):
     """The part of a normalised config that defines a run (hashed into its run_id).
 
     The run keys the method does not read are left out (:meth:`mpadapt.methods.MethodSpec.ignores`:
     ``epsilon_a`` of a single-policy REPS run; ``epsilon_w``, ``epsilon_a`` and ``delta`` of CMA-ES;
     ``n_samples`` and ``n_iterations`` of a rollout-free method); :func:`mpadapt.store.run_id_of` makes
-    numbers canonical when hashing.
+    numbers canonical when hashing.  Keys at their neutral default (:func:`neutral_defaults`) are left out
+    too, so a key added after runs were stored keeps their ids.
     """
     ident = {k: v for k, v in cfg.items() if k not in OPERATIONAL_KEYS and k != "hydra"}
+    groups = {"task": (ident.get("task") or {}).get("name"), "algorithm": (ident.get("algorithm") or {}).get("name")}
+    neutral = neutral_defaults(groups["task"], groups["algorithm"])
+    for group in ("task", "algorithm"):
+        if isinstance(ident.get(group), dict):
+            ident[group] = {k: v for k, v in ident[group].items()
+                            if not (f"{group}.{k}" in neutral and _same_value(v, neutral[f"{group}.{k}"]))}
     if isinstance(ident.get("task"), dict):  # the task's own keys that do not change results (Task docstring)
         drop = getattr(tasks.factory(ident["task"]["name"]), "operational_keys", ())
         ident["task"] = {k: v for k, v in ident["task"].items() if k not in drop}

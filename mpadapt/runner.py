@@ -239,10 +239,20 @@ def execute(task_cfg, algorithm, gamma, epsilon_w, epsilon_a, delta, n_samples, 
                 "optimized": optimizer.policy, "combined": _combined_policy(task, optimizer)}
     if optimizer.policy_a is not None:
         policies["activation"] = optimizer.policy_a
-    evaluation = [evaluate_policy(task, name, policies[name], eval_samples, rng)
-                  for name in ("demo", "demo_replay", "optimized", "combined")]
+    names = ("demo", "demo_replay", "optimized", "combined")
+    evaluation = [evaluate_policy(task, name, policies[name], eval_samples, rng) for name in names]
+    for row, extra in zip(evaluation, _localisation_columns(task, policies, names), strict=True):
+        row.update(extra)  # activation_inside, activation_outside, match, region_share (mpadapt.localisation)
     basis = None if task.basis is None else (task.basis.t, task.basis.phi)
     return RunResult(metrics, policies, evaluation, basis, time.perf_counter() - start)
+
+
+def _localisation_columns(task, policies, names):
+    """One dict of :data:`mpadapt.localisation.LOCALISATION_COLUMNS` per name (empty without the task's geometry)."""
+    from .localisation import evaluation_columns
+
+    cols = evaluation_columns(task, policies, names)
+    return [cols.get(name, {}) for name in names]
 
 
 def evaluate_policy(task, name, policy, n_samples, rng):

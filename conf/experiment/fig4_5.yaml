@@ -17,6 +17,14 @@ repeats: 5
 eval_samples: 500
 report:                    # read by the report only (not part of a run's identity)
   ours_gamma: 1.0e-03
+  claims:                  # thresholds of the claim checks of Figure 4.5 (report: "The thesis's claims, measured")
+    collision_free_min: 90       # % of pi+'s samples collision free (a)
+    contact_min: 90              # % of the contact steps in contact (a)
+    demo_collision_free_max: 10  # % of pi_d's replayed samples collision free (a: the item is in the way)
+    match_min: 85                # % of the steps outside the region that needs adapting where pi+'s mean sponge
+                                 # path is within 5 mm of pi_d's (a: "exactly matches pi_d when possible")
+    activation_outside_max: 10   # % of the basis functions outside that region that are on (b)
+    activation_inside_min: 50    # % of pi+'s on-activations inside that region (b)
 hydra:
   sweeper:
     params:

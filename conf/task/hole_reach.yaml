@@ -28,3 +28,5 @@ binarize: true
 pin_ends: true
 activation_init_mean: 0.5
 activation_init_std: 0.25
+activation_cost: 0.0       # reward charged per unit share of basis functions switched to pi* (0: none)
+switch_cost: 0.0          # reward charged per switch between pi* and pi_d along the basis index (0: none)

@@ -52,6 +52,11 @@ class Task:
     basis = None
     n_dofs = None
     has_collisions = False
+    #: reward per unit of activation share and per switch (:meth:`_charge_activations`); tasks set them
+    activation_cost = 0.0
+    switch_cost = 0.0
+    #: largest task-space distance [m] at which a step of a policy's mean "matches" pi_d's (:mod:`mpadapt.localisation`)
+    match_tolerance = 0.005
     demo_policy: Gaussian
 
     def _physical(self, w: np.ndarray) -> np.ndarray:
@@ -105,6 +110,11 @@ class Task:
     def init_policy_a(self):
         """Initial ``lambda(a)``; default from the activation map (None without activations)."""
         return None if self.activation is None else self.activation.init_policy()
+
+    def activation_prior(self):
+        """``lambda_0``, the prior of ``KL(lambda || lambda_0)`` centred on "off" (None without activations);
+        see :meth:`mpadapt.combination.ActivationMap.off_policy`."""
+        return None if self.activation is None else self.activation.off_policy()
 
     # ------------------------------------------------------------ evaluation
     def activation_matrix(self, a):
@@ -228,13 +238,46 @@ class Task:
             task-specific per-sample terms.
         """
         w = self.as_weights(w)
-        if a is not None and self.activation is not None:
-            w = self.combined_weights(w, np.atleast_2d(a), rng)
-        return self.evaluate_weights(w)
+        if a is None or self.activation is None:
+            return self.evaluate_weights(w)
+        a = np.atleast_2d(a)
+        out = self.evaluate_weights(self.combined_weights(w, a, rng))
+        return self._charge_activations(out, a)
+
+    def _charge_activations(self, out, a):
+        """The reward less the activation costs (``activation_cost``, ``switch_cost``; both 0 by default).
+
+        ``activation_cost * share`` with ``share`` the mean activation pi+ uses over the basis functions
+        that are not pinned (:meth:`ActivationMap.per_basis`, averaged over the joints for per-weight
+        activations), and ``switch_cost * switches`` with ``switches = sum_k |A_{k+1} - A_k|`` along the
+        basis index (pinned ends included: one block of ones is 2 switches).  Both are per sample, so
+        lambda(a) learns from them; they are returned as ``activation_share`` and ``activation_switches``.
+        """
+        cost_on, cost_switch = float(self.activation_cost), float(self.switch_cost)
+        if cost_on == 0.0 and cost_switch == 0.0:
+            return out
+        act = self.activation.per_basis(a)
+        act = act.reshape(act.shape[0], -1, self.activation.n_basis).mean(axis=1)  # (n, n_basis)
+        free = np.ones(act.shape[1], dtype=bool)
+        ends = self.activation.pinned_ends
+        free[0] &= "start" not in ends
+        free[-1] &= "end" not in ends
+        share = act[:, free].mean(axis=1)
+        switches = np.abs(np.diff(act, axis=1)).sum(axis=1)
+        out = dict(out)
+        out["reward"] = np.asarray(out["reward"], dtype=float) - cost_on * share - cost_switch * switches
+        out["activation_share"], out["activation_switches"] = share, switches
+        return out
 
     def evaluate_weights(self, w) -> Mapping[str, np.ndarray]:
         """Score plain weights (no combination); implemented by each task."""
         raise NotImplementedError
+
+    # ------------------------------------------------------- localisation
+    # Tasks that implement these two get the localisation measures of :mod:`mpadapt.localisation`
+    # (where pi+ switches to pi* against where the context needs it); the others get NaN there.
+    step_failures = None  #: ``w (n, dim_w) -> bool (n, n_steps)``: the steps at which each sample fails
+    task_points = None  #: ``w (n, dim_w) -> (n, n_steps, n_points, dim)``: executed task-space points
 
     def describe(self):
         """dict: a few facts for logs and manifests."""

@@ -159,6 +159,10 @@ class HoleReach(Task):
         binarised, with the first and last one pinned to the demonstration
         (``pin_ends``: true/"both", "start", "end" or false; pinned ends are
         exact, see :class:`mpadapt.combination.EndStatePin`).
+    activation_cost, switch_cost : float, >= 0
+        Reward charged per unit of the share of basis functions pi+ takes from pi* and per switch
+        between pi* and pi_d along the basis index (:meth:`mpadapt.tasks.Task._charge_activations`);
+        0 (default) charges nothing, as in the thesis.
     name : str, optional
         Accepted so that a config's ``name`` key can be passed through; must
         be the registry name if given.
@@ -180,6 +184,9 @@ class HoleReach(Task):
 
     name = "hole_reach"
     has_collisions = True
+    #: keys added after runs were stored, at the value that reproduces the task from before them: left out of a
+    #: run's identity at that value (:func:`mpadapt.experiment.neutral_defaults`)
+    identity_defaults = {"activation_cost": 0.0, "switch_cost": 0.0}
     n_dofs = N_LINKS
 
     def __init__(self, n_steps=200, n_basis=10, n_demos=10, demo_seed=0, link_lengths=(1.0, 1.0, 1.0, 1.0, 1.0),
@@ -188,7 +195,7 @@ class HoleReach(Task):
                  collision_penalty=1.0, collision_step_cost=4.0, acc_weight=1e-4,
                  goal_weight=0.0, init_scale=4.0, init_scale_basis=None, use_activation=True,
                  activation_kind="per_basis", binarize=True, pin_ends=True, activation_init_mean=0.5,
-                 activation_init_std=0.25, name=None):
+                 activation_init_std=0.25, activation_cost=0.0, switch_cost=0.0, name=None):
         check_name(type(self), name)
         self.n_steps = check_int("n_steps", n_steps, 10)
         self.n_basis = check_int("n_basis", n_basis, 4)
@@ -220,6 +227,8 @@ class HoleReach(Task):
             raise ValueError(f"task.init_scale_basis={init_scale_basis!r} must hold indices in [0, {self.n_basis - 1}]")
         self.init_scale_basis = idx
         check_pin_ends(pin_ends)
+        self.activation_cost = check_float("activation_cost", activation_cost, 0.0)
+        self.switch_cost = check_float("switch_cost", switch_cost, 0.0)
         check_choice("activation_kind", activation_kind, ACTIVATION_KINDS)
         std = np.asarray(activation_init_std, dtype=float) if np.ndim(activation_init_std) else None
         if std is None:
@@ -276,6 +285,29 @@ class HoleReach(Task):
         """
         pts = self.forward_kinematics(np.asarray(q, dtype=float))
         return planar.segment_collisions(pts, self.hole_x, self.hole_width, self.hole_depth, self.obstacle).any(-1)
+
+    def step_failures(self, w):
+        """Per-step failures of weights (for :mod:`mpadapt.localisation`): a link touches the ground or the
+        obstacle, and, at the last step, the tip ends farther than ``goal_tolerance`` from the hole bottom.
+
+        Parameters
+        ----------
+        w : array, shape (n, dim_w)
+
+        Returns
+        -------
+        array of bool, shape (n, n_steps)
+        """
+        q = self.joint_trajectories(self.as_weights(w))
+        fail = self.step_collisions(q)
+        tip = self.forward_kinematics(q[:, -1])[:, -1]
+        fail[:, -1] |= np.hypot(*(tip - self.goal).T) > self.goal_tolerance
+        return fail
+
+    def task_points(self, w):
+        """Base, joints and tip per step, shape (n, n_steps, 6, 2) [m]: every point the collision check tests,
+        as the arm executes the weights (a broken joint does not move)."""
+        return self.forward_kinematics(self.joint_trajectories(self.as_weights(w)))
 
     # ---------------------------------------------------------- evaluation
     def evaluate_weights(self, w):

@@ -181,6 +181,10 @@ class TableWipe(Task):
     use_activation, activation_kind, binarize, pin_ends, activation_init_mean, activation_init_std
         The activations (:class:`mpadapt.combination.ActivationMap`); the
         thesis: one per basis index shared by the joints, binarised.
+    activation_cost, switch_cost : float, >= 0
+        Reward charged per unit of the share of basis functions pi+ takes from pi* and per switch
+        between pi* and pi_d along the basis index (:meth:`mpadapt.tasks.Task._charge_activations`);
+        0 (default) charges nothing, as in the thesis.
 
     Attributes
     ----------
@@ -196,6 +200,9 @@ class TableWipe(Task):
 
     name = "table_wipe"
     has_collisions = True
+    #: keys added after runs were stored, at the value that reproduces the task from before them: left out of a
+    #: run's identity at that value (:func:`mpadapt.experiment.neutral_defaults`)
+    identity_defaults = {"activation_cost": 0.0, "switch_cost": 0.0}
     n_dofs = N_JOINTS
     #: eval.parquet columns (runner): the mean over samples of these per-sample terms
     eval_rates = {"contact_rate": "contact_fraction", "joint_limit_violation_rate": "joint_limit_violation"}
@@ -205,7 +212,8 @@ class TableWipe(Task):
                  contact_tolerance=0.01, contact_success=0.9, ridge=1e-6, cov_reg=1e-6, prior="shrinkage",
                  prior_strength="auto", collision_penalty=1.0, collision_step_cost=40.0, contact_weight=1.0,
                  acc_weight=1e-6, joint_limit_weight=10.0, use_activation=True, activation_kind="per_basis",
-                 binarize=True, pin_ends=True, activation_init_mean=0.5, activation_init_std=0.25, name=None):
+                 binarize=True, pin_ends=True, activation_init_mean=0.5, activation_init_std=0.25,
+                 activation_cost=0.0, switch_cost=0.0, name=None):
         check_name(type(self), name)
         self.n_steps = check_int("n_steps", n_steps, 50)
         self.n_basis = check_int("n_basis", n_basis, 4)
@@ -228,6 +236,8 @@ class TableWipe(Task):
         self.acc_weight = check_float("acc_weight", acc_weight, 0.0)
         self.joint_limit_weight = check_float("joint_limit_weight", joint_limit_weight, 0.0)
         check_pin_ends(pin_ends)
+        self.activation_cost = check_float("activation_cost", activation_cost, 0.0)
+        self.switch_cost = check_float("switch_cost", switch_cost, 0.0)
         check_choice("activation_kind", activation_kind, ACTIVATION_KINDS)
         check_float("activation_init_std", activation_init_std, 0.0, lo_open=True)
 
@@ -276,6 +286,23 @@ class TableWipe(Task):
         hit : array of bool, shape (...)
         """
         return item_hits(np.asarray(p), self.boxes, self.cylinders, self.table_height, self.sponge_radius)
+
+    def step_failures(self, w):
+        """Per-step failures of weights: the sponge touches an item (for :mod:`mpadapt.localisation`).
+
+        Parameters
+        ----------
+        w : array, shape (n, dim_w)
+
+        Returns
+        -------
+        array of bool, shape (n, n_steps)
+        """
+        return self.step_collisions(self.sponge_positions(self.as_weights(w)))
+
+    def task_points(self, w):
+        """The sponge centre per step, shape (n, n_steps, 1, 3) [m], the point whose path must match pi_d's."""
+        return self.sponge_positions(self.as_weights(w))[:, :, None, :]
 
     # ---------------------------------------------------------- evaluation
     def evaluate_weights(self, w):

@@ -33,6 +33,23 @@ def test_every_scientific_key_is_identity():
     assert _rid(repeat=1) != base
 
 
+@pytest.mark.parametrize("task", ["hole_reach", "hole_reach_broken_joint", "table_wipe"])
+def test_new_activation_keys_at_their_neutral_default_keep_the_run_id(task):
+    """gamma_a, activation_cost and switch_cost at 0 (what the code did before they existed) are not identity,
+    so every stored run keeps its id; any other value is."""
+    from mpadapt.experiment import neutral_defaults
+
+    assert neutral_defaults(task, "adapter") == {"task.activation_cost": 0.0, "task.switch_cost": 0.0,
+                                                 "algorithm.gamma_a": 0.0}
+    base = _rid(f"task={task}")
+    (cfg,) = jobs([f"task={task}"], CONF_DIR)
+    ident = identity(validate(cfg), 0)
+    assert "gamma_a" not in ident["algorithm"] and not {"activation_cost", "switch_cost"} & set(ident["task"])
+    assert _rid(f"task={task}", "algorithm.gamma_a=0") == _rid(f"task={task}", "task.switch_cost=0.0") == base
+    for ov in ("algorithm.gamma_a=0.01", "task.activation_cost=0.1", "task.switch_cost=0.05"):
+        assert _rid(f"task={task}", ov) != base, ov
+
+
 def test_reps_ignores_epsilon_a_and_large_seeds_stay_exact():
     assert _rid("algorithm=reps", "epsilon_a=0.9") == _rid("algorithm=reps")
     assert _rid(f"seed={2**53 + 1}") != _rid(f"seed={2**53}")

@@ -46,8 +46,8 @@ def test_algorithm_options_of_an_unknown_method():
     ({}, {"name": "cma"}, r"^algorithm='cma' is unknown; known: adapter, reps, cmaes$"),
     ({}, {"name": "adapter", "reward_estimatr": "mean"},
      r"^algorithm\.reward_estimatr is not a key of algorithm=adapter; known: delta_a, reward_estimator, "
-     r"expectation_term \(algorithm=adapter reads gamma, epsilon_w, epsilon_a, delta, n_samples, n_iterations of "
-     r"the top-level keys\)$"),
+     r"expectation_term, gamma_a \(algorithm=adapter reads gamma, epsilon_w, epsilon_a, delta, n_samples, "
+     r"n_iterations of the top-level keys\)$"),
     ({}, {"name": "reps", "delta_a": 0.1}, r"^algorithm\.delta_a is not a key of algorithm=reps; known: \(none\) "
      r"\(algorithm=reps reads gamma, epsilon_w, delta, n_samples, n_iterations of the top-level keys, not "
      r"epsilon_a\)$"),

@@ -27,7 +27,7 @@ def test_algorithm_options_are_read_in_one_place():
     """runner's and experiment's algorithm_options are the registry's one function, read from from_task."""
     assert runner.algorithm_options is experiment.algorithm_options is methods.algorithm_options
     assert list(methods.algorithm_options("adapter").items()) == [
-        ("delta_a", 0.0), ("reward_estimator", "joint"), ("expectation_term", True)]
+        ("delta_a", 0.0), ("reward_estimator", "joint"), ("expectation_term", True), ("gamma_a", 0.0)]
     assert methods.algorithm_options("reps") == {}
     assert methods.algorithm_options("cmaes") == {"sigma0": 1.0, "search": "joint"}
     assert runner.ALGORITHMS == methods.BUILTIN == ("adapter", "reps", "cmaes")
