@@ -35,12 +35,17 @@ def write_entry(entry, result, store):
     return [store.write_report_file(name, data) for name, data in _render(entry, result).items()]
 
 
-def missing_experiments(store, entries, names):
-    """list of (experiment, have, want): the sweeps behind ``names`` whose runs are missing or incomplete."""
+def missing_experiments(store, entries, names, named=False):
+    """list of (experiment, have, want): the sweeps behind ``names`` whose runs are missing or incomplete.
+
+    Entries marked ``on_demand`` (an ablation outside the reproduction's budget) count only when ``named``
+    (the user listed them with ``--only``)."""
     from mpadapt.experiments.report import incomplete
 
     out, seen = [], set()
     for name in names:
+        if entries[name].on_demand and not named:
+            continue
         for exp in entries[name].experiments:
             if exp in seen:
                 continue
@@ -123,7 +128,7 @@ def main(argv):
             raise CliError(str(exc), code=1) from None
         from mpadapt.experiments.report import incomplete
 
-        run_experiments(missing_experiments(store, entries, names), root,
+        run_experiments(missing_experiments(store, entries, names, named=args.only is not None), root,
                         recount=lambda exp: incomplete(Store(root), exp))
     store = open_store(root)
     store.sound_run_ids()  # finds the damaged runs once; every entry skips them

@@ -24,6 +24,7 @@ _MODULES = (
     "mpadapt.experiments.fig4_2",
     "mpadapt.experiments.fig4_5",
     "mpadapt.experiments.fig_activations",
+    "mpadapt.experiments.ablation_activations",
 )
 
 
@@ -68,6 +69,9 @@ class Entry:
     also : tuple of str
         Further experiment files whose runs the entry reads when they exist (e.g. table4_1's CMA-ES row from
         ``fig4_1_cmaes``): ``--run-missing`` makes them too, and their runs are inputs of the redraw cache.
+    on_demand : bool
+        ``mpadapt report --run-missing`` makes the entry's runs only when the entry is named with ``--only``
+        (an ablation that is not part of the reproduction's budget); it is drawn whenever its runs exist.
     """
 
     name: str
@@ -77,6 +81,7 @@ class Entry:
     caption: str = ""
     thesis_figure: str = ""
     also: tuple = ()
+    on_demand: bool = False
 
     @property
     def experiments(self):
@@ -118,25 +123,27 @@ def _remember_source(module):
             SOURCES[module.__name__] = ""
 
 
-def _register(kind, name, command, caption, thesis_figure, also):
+def _register(kind, name, command, caption, thesis_figure, also, on_demand):
     def deco(func):
-        _REGISTRY[name] = Entry(name, kind, func, command, caption, str(thesis_figure or ""), tuple(also))
+        _REGISTRY[name] = Entry(name, kind, func, command, caption, str(thesis_figure or ""), tuple(also),
+                                bool(on_demand))
         return func
     return deco
 
 
-def figure(name, command, caption="", thesis_figure="", also=()):
+def figure(name, command, caption="", thesis_figure="", also=(), on_demand=False):
     """Decorator: register a figure function under ``name``.
 
     ``thesis_figure`` (e.g. ``"4.1"``) names the thesis figure it reproduces; by default it is read from a
-    name of the form ``figX_Y``.  ``also`` names further experiment files it reads (:class:`Entry`).
+    name of the form ``figX_Y``.  ``also`` names further experiment files it reads, ``on_demand`` keeps its
+    runs out of ``--run-missing`` unless it is named (:class:`Entry`).
     """
-    return _register("figure", name, command, caption, thesis_figure, also)
+    return _register("figure", name, command, caption, thesis_figure, also, on_demand)
 
 
-def table(name, command, caption="", thesis_figure="", also=()):
-    """Decorator: register a table function under ``name`` (``thesis_figure``, ``also`` as for :func:`figure`)."""
-    return _register("table", name, command, caption, thesis_figure, also)
+def table(name, command, caption="", thesis_figure="", also=(), on_demand=False):
+    """Decorator: register a table function under ``name`` (the other arguments as for :func:`figure`)."""
+    return _register("table", name, command, caption, thesis_figure, also, on_demand)
 
 
 def registry():

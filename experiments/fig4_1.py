@@ -201,7 +201,7 @@ def fig4_1(store):
        "and trajectories (kl_traj), the localisation of pi+ (the region that needs adapting is where pi_d's "
        "replayed samples hit the obstacle, widened by one basis width: activation_inside = share of the "
        "on-activations inside it, activation_outside = share of the basis functions outside it that are on, "
-       "match = share of the steps outside it where every point of pi+'s mean arm is within 5 mm of pi_d's), "
+       "match = share of the steps outside it where every joint of pi+'s mean is within 0.01 rad of pi_d's), "
        "and paired differences to gamma = 0 (same seeds) with 95 % t intervals.")
 def table4_1(store):
     runs, gamma = _fig4_1_runs(store)

@@ -101,8 +101,8 @@ def _pair(store):
        "for the Adapter, pi* for REPS), success and collision-free rates of 500 samples, final KL(pi* || pi_d) in "
        "weights and trajectories, the localisation (region: where pi_d's replayed samples collide or miss the hole "
        "bottom on the broken arm, widened by one basis width; activation_inside/outside, and match = share of the "
-       "steps outside it where the executed mean arm is within 5 mm of pi_d's), per algorithm and gamma (mean, "
-       "std over repeats); ours marked.")
+       "steps outside it where every joint of the executed mean is within 0.01 rad of pi_d's), per algorithm and "
+       "gamma (mean, std over repeats); ours marked.")
 def table4_2(store):
     sweep, frame = per_run(store)
     out = summary(frame)

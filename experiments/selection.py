@@ -44,7 +44,7 @@ def matches(runs, col, value, neutral):
     return _equal(runs[col], value)
 
 
-def select_runs(store, command, task, default_task=True, **criteria):
+def select_runs(store, command, task, default_task=True, skip=(), **criteria):
     """Runs of task ``task`` whose config matches ``criteria``.
 
     Parameters
@@ -56,6 +56,8 @@ def select_runs(store, command, task, default_task=True, **criteria):
         ``task.name``.
     default_task : bool
         Require every task key to equal its value in ``conf/task/<task>.yaml``.
+    skip : iterable of str
+        Flattened keys not to require (e.g. the task keys a sweep varies).
     **criteria
         Flattened config keys (``gamma``, ``n_samples``, ``algorithm.name``, ...); dots may be written
         as double underscores.
@@ -79,6 +81,8 @@ def select_runs(store, command, task, default_task=True, **criteria):
         wanted.update({f"task.{k}": v for k, v in _TASK_DEFAULTS[key].items() if k != "name"})
     wanted.update(given)  # an experiment file's own task keys win over the task's defaults
     neutral = neutral_defaults(task, given.get("algorithm.name"))
+    for key in skip:
+        wanted.pop(key, None)
     for col, value in wanted.items():
         if runs.empty:
             break

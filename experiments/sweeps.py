@@ -19,7 +19,7 @@ from mpadapt.methods import RUN_KEYS
 
 from . import MissingRuns
 from .overrides import values as sweep_values
-from .selection import _equal, matches, select_runs
+from .selection import matches, select_runs
 
 #: the package's conf/ (``conf_dir()`` is what the figures read: $MPADAPT_CONF, as for ``mpadapt run``, or this)
 CONF = PACKAGED_CONF
@@ -166,14 +166,16 @@ def select_sweep(store, sweep, **extra):
     """
     criteria = {k.replace(".", "__"): v for k, v in sweep.criteria.items()}
     criteria.update(extra)
-    runs = select_runs(store, sweep.command, sweep.task, **criteria)
+    runs = select_runs(store, sweep.command, sweep.task, skip=[k for k in sweep.params if k.startswith("task.")],
+                       **criteria)
+    neutral = neutral_defaults(sweep.task, sweep.algorithm)
     for key, values in sweep.params.items():
         col = key if key in runs.columns else f"{key}.name" if f"{key}.name" in runs.columns else None
         if col is None or key in extra:
             continue
         mask = False
         for v in values:
-            mask = mask | _equal(runs[col], v)
+            mask = mask | matches(runs, col, v, neutral)
         runs = runs[mask]
     for key in sweep.unread:  # runs of another identity rule (e.g. CMA-ES runs that held epsilon) do not count
         if key in runs.columns:

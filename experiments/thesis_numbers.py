@@ -229,7 +229,8 @@ def _localised(row, limits):
 def _matched(row, limits, what="pi+'s mean"):
     """(sentence, holds) of ``match_mean`` (%) against ``match_min`` of ``limits``."""
     match, lo = float(row.get("match_mean", math.nan)), limits.get("match_min")
-    text = f"{what} within 5 mm of pi_d's on {match:.3g} % of the steps outside that region (limit >= {lo} %)"
+    text = (f"{what} within the match tolerance of pi_d's (5 mm at the sponge, 0.01 rad per joint of the planar "
+            f"arm) on {match:.3g} % of the steps outside that region (limit >= {lo} %)")
     return text, None if lo is None or not math.isfinite(match) else match >= float(lo)
 
 

@@ -22,13 +22,14 @@ Region that needs adapting
     out of both shares.
 ``match``
     The share of the steps outside the region at which the executed mean of the policy (``pi+`` for the
-    Adapter) is within ``task.match_tolerance`` of ``pi_d``'s mean, in task space: the largest distance
-    between corresponding points of :meth:`Task.task_points` (the sponge centre for table wiping; base,
-    joints and tip of the planar arm for hole reaching), default 5 mm.
+    Adapter) is within ``task.match_tolerance`` of ``pi_d``'s mean: the largest distance between
+    corresponding points of :meth:`Task.match_points`.  Table wiping: the sponge centre, 5 mm in task
+    space.  Hole reaching: every joint angle, 0.01 rad (the task-space 5 mm would be 1 mrad at the base of
+    the 5 m arm, finer than its 10 basis functions keep apart; see :meth:`HoleReach.match_points`).
 ``region_share``
     The share of the steps in the (widened) region.
 
-Tasks without ``step_failures`` or ``task_points`` get NaN everywhere.
+Tasks without ``step_failures`` or ``match_points`` get NaN everywhere.
 """
 
 from __future__ import annotations
@@ -52,7 +53,7 @@ REGION_SEED = 0
 
 def _has_geometry(task) -> bool:
     return (getattr(task, "basis", None) is not None and callable(getattr(task, "step_failures", None))
-            and callable(getattr(task, "task_points", None)))
+            and callable(getattr(task, "match_points", None)))
 
 
 @dataclass(frozen=True)
@@ -139,13 +140,13 @@ def activation_shares(task, a_mean: np.ndarray, region: Region) -> tuple[float, 
 
 def match_share(task, policy_mean: np.ndarray, region: Region) -> float:
     """Share of the steps outside the region where the executed ``policy_mean`` (dim_w,) is within
-    ``task.match_tolerance`` of pi_d's mean (largest distance over :meth:`Task.task_points`); NaN if the
+    ``task.match_tolerance`` of pi_d's mean (largest distance over :meth:`Task.match_points`); NaN if the
     region covers every step."""
     outside = ~region.steps
     if not outside.any():
         return float("nan")
-    mine = task.task_points(np.asarray(policy_mean, float)[None, :])[0]  # (n_steps, n_points, dim)
-    ref = task.task_points(task.demo_replay.mean[None, :])[0]
+    mine = task.match_points(np.asarray(policy_mean, float)[None, :])[0]  # (n_steps, n_points, dim)
+    ref = task.match_points(task.demo_replay.mean[None, :])[0]
     dev = np.linalg.norm(mine - ref, axis=-1).max(axis=-1)  # (n_steps,)
     return float(np.mean(dev[outside] <= task.match_tolerance))
 

@@ -18,7 +18,7 @@ report:                    # read by the report only (not part of a run's identi
   claims:                  # thresholds of the localisation claims of ours (table4_1), as for Figure 4.5
     activation_outside_max: 10   # % of the basis functions outside the region that needs adapting that are on
     activation_inside_min: 50    # % of pi+'s on-activations inside that region
-    match_min: 85                # % of the steps outside it where every point of pi+'s mean arm is within 5 mm
+    match_min: 85                # % of the steps outside it where every joint of pi+'s mean is within 0.01 rad
 hydra:
   sweeper:
     params:

@@ -24,7 +24,7 @@ report:                    # read by the report only (not part of a run's identi
   claims:                  # thresholds of the localisation claims of ours (table4_2), as for Figure 4.5
     activation_outside_max: 10   # mean activation (%) of the basis functions outside the region that needs adapting
     activation_inside_min: 50    # % of pi+'s activation inside that region
-    match_min: 85                # % of the steps outside it where the executed mean arm is within 5 mm of pi_d's
+    match_min: 85                # % of the steps outside it where every executed joint is within 0.01 rad of pi_d's
 hydra:
   sweeper:
     params:

@@ -55,7 +55,8 @@ class Task:
     #: reward per unit of activation share and per switch (:meth:`_charge_activations`); tasks set them
     activation_cost = 0.0
     switch_cost = 0.0
-    #: largest task-space distance [m] at which a step of a policy's mean "matches" pi_d's (:mod:`mpadapt.localisation`)
+    #: largest distance of :meth:`match_points` at which a step of a policy's mean "matches" pi_d's
+    #: (:mod:`mpadapt.localisation`): 5 mm for task-space points, a subclass with joint-space points sets its own
     match_tolerance = 0.005
     demo_policy: Gaussian
 
@@ -277,7 +278,7 @@ class Task:
     # Tasks that implement these two get the localisation measures of :mod:`mpadapt.localisation`
     # (where pi+ switches to pi* against where the context needs it); the others get NaN there.
     step_failures = None  #: ``w (n, dim_w) -> bool (n, n_steps)``: the steps at which each sample fails
-    task_points = None  #: ``w (n, dim_w) -> (n, n_steps, n_points, dim)``: executed task-space points
+    match_points = None  #: ``w (n, dim_w) -> (n, n_steps, n_points, dim)``: the executed points compared with pi_d's
 
     def describe(self):
         """dict: a few facts for logs and manifests."""

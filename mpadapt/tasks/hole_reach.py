@@ -184,6 +184,8 @@ class HoleReach(Task):
 
     name = "hole_reach"
     has_collisions = True
+    #: rad, per joint (:meth:`match_points`)
+    match_tolerance = 0.01
     #: keys added after runs were stored, at the value that reproduces the task from before them: left out of a
     #: run's identity at that value (:func:`mpadapt.experiment.neutral_defaults`)
     identity_defaults = {"activation_cost": 0.0, "switch_cost": 0.0}
@@ -304,10 +306,16 @@ class HoleReach(Task):
         fail[:, -1] |= np.hypot(*(tip - self.goal).T) > self.goal_tolerance
         return fail
 
-    def task_points(self, w):
-        """Base, joints and tip per step, shape (n, n_steps, 6, 2) [m]: every point the collision check tests,
-        as the arm executes the weights (a broken joint does not move)."""
-        return self.forward_kinematics(self.joint_trajectories(self.as_weights(w)))
+    def match_points(self, w):
+        """The joint angles per step as the arm executes the weights, shape (n, n_steps, 5, 1) [rad] (a broken
+        joint does not move): pi+ matches pi_d at a step when every joint is within :attr:`match_tolerance`.
+
+        Joint space, not the 5 mm in task space of table wiping: on this 5 m arm 5 mm at the tip is 1 mrad at
+        the base joint, and with 10 basis functions the tails of those inside the region that needs adapting
+        move the arm by more than that far outside it (a 0.005 rad change of the weights inside the region of
+        the obstacle study moves 39 % of the steps outside it by more than 5 mm).  0.01 rad is what 5 mm at the
+        iiwa's sponge is at its shoulder and elbow (levers of 0.5-0.8 m)."""
+        return self.joint_trajectories(self.as_weights(w))[..., None]
 
     # ---------------------------------------------------------- evaluation
     def evaluate_weights(self, w):

@@ -300,7 +300,7 @@ class TableWipe(Task):
         """
         return self.step_collisions(self.sponge_positions(self.as_weights(w)))
 
-    def task_points(self, w):
+    def match_points(self, w):
         """The sponge centre per step, shape (n, n_steps, 1, 3) [m], the point whose path must match pi_d's."""
         return self.sponge_positions(self.as_weights(w))[:, :, None, :]
 

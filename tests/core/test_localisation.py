@@ -93,7 +93,7 @@ def test_match_is_one_for_pi_d_and_falls_where_the_mean_moves_outside_the_region
     moved[:, 7] += 0.05  # one outside it (phase 0.81): the arm moves by centimetres around there
     m_in, m_out = match_share(hole, inside.ravel(), region), match_share(hole, moved.ravel(), region)
     assert m_out < 0.7 and m_in > m_out
-    dev = np.linalg.norm(hole.task_points(moved.ravel()[None])[0] - hole.task_points(mean[None])[0], axis=-1)
+    dev = np.linalg.norm(hole.match_points(moved.ravel()[None])[0] - hole.match_points(mean[None])[0], axis=-1)
     assert np.mean(dev.max(-1)[~region.steps] <= 0.005) == pytest.approx(m_out)
 
 
