@@ -51,7 +51,8 @@ def setting_label(kind, gamma_a, cost, switch):
 
 
 def per_run(store, experiment):
-    """One row per run of an ablation study: its factors, pi+'s rates, KL and localisation (per cent).
+    """One row per run of an ablation study: its factors, pi+'s rates, the KLs of pi* (``kl_star``) and of pi+
+    (``kl_plus``) to pi_d, and pi+'s localisation (per cent).
 
     Only the study's own repeats (``repeats`` of its experiment file) are kept, so that every setting has the
     same seeds (the thesis's setting is also the main study's, which has more repeats).
@@ -74,7 +75,8 @@ def per_run(store, experiment):
                **{k.split(".")[1]: factors[k][i] for k in FACTORS},
                "success": 100 * c["success_rate"], "collision_free": 100 * c["collision_free_rate"],
                "contact": 100 * c["contact_rate"] if "contact_rate" in e.columns else np.nan,
-               "goal_distance": c.get("goal_distance_at_mean", np.nan), "kl_w": last.loc[rid, "kl_target"]}
+               "goal_distance": c.get("goal_distance_at_mean", np.nan), "kl_star": last.loc[rid, "kl_target"],
+               "kl_plus": c["kl_target"]}
         row.update(localisation_percent(store, rid, "combined", e))
         row["setting"] = setting_label(row["activation_kind"], row["gamma_a"], row["activation_cost"],
                                        row["switch_cost"])
@@ -82,7 +84,7 @@ def per_run(store, experiment):
     return pd.DataFrame(rows)
 
 
-_MEASURES = ("success", "collision_free", "contact", "goal_distance", "kl_w", "activation_inside",
+_MEASURES = ("success", "collision_free", "contact", "goal_distance", "kl_star", "kl_plus", "activation_inside",
              "activation_outside", "match")
 
 
@@ -123,7 +125,8 @@ def _studies(store):
 @table("table_activations_ablation", COMMAND, also=ALSO, on_demand=True,
        caption="The activation ablation: per study and setting (a full factorial of algorithm.gamma_a, "
        "task.activation_cost, task.switch_cost and task.activation_kind), pi+'s success and collision-free rates "
-       "(%, 500 samples), contact (%, table wiping) or goal distance (m, broken joint), final KL(pi* || pi_d), "
+       "(%, 500 samples), contact (%, table wiping) or goal distance (m, broken joint), final KL(pi* || pi_d) "
+       "(kl_star) and KL(pi+ || pi_d) (kl_plus), "
        "and the localisation (%: activation_inside, activation_outside, match), mean and std over the repeats; "
        "d_* are paired differences to the thesis's setting (per_basis, no regulariser) over the same seeds with "
        "95 % t intervals.")
@@ -157,8 +160,9 @@ def fig_activations_ablation(store):
                                 (row[1], "match", "match: steps outside the region where pi+ = pi_d (%)")):
             for _, r in s.iterrows():
                 color = "C3" if r["activation_kind"] == "sigmoid_diff" else "C0"
-                ax.errorbar(r[f"{col}_mean"], r["success_mean"], xerr=r[f"{col}_std"], yerr=r["success_std"],
-                            fmt="o", color=color, ms=6, capsize=2, lw=0.8, alpha=0.85)
+                ax.errorbar(r[f"{col}_mean"], r["success_mean"], xerr=_within(r[f"{col}_mean"], r[f"{col}_std"]),
+                            yerr=_within(r["success_mean"], r["success_std"]), fmt="o", color=color, ms=6, capsize=2,
+                            lw=0.8, alpha=0.85)
                 tag = "".join(k for k, v in (("P", r["gamma_a"]), ("C", r["activation_cost"]),
                                              ("S", r["switch_cost"])) if v) or "-"
                 ax.annotate(tag, (r[f"{col}_mean"], r["success_mean"]), textcoords="offset points", xytext=(4, 4),
@@ -173,3 +177,10 @@ def fig_activations_ablation(store):
     fig.suptitle("Activation ablation: does pi+ switch to pi* only where the context needs it, and at what cost in "
                  "success?")
     return fig
+
+
+def _within(mean, std):
+    """Error bar (2, 1) of +- ``std`` around a share ``mean`` (%), cut at 0 and 100 (two repeats' std can reach past
+    them)."""
+    std = 0.0 if not np.isfinite(std) else float(std)
+    return np.array([[min(std, max(mean, 0.0))], [min(std, max(100.0 - mean, 0.0))]])

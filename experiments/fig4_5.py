@@ -174,7 +174,8 @@ def _paths(task, policy, rng):
         "dashed line is where the sponge centre touches the item; below it, a zoom of the item (pi_d's mean "
         "through it, pi+'s means around it); the seven joints (mean +- 2 sigma, first repeat). b) the learned "
         "activations against phase: binarised per basis function (every repeat as a raster, their mean) and over "
-        "time; shaded: the region that needs adapting (light: where pi_d's replayed samples hit the item, widened "
+        "time (sigmoid_diff: one window, evaluated at the basis centres); shaded: the region that needs adapting "
+        "(light: where pi_d's replayed samples hit the item, widened "
         "by one basis width; dark: where they hit it), with the localisation measures of table4_5.")
 def fig4_5(store):
     from mpadapt.localisation import adaptation_region
@@ -268,9 +269,9 @@ def fig4_5(store):
     out_m, out_s = mean_std(loc["activation_outside"])
     in_m, _ = mean_std(loc["activation_inside"])
     match_m, _ = mean_std(loc["match"])
-    axt.set_title(f"outside the shaded region: {out_m:.0f} +- {out_s:.0f} % of the basis functions on, pi+'s\n"
-                  f"mean within 5 mm of pi_d's on {match_m:.0f} % of the steps; {in_m:.0f} % of the activation "
-                  "inside it", fontsize=9)
+    axt.set_title(f"outside the shaded region: {out_m:.0f} +- {out_s:.0f} % of the basis functions on,\n"
+                  f"pi+'s mean within 5 mm of pi_d's on {match_m:.0f} % of the steps;\n"
+                  f"{in_m:.0f} % of the activation inside the region", fontsize=9)
     axt.legend(fontsize=7, loc="upper right")
 
     # sponge height (contact) under the plots
@@ -288,7 +289,8 @@ def fig4_5(store):
     axz.set_xlabel("phase")
     axz.set_ylabel("sponge above table [cm]")
     axz.legend(fontsize=7, ncols=4, loc="upper center")
-    fig.suptitle("Figure 4.5: obstacle avoidance in the table-wiping task (simulated KUKA LBR iiwa 14, 400 parameters)")
+    fig.suptitle(f"Figure 4.5: obstacle avoidance in the table-wiping task (simulated KUKA LBR iiwa 14, "
+                 f"{task.dim_w + task.dim_a} parameters, activations: {task.activation.kind})")
     return fig
 
 

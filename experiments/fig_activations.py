@@ -13,6 +13,8 @@ from policies.parquet (the ``activation`` Gaussian) and the run's manifest (the 
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
@@ -28,6 +30,8 @@ def activations(store, run_ids):
     Returns
     -------
     raw, used : arrays, shape (n_runs, n_basis)
+        ``raw``: lambda(a)'s mean per basis function before clipping, binarising and pinning (for
+        ``sigmoid_diff`` the window evaluated at the centres); ``used``: what pi+ uses.
     centers : array, shape (n_basis,)
         The basis centres (phase).
     task : Task
@@ -35,13 +39,15 @@ def activations(store, run_ids):
     """
     raw, used = [], []
     task = task_of(store, run_ids[0])
-    if task.activation is None or task.activation.kind != "per_basis":
-        raise MissingRuns(f"runs {run_ids[0]} have no per-basis activations")
+    if task.activation is None or task.activation.kind not in ("per_basis", "sigmoid_diff"):
+        raise MissingRuns(f"runs {run_ids[0]} have no per-basis or sigmoid_diff activations")
+    plain = copy.copy(task.activation)  # the same map without binarising and pinning: lambda's own values
+    plain.binarize, plain.clip, plain.pin_ends, plain.pinned_ends = False, False, False, ()
     for rid in run_ids:
         pol = store.policies(rid).get("activation")
         if pol is None:
             raise MissingRuns(f"run {rid} stored no activation policy")
-        raw.append(pol.mean)
+        raw.append(plain.per_basis(pol.mean[None, :])[0])
         used.append(task.activation.per_basis(pol.mean[None, :])[0])
     return np.array(raw), np.array(used), np.asarray(task.basis.centers), task
 
@@ -66,7 +72,10 @@ def _draw(fig, groups, title):
         settings = (f"clipped to [0, 1]; binarised at 0.5: {'yes' if act.binarize else 'no'}; ends pinned to pi_d: "
                     f"{' and '.join(act.pinned_ends) or 'none'}")
     axes[0].axhline(0.5, color="0.4", ls="--", lw=1)
-    axes[0].set_title("a) learned mean of lambda(a) per basis function (thin: each repeat)", fontsize=10)
+    kind = act.kind if groups else "per_basis"
+    axes[0].set_title("a) learned mean of lambda(a) per basis function (thin: each repeat)" if kind == "per_basis"
+                      else f"a) the learned {kind} window at lambda(a)'s mean, per basis centre (thin: each repeat)",
+                      fontsize=10)
     axes[0].set_ylabel("activation parameter a (1 = adapted pi*, 0 = pi_d)")
     axes[0].set_xlabel("phase of the basis function's centre (0 = start, 1 = end)")
     axes[0].grid(alpha=0.3)

@@ -273,7 +273,8 @@ def _table_wipe_claims(t):
     reps = t[(t["policy"].astype(str).str.startswith("reps")) & np.isclose(t["gamma"].astype(float), 0.0)]
     if len(reps):
         r = reps.iloc[0]
-        out.append(_claim("4.5", "a) ours stays closer to pi_d than plain REPS (KL(pi* || pi_d), weights)", "table4_5",
+        out.append(_claim("4.5", "a) ours stays closer to pi_d than plain REPS (KL of the executed policy to pi_d: "
+                                 "pi+ for ours, pi* for REPS; weights)", "table4_5",
                           f"KL: ours {o['kl_w_mean']:.4g}, plain REPS (gamma = 0) {r['kl_w_mean']:.4g}",
                           bool(o["kl_w_mean"] < r["kl_w_mean"])))
     loc_text, loc_holds = _localised(o, lim)

@@ -1,7 +1,12 @@
 # @package _global_
 # Thesis 4.2 / Figure 4.5 and table4_5: table wiping with a 7-DOF arm (simulated KUKA LBR iiwa 14), an item on
-# the wiping path; 350 weights + 50 binarised activations = 400 parameters, 30 iterations x 500 samples, no
-# covariance limiter (delta = 0), as in the thesis; 5 repeats.  Ours: the Adapter (learned activations);
+# the wiping path; 350 weights, 30 iterations x 500 samples, no covariance limiter (delta = 0), as in the thesis;
+# 5 repeats.  The activations are the thesis's difference of sigmoids (Fig 2.1: one window (t_on, t_off), 352
+# parameters) instead of its 50 binarised per-basis activations (400 parameters): paired over these 5 repeats
+# they switch pi* on for 4 % of the basis functions outside the region that needs adapting instead of 35 %, match
+# pi_d on 94 % of the steps outside it instead of 50 %, with contact +1.4 points and KL(pi+ || pi_d) -290 (both
+# significant) and collision free 88 +- 2 % instead of 84 +- 10 % (docs: reproducing.md, the activation
+# ablation; task.activation_kind=per_basis gives the thesis's).  Ours: the Adapter (learned activations);
 # REPS: algorithm=reps (pi* alone, no activations).  gamma = 1e-3 puts gamma * KL(pi* || pi_d) (about 1e3 nats
 # in 350 weights) on the scale of the reward (about 1); gamma = 0 beside it.
 # mpadapt run -m +experiment=fig4_5
@@ -15,6 +20,8 @@ delta: 0.0
 epsilon: 0.5
 repeats: 5
 eval_samples: 500
+task:
+  activation_kind: sigmoid_diff
 report:                    # read by the report only (not part of a run's identity)
   ours_gamma: 1.0e-03
   claims:                  # thresholds of the claim checks of Figure 4.5 (report: "The thesis's claims, measured")

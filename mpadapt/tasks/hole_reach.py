@@ -289,17 +289,9 @@ class HoleReach(Task):
         return planar.segment_collisions(pts, self.hole_x, self.hole_width, self.hole_depth, self.obstacle).any(-1)
 
     def step_failures(self, w):
-        """Per-step failures of weights (for :mod:`mpadapt.localisation`): a link touches the ground or the
-        obstacle, and, at the last step, the tip ends farther than ``goal_tolerance`` from the hole bottom.
-
-        Parameters
-        ----------
-        w : array, shape (n, dim_w)
-
-        Returns
-        -------
-        array of bool, shape (n, n_steps)
-        """
+        """bool, shape (n, n_steps): where the arm of weights ``w`` (n, dim_w) fails (the failures
+        :mod:`mpadapt.localisation` reads): a link touches the ground or the obstacle, and, at the last step,
+        the tip ends farther than ``goal_tolerance`` from the hole bottom."""
         q = self.joint_trajectories(self.as_weights(w))
         fail = self.step_collisions(q)
         tip = self.forward_kinematics(q[:, -1])[:, -1]

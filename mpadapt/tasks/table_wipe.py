@@ -288,16 +288,8 @@ class TableWipe(Task):
         return item_hits(np.asarray(p), self.boxes, self.cylinders, self.table_height, self.sponge_radius)
 
     def step_failures(self, w):
-        """Per-step failures of weights: the sponge touches an item (for :mod:`mpadapt.localisation`).
-
-        Parameters
-        ----------
-        w : array, shape (n, dim_w)
-
-        Returns
-        -------
-        array of bool, shape (n, n_steps)
-        """
+        """bool, shape (n, n_steps): where the sponge of weights ``w`` (n, dim_w) touches an item
+        (the failures :mod:`mpadapt.localisation` reads)."""
         return self.step_collisions(self.sponge_positions(self.as_weights(w)))
 
     def match_points(self, w):

@@ -84,17 +84,32 @@ def test_continuous_activations_count_their_values(broken):
 
 
 def test_match_is_one_for_pi_d_and_falls_where_the_mean_moves_outside_the_region(hole):
+    """Hole reaching matches in joint space (every joint within 0.01 rad): moving basis function 7 (phase 0.81,
+    outside the region) by 0.05 rad breaks the match around it; moving basis function 3 (inside) by as much
+    breaks it only where its tail reaches past the region."""
     region = adaptation_region(hole)
     mean = hole.demo_replay.mean
-    assert match_share(hole, mean, region) == 1.0
+    assert hole.match_tolerance == 0.01 and match_share(hole, mean, region) == 1.0
     inside = mean.reshape(5, 10).copy()
-    inside[:, 3] += 0.3  # a basis function in the region: its effect on steps outside it is below 5 mm?
+    inside[:, 3] += 0.05
     moved = mean.reshape(5, 10).copy()
-    moved[:, 7] += 0.05  # one outside it (phase 0.81): the arm moves by centimetres around there
+    moved[:, 7] += 0.05
     m_in, m_out = match_share(hole, inside.ravel(), region), match_share(hole, moved.ravel(), region)
     assert m_out < 0.7 and m_in > m_out
-    dev = np.linalg.norm(hole.match_points(moved.ravel()[None])[0] - hole.match_points(mean[None])[0], axis=-1)
-    assert np.mean(dev.max(-1)[~region.steps] <= 0.005) == pytest.approx(m_out)
+    dev = np.abs(hole.joint_trajectories(moved.ravel()) - hole.joint_trajectories(mean)).max(-1)
+    assert np.mean(dev[~region.steps] <= 0.01) == pytest.approx(m_out)
+
+
+def test_table_wiping_matches_the_sponge_path_within_5_mm():
+    wipe = tasks.make("table_wipe", n_basis=20, n_steps=100)
+    region = adaptation_region(wipe)
+    mean = wipe.demo_replay.mean
+    assert wipe.match_tolerance == 0.005 and match_share(wipe, mean, region) == 1.0
+    far = mean.reshape(7, 20).copy()
+    far[0, 3] += 0.05  # the base joint early in the motion, well before the item
+    dev = np.linalg.norm(wipe.sponge_positions(far.ravel()) - wipe.sponge_positions(mean), axis=-1)
+    assert match_share(wipe, far.ravel(), region) == pytest.approx(np.mean(dev[~region.steps] <= 0.005))
+    assert match_share(wipe, far.ravel(), region) < 1.0
 
 
 def test_localisation_of_a_task_without_geometry_is_nan():

@@ -39,12 +39,13 @@ TINY = {
     "fig4_2": {"n_iterations": 2, "n_samples": 30, "repeats": 1, "eval_samples": 60,
                "report": {"ours_rule": "lowest_kl_reaching_goal", "goal_distance": 10.0, "start_deviation": 10.0}},
     "fig4_5": {"n_iterations": 2, "n_samples": 40, "repeats": 2, "eval_samples": 40},
-    # the activation ablation: half its factorial (the sigmoid_diff half stays, the cost is fixed at 0)
-    "activations_wipe": {"n_iterations": 2, "n_samples": 40, "repeats": 2, "eval_samples": 40,
+    # the activation ablation: half its factorial (the cost fixed at 0), at sizes no other tiny sweep has, so
+    # that the tests selecting a study's runs by its sizes do not see them
+    "activations_wipe": {"n_iterations": 2, "n_samples": 36, "repeats": 2, "eval_samples": 40,
                          "params": {"task.activation_cost": "0"}},
-    "activations_obstacle": {"n_iterations": 3, "n_samples": 30, "repeats": 1, "eval_samples": 60,
+    "activations_obstacle": {"n_iterations": 3, "n_samples": 32, "repeats": 1, "eval_samples": 60,
                              "params": {"task.activation_cost": "0"}},
-    "activations_broken": {"n_iterations": 2, "n_samples": 30, "repeats": 1, "eval_samples": 60,
+    "activations_broken": {"n_iterations": 2, "n_samples": 32, "repeats": 1, "eval_samples": 60,
                            "params": {"task.activation_cost": "0"}},
 }
 
