@@ -215,7 +215,7 @@ def fig4_5(store):
     (x0, x1), (y0, y1) = _item_window(task)
     zoom.set_xlim(x0, x1)
     zoom.set_ylim(y0, y1)
-    zoom.set_aspect("equal", adjustable="datalim")
+    zoom.set_aspect("equal", adjustable="box")
     ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fc="none", ec="C0", lw=1.2, ls=":", zorder=4))
     zoom.set_title("a) zoom on the item (dotted box above): pi_d's mean runs through it, pi+'s means go around",
                    fontsize=9)
@@ -254,7 +254,7 @@ def fig4_5(store):
                extent=(c[0] - half, c[-1] + half, len(ids) - 0.5, -0.5))
     _shade_region(axb, t, region, alpha=0.25)
     axb.set_ylabel("repeat")
-    axb.set_title(f"b) activation per basis function, every repeat (red = pi*; {len(ids)} repeats)", fontsize=10)
+    axb.set_title(f"b) activation per basis function (red = pi*), {len(ids)} repeats", fontsize=10)
     axb.tick_params(labelbottom=False)
     axt = fig.add_subplot(grid[4:8, 2], sharex=axb)
     axt.step(c, act.mean(0), where="mid", color="C3", lw=1.5, label="per basis function, mean over repeats")

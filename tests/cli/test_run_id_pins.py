@@ -70,7 +70,9 @@ def _sweep_digest(name):
 
 
 @pytest.mark.parametrize("name, n, digest", [
-    ("fig4_5", 20, "40b31377fd6928c5"),  # adapter and reps swept together
+    # adapter and reps swept together; 0.1.0's 40b31377fd6928c5 changed in 0.2.0 with the study's activations
+    # (task.activation_kind: sigmoid_diff in fig4_5.yaml, CHANGELOG.md)
+    ("fig4_5", 20, "fefb5a1250ea5aea"),
     ("fig3_3", 6, "19b56c0ddb218ec4"),
     pytest.param("fig4_2", 36, "b7f6b2b36939bc4e", marks=pytest.mark.slow),
     pytest.param("fig3_2", 400, "625caa0c8e8d9ee0", marks=pytest.mark.slow),
