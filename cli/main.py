@@ -1,4 +1,4 @@
-"""``mpadapt``: dispatch on the first word (run | ls | report | verify | bench)."""
+"""``mpadapt``: dispatch on the first word (run | ls | plot | report | verify | bench)."""
 
 from __future__ import annotations
 
@@ -14,10 +14,11 @@ from mpadapt.process import (  # noqa: F401
     tune_malloc,
 )
 
-USAGE = """usage: mpadapt [--version] {run,ls,report,verify,bench} ...
+USAGE = """usage: mpadapt [--version] {run,ls,plot,report,verify,bench} ...
 
   run      run experiments (Hydra: key=value overrides, -m for sweeps); `mpadapt run --help`
   ls       list the runs in the result store; `mpadapt ls --help`
+  plot     draw any runs against iteration, grouped by their swept keys; `mpadapt plot --help`
   report   draw every thesis figure whose runs exist; `mpadapt report --help`
   verify   check every run in the store (exit 1 if any is damaged); `mpadapt verify --help`
   bench    time optimisers and task evaluation against baselines and peers; `mpadapt bench --help`
@@ -58,6 +59,10 @@ def main(argv=None):
             from .ls import main as ls_main
 
             ls_main(rest)
+        elif command == "plot":
+            from .plot import main as plot_main
+
+            plot_main(rest)
         elif command == "report":
             from .report import main as report_main
 
@@ -71,7 +76,7 @@ def main(argv=None):
 
             return bench_main(rest)
         else:
-            print(f"mpadapt: error: command {command!r} is unknown; known: run, ls, report, verify, bench",
+            print(f"mpadapt: error: command {command!r} is unknown; known: run, ls, plot, report, verify, bench",
                   file=sys.stderr)
             return 2
     except CliError as exc:

@@ -487,6 +487,13 @@ def index_html(store, folder, entries, outcomes):
         parts.append(_sweep_settings(e))
         parts.append(_runs_html(o.runs if o else []))
         parts.append("</section>")
+    plots = sorted(p.name for p in folder.glob("plot_*.png"))
+    if plots:  # what `mpadapt plot` drew into this folder
+        parts.append("<section id='plots'><h2>Plots of your runs (<code>mpadapt plot</code>)</h2>")
+        for name in plots:
+            stem = html.escape(name[:-4])
+            parts.append(f"<h3>{stem[5:]}</h3><a href='{stem}.pdf'><img src='{html.escape(name)}' alt='{stem}'></a>")
+        parts.append("</section>")
     if rest:
         parts.append(_not_drawn_html(rest, entries))
     parts.append("</body></html>")
