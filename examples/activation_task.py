@@ -2,8 +2,9 @@
 
 The 2-DOF arm of custom_task.py, whose tip sweeps around a circle past a disc, now with joint-major weights
 (``w.reshape(2, n_via)``: q1 at the via points, then q2) and activations: one per via point, shared by both
-joints (``ActivationMap("per_basis", ...)``, thresholded at 0.5).  An activation of 1 takes the adapted primitive's angles there,
-0 the demonstrated ones (eq. 2.10), and the first and the last via point are pinned to the demonstration.
+joints (``ActivationMap("per_basis", ...)``, thresholded at 0.5).  An activation of 1 takes the adapted
+primitive's angles there, 0 the demonstrated ones (eq. 2.10); the first and the last via point are pinned to the
+demonstration.
 The Adapter learns pi(w) and lambda(a) together; the task scores the combined weights that
 ``Task.evaluate(w, a, rng)`` makes from them, so ``evaluate_weights`` is the same as without activations.
 
