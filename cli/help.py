@@ -52,6 +52,56 @@ def _reads(algorithm):
         return str(exc)
 
 
+def _settings_source(job, overrides):
+    """Lines: the experiment file whose settings this config has (or the defaults), and how to run one setting."""
+    experiment = job.get("experiment")
+    given = [o for o in overrides if not o.lstrip("+").startswith("experiment=")]
+    if not experiment:
+        return ["  conf/config.yaml's defaults and the command line: not a thesis study's settings. A study's are in",
+                "  conf/experiment/NAME.yaml; one setting of it is one job: mpadapt run +experiment=fig4_1 gamma=0.05"]
+    from mpadapt.experiments.sweeps import load_sweep
+
+    try:
+        sweep = load_sweep(experiment)
+        swept = ", ".join(f"{k}={','.join(map(str, v))}" for k, v in sweep.params.items())
+    except (FileNotFoundError, KeyError, ValueError):
+        swept = ""
+    out = [f"  experiment {experiment}: conf/experiment/{experiment}.yaml over conf/config.yaml's defaults"
+           + (f", then the command line ({' '.join(given)})" if given else "")]
+    if swept:
+        out.append(f"  its sweep: {swept}; a value of each on the command line makes one job (no -m), e.g. "
+                   f"mpadapt run +experiment={experiment} " + " ".join(
+                       f"{k}={v[-1]}" for k, v in sweep.params.items()))
+    return out
+
+
+def _custom_task_params(task):
+    """Lines: for ``task=custom`` with a ``task.target``, the target's parameters with their defaults."""
+    if task.get("name") != "custom" or not task.get("target"):
+        return []
+    import inspect
+
+    from mpadapt.tasks import load
+
+    try:
+        params = inspect.signature(load(str(task["target"]))).parameters
+    except (ValueError, TypeError):
+        return ["", f"== task.params.* of {task['target']} ==", "  (cannot be imported here: check task.target)"]
+    given = task.get("params") or {}
+    lines = ["", f"== task.params.* keys of task.target={task['target']} (its keyword arguments) =="]
+    keys = [k for k, p in params.items() if k != "self" and p.kind not in (p.VAR_POSITIONAL, p.VAR_KEYWORD)]
+    width = max((len(k) for k in keys), default=0) + len("task.params.") + 2
+    for key in keys:
+        default = params[key].default
+        default = list(default) if isinstance(default, tuple) else default
+        shown = "required" if default is inspect.Parameter.empty else f"default {_value(default)}"
+        now = f"; now {_value(given[key])}" if key in given else ""
+        lines.append(f"  {'task.params.' + key + ':':<{width}}[{shown}{now}]")
+    if not keys:
+        lines.append("  (none)")
+    return lines
+
+
 def run_help(argv, conf_dir):
     """str: the help of ``mpadapt run`` for the config that ``argv``'s overrides select (first job of a sweep)."""
     overrides = _expand_or_explain(overrides_of(argv))[0]  # the first job of a sweep
@@ -77,11 +127,13 @@ def run_help(argv, conf_dir):
     for group, module in (("task", tasks), ("algorithm", methods)):
         for name, where in module.plugins().items():
             lines.append(f"  {group}={name} is installed by a package: {where}")
+    lines += ["", "== Where this run's settings come from ==", *_settings_source(job, overrides)]
     lines += ["", "== Keys (key=value): meaning [allowed; default; now] =="]
     for key, spec in KEYS.items():
         now, default = _value(job.get(key)), _value(defaults.get(key))
         extra = "" if now == default else f"; now {now}"
         lines.append(f"  {key + ':':<{width}}{spec.meaning} [{spec.allowed}; default {default}{extra}]")
+    lines += _custom_task_params(job["task"])
     for group in ("task", "algorithm"):
         name = job[group]["name"]
         comments = _comments(Path(conf_dir) / group / f"{name}.yaml")

@@ -39,8 +39,9 @@ hydra:
       mpadapt run -- adapt a movement primitive to a context (thesis "Context-driven Movement Primitive Adaptation").
 
       Examples:
+        mpadapt run +experiment=fig4_1 gamma=0.05   # one setting of a thesis study: its settings, one job
         mpadapt run task=toy_gamma gamma=1.0 seed=0 repeats=5
-        mpadapt run task=hole_reach gamma=0.01
+        mpadapt run task=hole_reach gamma=0.01      # conf/config.yaml's defaults, not the study's
         mpadapt run -m task=toy_gamma gamma=0,0.1,1 seed=0,1
         mpadapt run -m +experiment=fig3_3
       Results go to $$MPADAPT_RESULTS (default ./results), or results_dir=PATH (also --results-dir PATH); list

@@ -110,8 +110,8 @@ def test_user_facing_text_has_no_work_log():
 
 @pytest.mark.slow
 def test_site_builds_strictly_with_every_name_and_the_maths(tmp_path):
-    pytest.importorskip("mkdocs")
-    pytest.importorskip("mkdocstrings")
+    pytest.importorskip("mkdocs", reason="pip install -e '.[docs]'")
+    pytest.importorskip("mkdocstrings", reason="pip install -e '.[docs]'")
     import mpadapt
 
     site = tmp_path / "site"
@@ -139,7 +139,7 @@ def test_site_builds_strictly_with_every_name_and_the_maths(tmp_path):
 
 
 def test_sphinx_roles_become_code_spans_on_the_site():
-    pytest.importorskip("griffe")
+    pytest.importorskip("griffe", reason="pip install -e '.[docs]'")
     roles = _hook("griffe_sphinx_roles")
     assert roles.plain("see :func:`mpadapt.reps.dual` and :meth:`~mpadapt.adapter.Adapter.tell`.") == \
         "see `mpadapt.reps.dual` and `tell`."

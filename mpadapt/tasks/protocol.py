@@ -40,9 +40,34 @@ Optional (defaults of :class:`~mpadapt.tasks.Task`)
 ``basis``, ``n_dofs``
     A primitive basis (:class:`mpadapt.primitives.Basis`) makes the runner report KLs
     between trajectories (``kl_traj``) as well as between weights.
-``activation``, ``init_policy_a()``, ``combined_policy(policy_w, a_mean)``
-    Only for the Adapter's activation sub-policy (eq. 2.10); without them use
-    ``algorithm=reps`` or ``algorithm=cmaes``.
+``activation``, ``n_dofs``, ``demo_replay``
+    Activations, for the Adapter's second sub-policy ``lambda(a)`` (``algorithm=adapter``; without them use
+    ``algorithm=reps`` or ``algorithm=cmaes``).  ``activation`` is a
+    :class:`mpadapt.combination.ActivationMap` that maps activation parameters ``a`` (n, dim_a) to one
+    activation per weight in [0, 1] (1: the adapted primitive, 0: the demonstrated one); ``per_basis`` gives
+    one per basis function shared by the joints, so the weights must be joint-major
+    (``w.reshape(n_dofs, n_basis)``).  :meth:`~mpadapt.tasks.Task.evaluate` with ``a`` and ``rng`` then
+    scores the combined weights ``A w + (1 - A) w_d`` of eq. 2.10, ``w_d`` a fresh sample of
+    ``demo_replay`` per sample, through your ``evaluate_weights``; ``init_policy_a()`` (from the map's
+    ``init_mean``, ``init_std``) and ``combined_policy(policy_w, a_mean)`` (pi+) come from Task.  A complete
+    example, run by the tests with ``algorithm=adapter``::
+
+        from mpadapt.combination import ActivationMap
+
+        class CircleReachWithActivations(Task):      # examples/activation_task.py
+            name, has_collisions = "circle_reach_activations", True
+
+            def __init__(self, n_via=6, disc=(0.8, 1.56, 0.2), demo_std=0.02, prior_std=0.2):
+                self.n_via, self.n_dofs, self.dim_w = int(n_via), 2, 2 * int(n_via)
+                demo = np.linspace([0.0, 1.0], [1.2, 1.0], self.n_via).T   # (2 joints, n_via)
+                self.demo_policy = Gaussian(demo.ravel(), prior_std**2 * np.eye(self.dim_w))
+                self.demo_replay = Gaussian(demo.ravel(), demo_std**2 * np.eye(self.dim_w))
+                self.activation = ActivationMap("per_basis", n_dofs=2, n_basis=self.n_via,
+                                                binarize=True, pin_ends=True)
+                ...
+
+            def evaluate_weights(self, w):   # w: the combined weights, shape (n, dim_w)
+                ...                          # {"reward": ..., "collision": ..., "success": ...}
 
 Constructor arguments are the task's ``task.*`` config keys (``task.params.*``
 with ``task=custom``); use plain values (numbers, strings, lists) so that they

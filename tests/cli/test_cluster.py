@@ -13,7 +13,7 @@ FAST = ["task=toy_gamma", "n_iterations=2", "n_samples=20", "eval_samples=20", "
 
 @pytest.mark.slow
 def test_submitit_local_launcher_runs_the_sweep(results):
-    pytest.importorskip("hydra_plugins.hydra_submitit_launcher")
+    pytest.importorskip("hydra_plugins.hydra_submitit_launcher", reason="pip install -e '.[cluster]'")
     proc = run_cli(["run", "-m", *FAST, "gamma=0,1", "hydra/launcher=submitit_local",
                     f"hydra.launcher.submitit_folder={results}/.submitit"], results, timeout=400)
     assert proc.returncode == 0, proc.stderr[-2000:]
@@ -36,7 +36,7 @@ def test_slurm_launcher_config_composes():
 
 @pytest.mark.slow
 def test_repeats_on_local_dask_cluster_equal_local_processes(tmp_path):
-    distributed = pytest.importorskip("distributed")
+    distributed = pytest.importorskip("distributed", reason="pip install -e '.[cluster]'")
     cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None)
     try:
         a, b = tmp_path / "dask", tmp_path / "local"

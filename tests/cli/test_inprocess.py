@@ -78,6 +78,9 @@ BAD = [
     (["gamma=0,1"], r"gamma=0,1 is a sweep; add -m"),
     (["task=nope"], r"task='nope' is unknown; known: .*toy_gamma"),
     (["+experiment=nope"], r"experiment='nope' is unknown; known: .*fig3_3"),
+    (["task=hole_reech"], r"task='hole_reech' is unknown; did you mean hole_reach\?; known: combination, "),
+    (["algorithm=rep"], r"algorithm='rep' is unknown; did you mean reps\?; known: adapter, cmaes, reps$"),
+    (["+experiment=fig41"], r"experiment='fig41' is unknown; did you mean fig4_1\?; known: "),
     (["gamma=-1"], r"gamma=-1 is out of range; allowed: a number in \[0, 1e\+100\]"),
     (["gamma=1e300"], r"gamma=1e\+300 is out of range; allowed: a number in \[0, 1e\+100\]"),
     (["gamma=abc"], r"gamma='abc' is not a number"),
@@ -148,6 +151,27 @@ def test_help_has_one_line_per_key_with_meaning_allowed_and_default(env_results,
     assert "task.hole_width:" in out and "default 0.0; now 0.5" in out
     code, out, _ = cli(["--help"], capsys)
     assert code == 0 and all(w in out for w in ("run", "ls", "report"))
+
+
+def test_help_says_where_the_settings_come_from_and_a_custom_tasks_parameters(env_results, capsys):
+    _, out, _ = cli(["run", "+experiment=fig4_1", "gamma=0.05", "--help"], capsys)
+    assert ("  experiment fig4_1: conf/experiment/fig4_1.yaml over conf/config.yaml's defaults, then the command "
+            "line (gamma=0.05)") in out.splitlines()
+    assert "mpadapt run +experiment=fig4_1 gamma=0.01" in out and "default 20; now 40" in out  # n_iterations
+    _, out, _ = cli(["run", "task=hole_reach", "--help"], capsys)
+    assert "conf/config.yaml's defaults and the command line: not a thesis study's settings" in out
+    assert "mpadapt run +experiment=fig4_1 gamma=0.05   # one setting of a thesis study" in out
+    _, out, _ = cli(["run", "task=custom", "task.target=mpadapt.tasks.toy:ToyGamma", "task.params.target_std=0.5",
+                     "--help"], capsys)
+    lines = out.splitlines()
+    head = lines.index("== task.params.* keys of task.target=mpadapt.tasks.toy:ToyGamma (its keyword arguments) ==")
+    params = [ln.split(":")[0].strip() for ln in lines[head + 1:lines.index("", head)]]
+    import inspect
+
+    from mpadapt.tasks.toy import ToyGamma
+
+    assert params == [f"task.params.{k}" for k in inspect.signature(ToyGamma).parameters]
+    assert any(ln.startswith("  task.params.target_std:") and "; now 0.5]" in ln for ln in lines)
 
 
 # --------------------------------------------------------------------------------------------- ls

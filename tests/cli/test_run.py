@@ -197,7 +197,7 @@ def test_sweep_prints_overall_progress(results):
 
 @pytest.mark.slow
 def test_unreachable_dask_scheduler_is_one_line_exit_1_within_10_s(results):
-    pytest.importorskip("distributed")
+    pytest.importorskip("distributed", reason="pip install -e '.[cluster]'")
     start = time.perf_counter()
     proc = run_cli(["run", *FAST, "dask_address=tcp://nowhere:1"], results)
     elapsed = time.perf_counter() - start

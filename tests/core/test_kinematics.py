@@ -273,7 +273,7 @@ def test_ik_path_batch_equals_single_paths():
 
 
 def _mujoco_model():
-    mujoco = pytest.importorskip("mujoco")
+    mujoco = pytest.importorskip("mujoco", reason="pip install -e '.[mujoco]'")
     return mujoco, mujoco.MjModel.from_xml_path(str(MJCF_PATH))
 
 

@@ -164,7 +164,7 @@ def test_run_missing_runs_the_sweep_at_thesis_scale_then_reports(tmp_path, capsy
     from mpadapt.cli.report import main
 
     if os.environ.get("MPADAPT_CONF"):
-        pytest.skip("needs the repository's conf/")
+        pytest.skip("runs the repository's conf/: unset MPADAPT_CONF")
     root = tmp_path / "results"
     main(["--results-dir", str(root), "--run-missing", "--only", "fig3_3", "table3_3"])
     out, err = capsys.readouterr()

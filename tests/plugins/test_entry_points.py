@@ -20,7 +20,7 @@ def _pip(*args):
 def installed(tmp_path_factory):
     """tests/plugins/user_pkg installed (from a copy, so no build files land in the repository), then removed."""
     if _pip("--version").returncode != 0:
-        pytest.skip("pip is not available in this environment")
+        pytest.skip("pip is not available in this environment: python -m ensurepip")
     src = tmp_path_factory.mktemp("build") / "user_pkg"
     shutil.copytree(PKG, src)
     done = _pip("install", "--no-deps", "--no-build-isolation", "--no-index", "-q", str(src))

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-pytest.importorskip("gymnasium")
+pytest.importorskip("gymnasium", reason="pip install -e '.[gym]'")
 
 from mpadapt import tasks  # noqa: E402
 from mpadapt.experiment import ConfigError, identity, normalise  # noqa: E402
