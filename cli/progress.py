@@ -9,7 +9,8 @@ that started the command reads them and writes every line, so lines of two worke
   left (:class:`EtaEstimator`) and the runs in flight with the keys that differ between the sweep's runs;
   a single run shows its iterations.  Finished runs print above it.
 - Elsewhere it writes the same as plain lines: one per finished run (with the time left), a status line
-  every half minute, and, for a single run that lasts, its iteration every ten seconds.
+  after half a minute and then at doubling intervals, and, for a single run that lasts, its iteration every
+  ten seconds.
 
 ``verbose=1`` names, per finished run, what differs between the sweep's runs (the swept keys, the repeat);
 ``verbose=2`` adds the run's id and numbers and a line per iteration; ``verbose=0`` prints only warnings.
@@ -334,7 +335,8 @@ class SweepMonitor:
     clock : callable
         Seconds (``time.time``; the events carry the same clock).
     status_every_s : float
-        Plain output: seconds between status lines.
+        Plain output: seconds to the first status line; each next one comes after twice the wait (at most
+        5 minutes), so a long sweep's log stays short.
     """
 
     def __init__(self, jobs, verbose=1, stream=None, run_lines=True, tty=None, clock=time.time,
@@ -547,6 +549,7 @@ class SweepMonitor:
             self._draw(now)
         elif now - self.last_status >= self.status_every_s and len(self.done) < self.total:
             self.last_status = now
+            self.status_every_s = min(2 * self.status_every_s, 300.0)  # rarer as the sweep goes on
             self.write("sweep: " + self.status(now) if self.total > 1 else "  " + self.status(now))
 
     def _draw(self, now):

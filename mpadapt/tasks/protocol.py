@@ -49,12 +49,13 @@ Optional (defaults of :class:`~mpadapt.tasks.Task`)
     (``w.reshape(n_dofs, n_basis)``).  :meth:`~mpadapt.tasks.Task.evaluate` with ``a`` and ``rng`` then
     scores the combined weights ``A w + (1 - A) w_d`` of eq. 2.10, ``w_d`` a fresh sample of
     ``demo_replay`` per sample, through your ``evaluate_weights``; ``init_policy_a()`` (from the map's
-    ``init_mean``, ``init_std``) and ``combined_policy(policy_w, a_mean)`` (pi+) come from Task.  A complete
-    example, run by the tests with ``algorithm=adapter``::
+    ``init_mean``, ``init_std``) and ``combined_policy(policy_w, a_mean)`` (pi+) come from Task.  The members
+    that give a task activations (``examples/activation_task.py`` is the complete task, run by the tests with
+    ``algorithm=adapter``)::
 
         from mpadapt.combination import ActivationMap
 
-        class CircleReachWithActivations(Task):      # examples/activation_task.py
+        class CircleReachWithActivations(Task):
             name, has_collisions = "circle_reach_activations", True
 
             def __init__(self, n_via=6, disc=(0.8, 1.56, 0.2), demo_std=0.02, prior_std=0.2):

@@ -255,3 +255,20 @@ def test_the_monitor_counts_runs_it_hears_nothing_of_in_the_store(tmp_path):
     clock[0] = 3.0
     assert mon.n_done() == 1 and mon.status().startswith("1/2 runs")
     assert json.loads(json.dumps(mon.keys)) == ["gamma"]
+
+
+def test_plain_status_lines_come_at_doubling_intervals(tmp_path):
+    """A sweep of 10 minutes without a finished run: status lines at 30, 90, 210 and 450 s (4, not 20)."""
+    jobs = _jobs(tmp_path, *SWEEP_2X2)
+    out = io.StringIO()
+    clock = [0.0]
+    mon = SweepMonitor(jobs, verbose=1, stream=out, tty=False, clock=lambda: clock[0])
+    at = []
+    for t in range(0, 601):
+        clock[0] = float(t)
+        before = out.getvalue().count("\n")
+        mon.tick()
+        if out.getvalue().count("\n") > before:
+            at.append(t)
+    assert at == [30, 90, 210, 450]
+    assert out.getvalue().splitlines()[0] == "sweep: 0/4 runs"

@@ -13,6 +13,7 @@ from mpadapt.store import Store
 from .conftest import ROOT, mpadapt
 
 EXAMPLE = ROOT / "examples" / "activation_task.py"
+BASE = ROOT / "examples" / "custom_task.py"  # the example subclasses its CircleReach
 
 
 def _commands():
@@ -31,6 +32,7 @@ def test_the_adapter_learns_where_to_leave_the_demonstration(tmp_path, monkeypat
     from mpadapt.runner import execute
 
     shutil.copy(EXAMPLE, tmp_path)
+    shutil.copy(BASE, tmp_path)
     monkeypatch.chdir(tmp_path)
     monkeypatch.syspath_prepend(str(tmp_path))
     target = "activation_task:CircleReachWithActivations"
@@ -47,6 +49,7 @@ def test_the_adapter_learns_where_to_leave_the_demonstration(tmp_path, monkeypat
 @pytest.mark.slow
 def test_the_pages_commands_run_the_example_with_algorithm_adapter(tmp_path):
     shutil.copy(EXAMPLE, tmp_path)
+    shutil.copy(BASE, tmp_path)
     results = tmp_path / "results"
     outs = [mpadapt(shlex.split(line)[1:], tmp_path, results).stdout for line in _commands()]
     run_help, listing = outs[1], outs[2]
