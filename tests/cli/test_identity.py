@@ -1,5 +1,6 @@
 """Run identity: what is hashed into a run_id and what is not."""
 
+import numpy as np
 import pytest
 
 from mpadapt.cli.errors import CliError
@@ -83,3 +84,36 @@ def test_skipped_run_made_with_other_versions_says_so(tmp_path):
     path.write_text(json.dumps(man))
     again = run_one(cfg, 0)
     assert again["skipped"] and again["versions_changed"].startswith("numpy 0.1 -> ")
+
+
+def _outcome(cfg, tmp_path):
+    """(run_id, final policy mean, evaluation rewards) of repeat 0 of ``cfg``, made in a fresh store."""
+    from mpadapt.store import Store
+
+    res = run_one(dict(cfg, results_dir=str(tmp_path)), 0)
+    store = Store(tmp_path)
+    pol = store.policies(res["run_id"])
+    final = pol.get("optimized", next(iter(pol.values())))
+    ev = store.read_table("eval", [res["run_id"]]).sort_values("policy")
+    return res["run_id"], final.mean, ev["reward_mean"].to_numpy()
+
+
+@pytest.mark.parametrize("method", ["adapter", "reps", "cmaes"])
+@pytest.mark.parametrize("key, value", [("gamma", 0.3), ("epsilon_w", 0.9), ("epsilon_a", 0.9), ("delta", 0.5),
+                                        ("n_samples", 12), ("n_iterations", 3)])
+def test_a_run_key_is_in_the_run_id_exactly_when_it_changes_the_results(method, key, value, tmp_path):
+    """The identity rule by its behaviour, not its text: changing one run key changes the run_id if and only if
+    it changes what the run computes (the final policy and the evaluation rewards), for every built-in method.
+    A rule that dropped a key a method reads would merge different runs; one that kept a key it ignores would
+    compute the same run twice (algorithm=cmaes epsilon=0.5,1.0)."""
+    (raw,) = jobs([f"algorithm={method}", "n_samples=10", "n_iterations=2", "eval_samples=5", "verbose=0",
+                   "n_jobs=1"], CONF_DIR)
+    base = validate(raw)
+    try:
+        changed = validate(dict(raw, **{key: value}))
+    except CliError:
+        pytest.skip(f"algorithm={method} refuses {key}={value} (its own check)")
+    rid0, mean0, ev0 = _outcome(base, tmp_path / "a")
+    rid1, mean1, ev1 = _outcome(changed, tmp_path / "b")
+    same_results = mean0.shape == mean1.shape and np.array_equal(mean0, mean1) and np.array_equal(ev0, ev1)
+    assert (rid0 == rid1) == same_results, (method, key, rid0 == rid1, same_results)
