@@ -264,7 +264,7 @@ def main(argv=None):
     if args.survivors:
         for res in results:
             for name, diff in res.survivors.items():
-                print(f"\n# {name} ({res.statuses[name]})\n{diff.strip()}")
+                print(f"\n{diff.strip()}")
     return 0
 
 

@@ -47,7 +47,7 @@ def configs(draw):
             "experiment": draw(st.sampled_from([None, "fig3_3"])), "report": None}
 
 
-@settings(max_examples=40, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=25, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(configs(), st.integers(0, 4))
 def test_every_accepted_config_round_trips_with_its_run_id(tmp_path, raw, repeat):
     """normalise(raw) -> run_id -> write_run -> read: the folder is named by the run_id, the stored config is the

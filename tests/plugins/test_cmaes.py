@@ -93,3 +93,97 @@ def test_tell_refuses_samples_other_than_the_last_asks():
     with pytest.raises(ValueError, match=r"got shape \(3, 7\), asked \(8, 3\)"):
         opt.tell(np.zeros((3, 7)), r)
     assert opt.tell(x, r)["update"] == "ok"
+
+
+def _reference_es(d, sigma0, popsize, rng):
+    """pycma driven directly in whitened coordinates, with only what defines its search (population, step size,
+    the run's generator); no files (verb_log=0), no output."""
+    import cma
+
+    opts = {"popsize": popsize, "randn": lambda *s: rng.standard_normal(s), "verbose": -9, "verb_log": 0}
+    return cma.CMAEvolutionStrategy(np.zeros(d), sigma0, opts)
+
+
+@pytest.mark.parametrize("sigma0", [1.0, 0.4])
+def test_cmaes_is_pycma_in_the_whitened_coordinates_of_the_initial_policy(sigma0, tmp_path, monkeypatch):
+    """Against pycma driven by hand: every sample is mu_0 + L z for pycma's z (L the Cholesky factor of Sigma_0 with
+    its 1e-12 tr / d ridge), every policy is N(mu_0 + L m, sigma^2 L (s C s) L^T) of pycma's state, kl_step is
+    the explicit-inverse KL of the step, ess is pycma's mu_eff (the recombination weights' 1 / sum w^2) and
+    sigma its step size (1e-12).  Nothing is written to the working folder (pycma's log off).  Fails if the
+    whitening, the embedding of the covariance, the reward's sign or the step size is wrong."""
+    from tests.core.references import kl_dense
+
+    monkeypatch.chdir(tmp_path)
+    rng0 = np.random.default_rng(4)
+    a = rng0.standard_normal((4, 4))
+    init = Gaussian(rng0.standard_normal(4), a @ a.T + 0.3 * np.eye(4))
+    L = np.linalg.cholesky(init.cov + 1e-12 * np.trace(init.cov) / 4 * np.eye(4))
+    opt = CMAES(init, target_w=Gaussian(np.zeros(4), np.eye(4)), sigma0=sigma0)
+    es = _reference_es(4, sigma0, 10, np.random.default_rng(7))
+    rng = np.random.default_rng(7)
+    for _ in range(6):
+        old = opt.policy
+        x = opt.ask(10, rng)
+        z = np.asarray(es.ask(), float)
+        np.testing.assert_allclose(x, init.mean + z @ L.T, rtol=0, atol=1e-12)
+        r = -np.sum((x - 2.0) ** 2, axis=1)
+        info = opt.tell(x, r)
+        es.tell(list(z), list(-r))
+        sv = np.asarray(es.sigma_vec * np.ones(4))
+        cov_z = es.sigma ** 2 * (sv[:, None] * np.asarray(es.sm.covariance_matrix) * sv[None, :])
+        np.testing.assert_allclose(opt.policy.mean, init.mean + L @ np.asarray(es.mean), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(opt.policy.cov, L @ cov_z @ L.T, rtol=1e-12, atol=1e-14)
+        assert info["kl_step"] == pytest.approx(kl_dense(opt.policy.mean, opt.policy.cov, old.mean, old.cov),
+                                                rel=1e-9)
+        assert info["sigma"] == es.sigma
+        w = np.log((10 + 1) / 2) - np.log(np.arange(1, 6))  # pycma's default positive weights, mu = 5
+        assert info["ess"] == pytest.approx(w.sum() ** 2 / (w ** 2).sum(), rel=1e-12)
+        assert info["update"] == "ok" and all(math.isnan(info[k]) for k in ("eta_w", "eta_a", "kl_step_sample"))
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_cmaes_searches_weights_only_or_jointly_with_the_activations():
+    """search="weights": a stays at init_a's mean in every ask and policy_a is init_a itself; search="joint": the
+    first asks draw a from init_a (its mean and spread), and policy_a moves towards the reward's optimum."""
+    init_w, init_a = Gaussian(np.zeros(2), np.eye(2)), Gaussian(np.array([0.3]), np.array([[0.04]]))
+    for search in ("weights", "joint"):
+        opt = CMAES(init_w, init_a, search=search)
+        rng = np.random.default_rng(2)
+        w, a = opt.ask(400, rng)
+        if search == "weights":
+            np.testing.assert_array_equal(a, np.full((400, 1), 0.3))
+        else:
+            assert a.mean() == pytest.approx(0.3, abs=0.03) and a.std() == pytest.approx(0.2, rel=0.15)
+        for _ in range(15):
+            opt.tell(w, a, -np.sum(w ** 2, 1) - (a[:, 0] - 1.0) ** 2)
+            w, a = opt.ask(400, rng)
+        if search == "weights":
+            assert opt.policy_a is init_a and np.all(a == 0.3)
+        else:
+            assert opt.policy_a.mean[0] > 0.6 and opt.policy_a.dim == 1
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"sigma0": 0.0}, r"^algorithm.sigma0=0.0 is not allowed; allowed: a number > 0$"),
+    ({"sigma0": -1}, r"^algorithm.sigma0=-1 is not allowed; allowed: a number > 0$"),
+    ({"sigma0": float("nan")}, r"^algorithm.sigma0=nan is not allowed; allowed: a number > 0$"),
+    ({"sigma0": True}, r"^algorithm.sigma0=True is not allowed; allowed: a number > 0$"),
+    ({"search": "both"}, r"^algorithm.search='both' is unknown; known: joint, weights$"),
+    ({"target_w": Gaussian(np.zeros(3), np.eye(3))}, r"^target_w has dimension 3, init_w has 2$"),
+])
+def test_cmaes_refuses_bad_arguments_with_one_line(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        CMAES(Gaussian(np.zeros(2), np.eye(2)), **kwargs)
+
+
+def test_cmaes_ask_and_tell_refuse_misuse():
+    """n < 2, a population size that changes within a run, and tell before ask are ValueErrors naming the value."""
+    opt = CMAES(Gaussian(np.zeros(2), np.eye(2)))
+    with pytest.raises(ValueError, match=r"^tell before ask$"):
+        opt.tell(np.zeros((4, 2)), np.zeros(4))
+    with pytest.raises(ValueError, match=r"^n_samples=1 must be >= 2$"):
+        opt.ask(1, np.random.default_rng(0))
+    x = opt.ask(6, np.random.default_rng(0))
+    opt.tell(x, -np.sum(x ** 2, 1))
+    with pytest.raises(ValueError, match=r"^CMA-ES has population size 6; ask got n=8$"):
+        opt.ask(8, np.random.default_rng(0))
