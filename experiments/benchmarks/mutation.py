@@ -44,11 +44,19 @@ EQUIVALENTS = Path(__file__).with_name("mutation_equivalents.toml")
 INSTALLED_INSIDE = ("cli", "experiments", "conf")
 
 
+def _section(pyproject=ROOT / "pyproject.toml"):
+    return tomllib.loads(Path(pyproject).read_text()).get("tool", {}).get("mpadapt", {}).get("mutation", {})
+
+
 def modules(pyproject=ROOT / "pyproject.toml"):
     """name -> {"source": [paths], "tests": [paths]} from ``[tool.mpadapt.mutation.modules]``."""
-    data = tomllib.loads(Path(pyproject).read_text())
-    table = data.get("tool", {}).get("mpadapt", {}).get("mutation", {}).get("modules", {})
+    table = _section(pyproject).get("modules", {})
     return {name: {"source": list(v["source"]), "tests": list(v["tests"])} for name, v in table.items()}
+
+
+def deselected(pyproject=ROOT / "pyproject.toml"):
+    """Test ids that cannot run on mutmut's trampolines (``[tool.mpadapt.mutation] deselect``)."""
+    return list(_section(pyproject).get("deselect", []))
 
 
 @dataclass
@@ -166,7 +174,8 @@ def layout(work, module, spec, rev=None):
         'source_paths = ["mpadapt"]',
         f"only_mutate = {_toml_list(only)}",
         f"pytest_add_cli_args_test_selection = {_toml_list(tests)}",
-        'pytest_add_cli_args = ["-p", "no:cacheprovider", "-m", "not slow"]',
+        "pytest_add_cli_args = " + _toml_list(["-p", "no:cacheprovider", "-m", "not slow",
+                                               *(f"--deselect={t}" for t in deselected())]),
         "",
         "[tool.pytest.ini_options]",
         f"testpaths = {_toml_list(pytest_ini['testpaths'])}",
@@ -199,13 +208,14 @@ def run(module, spec, max_children=2, rev=None, fresh=False):
         shutil.rmtree(work, ignore_errors=True)
     if not (work / "mutants").is_dir():
         layout(work, module, spec, rev)
-    log = open(work / "run.log", "a")  # mutmut's progress, for a look while it runs  # noqa: SIM115
-    try:
-        subprocess.run(["nice", "-n", "10", sys.executable, "-m", "mutmut", "run", "--max-children",
-                        str(max_children)], cwd=work, check=False, stdout=log, stderr=subprocess.STDOUT,
-                       env=dict(os.environ, **_ENV))
-    finally:
-        log.close()
+    with open(work / "run.log", "a") as log:  # mutmut's progress, for a look while it runs
+        done = subprocess.run(["nice", "-n", "10", sys.executable, "-m", "mutmut", "run", "--max-children",
+                               str(max_children)], cwd=work, check=False, stdout=log, stderr=subprocess.STDOUT,
+                              env=dict(os.environ, **_ENV))
+    if done.returncode != 0:  # e.g. a selected test fails on the unmutated code: no statuses to report
+        tail = (work / "run.log").read_text(errors="replace").replace("\r", "\n").strip().splitlines()[-15:]
+        raise SystemExit(f"mutation: mutmut run for {module} stopped (exit {done.returncode}); "
+                         f"{work / 'run.log'} ends:\n" + "\n".join(tail))
     return collect(module, work)
 
 
@@ -263,7 +273,7 @@ def main(argv=None):
         print(res.row(), flush=True)
     if args.survivors:
         for res in results:
-            for name, diff in res.survivors.items():
+            for diff in res.survivors.values():
                 print(f"\n{diff.strip()}")
     return 0
 
