@@ -35,6 +35,7 @@ nav:
   - Extending: extending.md
   - Performance: performance.md
   - API reference: api.md
+  - Development: development.md
   - Changelog: changelog.md
 
 hooks:
