@@ -74,6 +74,17 @@ def main(argv):
                         help="reps case with a peer: alternate the peer and ours this many times and give the "
                              "median and range of the per-round ratios (default 3 with a peer, else 1)")
     parser.add_argument("--no-plot", action="store_true", help="do not draw scaling.png")
+    parser.add_argument("--store-from", default=None, metavar="DIR",
+                        help="store case: copy the runs of this store (default: --results-dir if it holds runs, "
+                             "else one run of each experiment file's first job, made once)")
+    parser.add_argument("--store-dir", default=None, metavar="DIR",
+                        help="store case: build the synthetic stores here and keep them (default: a temporary "
+                             "folder, removed)")
+    parser.add_argument("--store-sizes", default=None, metavar="N,N",
+                        help="store case: runs per synthetic store (default 1000,3000,10000; --quick 40,120)")
+    parser.add_argument("--store-before", default=None, metavar="PYTHON",
+                        help="store case: an interpreter with another mpadapt installed; it is timed on the "
+                             "same stores, in the peer columns")
     argv, given = pop_results_dir(argv)
     args = parser.parse_args(argv)
     root, _ = split_results_dir(args, [f"results_dir={given}"] if given else [])
@@ -101,8 +112,23 @@ def main(argv):
     rounds = args.rounds if args.rounds is not None else (3 if args.peer_python and not args.quick else 1)
     if rounds < 1:
         raise CliError(f"--rounds={rounds} must be >= 1")
+    store_sizes = None
+    if args.store_sizes:
+        try:
+            store_sizes = tuple(sorted(int(n) for n in args.store_sizes.split(",")))
+        except ValueError:
+            store_sizes = ()
+        if not store_sizes or store_sizes[0] < 1:
+            raise CliError(f"--store-sizes {args.store_sizes!r} is not a list of whole numbers >= 1 (e.g. 1000,10000)")
+    for option, path in (("--store-from", args.store_from), ("--store-before", args.store_before)):
+        if path and not os.path.exists(path):
+            raise CliError(f"{option} {path!r} does not exist")
+    if args.store_dir:
+        check_folder_writable(args.store_dir, "--store-dir")
     ctx = suite.Context(sizes=sizes, iterations=iterations, baseline_iterations=1 if args.quick else 2,
                         quick=args.quick, peer_python=args.peer_python, hole_samples=samples, rounds=rounds,
+                        results_dir=root, store_from=args.store_from, store_dir=args.store_dir,
+                        store_before=args.store_before, store_sizes=store_sizes,
                         log=lambda m: print(m, file=sys.stderr))
     rows, skipped = [], []
     for name in chosen:

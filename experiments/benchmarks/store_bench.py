@@ -9,7 +9,8 @@ each size, in fresh processes: ``mpadapt ls`` cold (catalog removed) and warm, a
 report's selection for table4_1, the skip check of a sweep of 1,000 done runs (cold catalog as the baseline),
 and ``mpadapt verify`` in full and ``--changed``.  Times are the child's wall clock; its CPU time and peak
 RSS go into the notes.  With ``--store-before PYTHON`` (an interpreter with another mpadapt installed) the
-same operations are timed with that install on the same store, in the peer columns.
+same operations are timed with that install on the same store, in the peer columns.  The operating system's
+file cache is warm throughout (the files were just written); "cold" means without the catalog.
 """
 
 from __future__ import annotations
@@ -79,6 +80,8 @@ def copy_run(store, source, k):
     repeat = int(config.get("repeat", 0)) + k * STRIDE
     config["repeat"] = repeat
     rid = run_id_of(identity_of(config))
+    if store.is_complete(rid):  # a kept store (--store-dir) grows from where it was
+        return rid, config, repeat
     manifest = {key: man[key] for key in ("versions", "wall_s", "finished") if key in man}
     manifest["config"] = config
     manifest["rng"] = dict(man.get("rng") or {}, spawn_key=[repeat])
@@ -95,16 +98,18 @@ def job_of(config):
 
 
 def _child(argv, env=None):
-    """(wall s, CPU s, peak RSS MB, stdout) of a child process."""
+    """(wall s, CPU s, the child's JSON line) of a probe process."""
     t0 = time.perf_counter()
-    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, env=env)
-    out = proc.stdout.read()
-    _, status, usage = os.wait4(proc.pid, 0)
-    proc.returncode = os.waitstatus_to_exitcode(status)
-    wall = time.perf_counter() - t0
-    if proc.returncode != 0:
-        raise RuntimeError(f"{' '.join(argv[:4])} ... exited with {proc.returncode}")
-    return wall, usage.ru_utime + usage.ru_stime, usage.ru_maxrss / 1024, out
+    with tempfile.TemporaryFile("w+") as err:
+        proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=err, text=True, env=env)
+        out = proc.stdout.read()
+        _, status, usage = os.wait4(proc.pid, 0)
+        wall = time.perf_counter() - t0
+        if os.waitstatus_to_exitcode(status) != 0:
+            err.seek(0)
+            last = (err.read().strip().splitlines() or ["no output"])[-1]
+            raise RuntimeError(f"{' '.join(argv[2:4])} ... exited with {os.waitstatus_to_exitcode(status)}: {last}")
+    return wall, usage.ru_utime + usage.ru_stime, json.loads(out.strip().splitlines()[-1])
 
 
 def _filter_of(sources):
@@ -126,11 +131,16 @@ class _Timer:
         self.env.pop("PYTHONPATH", None)
 
     def cli(self, *args):
-        return _child([self.python, "-m", "mpadapt.cli.main", *args, "--results-dir", self.root], self.env)
+        """(process wall s, CPU s, peak RSS MB, output lines) of ``mpadapt ARGS`` in a fresh process."""
+        wall, cpu, res = _child([self.python, PROBE, "cli", self.root, *args], self.env)
+        if res["code"] not in (0, None):
+            raise RuntimeError(f"mpadapt {' '.join(args)} exited with {res['code']}")
+        return wall, cpu, res["rss_mb"], res["lines"]
 
     def probe(self, *args):
-        wall, cpu, rss, out = _child([self.python, PROBE, args[0], self.root, *args[1:]], self.env)
-        return json.loads(out.strip().splitlines()[-1]), wall, cpu, rss
+        """(the probe's result, process wall s, CPU s, peak RSS MB)."""
+        wall, cpu, res = _child([self.python, PROBE, args[0], self.root, *args[1:]], self.env)
+        return res, wall, cpu, res["rss_mb"]
 
     def uncatalogued(self):
         shutil.rmtree(Path(self.root) / ".catalog", ignore_errors=True)
@@ -143,8 +153,8 @@ class _Timer:
         out["ls cold"] = (w, c, r, "no catalog")
         w, c, r, _ = self.cli("ls")
         out["ls warm"] = (w, c, r, "")
-        w, c, r, text = self.cli("ls", *self.flt)
-        out["ls filtered"] = (w, c, r, f"{' '.join(self.flt)}: {max(len(text.splitlines()) - 2, 0)} runs")
+        w, c, r, lines = self.cli("ls", *self.flt)
+        out["ls filtered"] = (w, c, r, f"{' '.join(self.flt)}: {max(lines - 2, 0)} runs")
         res, w, c, r = self.probe("selection", ENTRY)
         out[f"report selection {ENTRY}"] = (res["seconds"], c, r, f"{res['runs']} runs selected; process {w:.2f} s")
         res, w, c, r = self.probe("skip", self.jobs_file)

@@ -2,8 +2,11 @@
 
 ``python store_probe.py selection ROOT ENTRY``: the run ids the report selects for ``ENTRY`` (as ``mpadapt
 report`` does, from a fresh :class:`Store`).  ``python store_probe.py skip ROOT JOBS.json``: the sweep's skip
-check, ``run_one(cfg, repeat)`` of every job (all done, so all skipped).  It uses only what every mpadapt
-version with a ``Store`` has, so ``--store-before PYTHON`` can time an older install on the same store.
+check, ``run_one(cfg, repeat)`` of every job (all done, so all skipped).  ``python store_probe.py cli ROOT
+ARGS...``: ``mpadapt ARGS --results-dir ROOT`` (its output discarded).  Each also reports the process's peak
+RSS (``VmHWM``: the parent's pages before ``exec`` do not count, unlike ``ru_maxrss``).  It uses only what
+every mpadapt version with a ``Store`` has, so ``--store-before PYTHON`` can time an older install on the
+same store.
 """
 
 from __future__ import annotations
@@ -43,6 +46,28 @@ def skip(root, jobs_file):
     return {"seconds": time.perf_counter() - t1, "normalise_s": t1 - t0, "runs": len(jobs), "skipped": skipped}
 
 
+def cli(root, *argv):
+    import io
+    from contextlib import redirect_stdout
+
+    from mpadapt.cli.main import main
+
+    t0 = time.perf_counter()
+    with redirect_stdout(io.StringIO()) as out:
+        code = main([*argv, "--results-dir", root])
+    return {"seconds": time.perf_counter() - t0, "code": code, "lines": len(out.getvalue().splitlines())}
+
+
+def peak_rss_mb():
+    """Peak resident memory of this process since it started (VmHWM), in MB."""
+    with open("/proc/self/status") as fh:
+        for line in fh:
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) / 1024
+    return float("nan")
+
+
 if __name__ == "__main__":
     what, *args = sys.argv[1:]
-    print(json.dumps({"selection": selection, "skip": skip}[what](*args)), flush=True)
+    result = {"selection": selection, "skip": skip, "cli": cli}[what](*args)
+    print(json.dumps(dict(result, rss_mb=peak_rss_mb())), flush=True)

@@ -83,6 +83,11 @@ class Context:
     hole_samples: int = 2500
     n_steps: int = 200
     rounds: int = 1  # reps with a peer: peer and ours alternate this many times (paired ratios)
+    results_dir: str | None = None  # the bench's store (the store case copies its runs if it has some)
+    store_from: str | None = None  # store case: the store whose runs are copied
+    store_dir: str | None = None  # store case: where the synthetic stores are built and kept (default: a temp dir)
+    store_before: str | None = None  # store case: an interpreter with another mpadapt, timed on the same stores
+    store_sizes: tuple | None = None  # store case: the store sizes (default 1,000, 3,000 and 10,000 runs)
     log: callable = print
     notes: list = field(default_factory=list)
 
@@ -430,6 +435,14 @@ def reproduction_rows(ctx):
                 baseline_note=note or ("" if ctx.quick else "target < 300 s on 2 cores"), unit="reproduction")]
 
 
+@case("store", "the result store at 1,000-10,000 runs: ls cold/warm/filtered, the report's selection, a sweep's "
+               "skip check, verify (synthetic stores of real runs)", default=False)
+def store_rows_case(ctx):
+    from .store_bench import store_rows
+
+    return store_rows(ctx, Row)
+
+
 # --------------------------------------------------------------- output
 def fmt_time(s):
     if not s == s:
@@ -461,17 +474,31 @@ def table_lines(rows):
 
 
 def scaling_figure(rows):
-    """matplotlib Figure: iteration time against samples x steps (two series) and against dims."""
+    """matplotlib Figure: iteration time against samples x steps (two series) and against dims, and the store's
+    operations against the number of runs (whichever of these rows there are)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
+    iteration = any(r.series in ("samples", "steps", "dims") for r in rows)
+    store = any(r.series.startswith("store: ") for r in rows)
+    n = 2 * iteration + store
+    fig, axes = plt.subplots(1, n, figsize=(5 * n + (1.5 if store else 0), 4), squeeze=False)
+    axes = list(axes[0])
+    if iteration:
+        _iteration_panels(axes.pop(0), axes.pop(0), rows)
+    if store:
+        _store_panel(axes.pop(0), rows)
+    fig.tight_layout()
+    return fig
+
+
+def _iteration_panels(ax, ax_dims, rows):
     from matplotlib.ticker import FuncFormatter, NullFormatter
 
     from ..plot_style import plain_log_ticks
 
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
-    ax = axes[0]
     ticks = set()
     for series, marker in (("samples", "o"), ("steps", "s")):
         pts = sorted((r.x, r.ours_s) for r in rows if r.series == series)
@@ -493,14 +520,43 @@ def scaling_figure(rows):
     ax.set_title("Adapter + hole reaching: one iteration")
     ax.legend()
     ax.grid(True, which="both", alpha=0.3)
-    ax = axes[1]
     pts = sorted((r.x, r.ours_s) for r in rows if r.series == "dims")
     if pts:
         xs, ys = np.array(pts).T
-        ax.plot(xs, ys * 1e3, "o-")
-    ax.set_xlabel("dim_w + dim_a")
-    ax.set_ylabel("iteration time [ms]")
-    ax.set_title("against dimensions (fixed samples x steps)")
-    ax.grid(True, alpha=0.3)
-    fig.tight_layout()
-    return fig
+        ax_dims.plot(xs, ys * 1e3, "o-")
+    ax_dims.set_xlabel("dim_w + dim_a")
+    ax_dims.set_ylabel("iteration time [ms]")
+    ax_dims.set_title("against dimensions (fixed samples x steps)")
+    ax_dims.grid(True, alpha=0.3)
+
+
+def _store_panel(ax, rows):
+    """Seconds per store operation against runs in the store (log-log), ours solid and --store-before dashed,
+    with a line of slope one (time proportional to runs) through the largest cold ls."""
+    from matplotlib.ticker import FuncFormatter, NullFormatter
+
+    from ..plot_style import plain_log_ticks
+
+    store = [r for r in rows if r.series.startswith("store: ") and r.what != "skip check cold"]
+    ticks = sorted({r.x for r in store})
+    for k, what in enumerate(dict.fromkeys(r.what for r in store)):
+        mine = sorted((r.x, r.ours_s, r.peer_s) for r in store if r.what == what)
+        xs, ys, before = np.array(mine).T
+        line, = ax.loglog(xs, ys, "o-", color=f"C{k}", label=what)
+        if np.isfinite(before).any():
+            ax.loglog(xs, before, "x--", color=line.get_color(), alpha=0.6)
+    cold = sorted((r.x, r.ours_s) for r in store if r.what == "ls cold")
+    if cold:
+        xs = np.array(ticks, float)
+        ax.loglog(xs, cold[-1][1] * xs / cold[-1][0], "k:", label="proportional to runs")
+    if any(np.isfinite(r.peer_s) for r in store):
+        ax.plot([], [], "kx--", alpha=0.6, label="before (--store-before)")
+    plain_log_ticks(ax.yaxis)
+    ax.set_xticks(ticks)
+    ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:,.0f}"))
+    ax.xaxis.set_minor_formatter(NullFormatter())
+    ax.set_xlabel("runs in the store")
+    ax.set_ylabel("wall time [s]")
+    ax.set_title("the result store: one call")
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    ax.grid(True, which="both", alpha=0.3)

@@ -142,3 +142,26 @@ def test_reproduction_row_is_opt_in_and_times_report_run_missing(tmp_path, resul
     assert row["case"] == "reproduction" and row["size"] == "fig3_3 and table3_3 only (--quick)"
     assert row["ours_s"] > 0 and not isinstance(row["baseline_note"], str)  # no "exit N: ..." note: it succeeded
     assert "reproduction" not in run_cli(["bench", "--help"], results).stdout.split("(default:")[1].split(";")[0]
+
+
+@pytest.mark.slow
+def test_store_case_times_every_operation_on_growing_stores(tmp_path, pinned, capsys):
+    """--case store on two tiny synthetic stores copied from four runs: every operation has a row per size, the
+    copies are real runs (ls lists them, a sweep of their repeats skips them all), and scaling.png is drawn."""
+    from mpadapt.store import Store
+    from tests.test_store_faults import TINY, run_sweep
+
+    source = Store(tmp_path / "source")
+    run_sweep(source.root, [*TINY, "gamma=0,0.1", "repeats=2"])
+    code = main(["bench", "--case", "store", "--store-from", str(source.root), "--store-sizes", "6,10",
+                 "--store-dir", str(tmp_path / "kept"), "--results-dir", str(tmp_path)])
+    assert code == 0
+    frame = pd.read_csv(tmp_path / "bench" / "bench.csv")
+    assert set(frame["size"]) == {"6 runs", "10 runs"}
+    assert set(frame["what"]) == {"ls cold", "ls warm", "ls filtered", "report selection table4_1", "skip check",
+                                  "skip check cold", "verify", "verify --changed"}
+    assert (frame["ours_s"] > 0).all()
+    skip = frame[frame["what"] == "skip check"]
+    assert list(skip["baseline_note"].str.extract(r"(\d+/\d+) skipped")[0]) == ["6/6", "10/10"]
+    assert len(Store(tmp_path / "kept" / "store").sound_run_ids()) == 10
+    assert (tmp_path / "bench" / "scaling.png").read_bytes()[:4] == b"\x89PNG"
