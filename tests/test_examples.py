@@ -60,7 +60,7 @@ def test_sweep_example_and_the_store_snippets(tmp_path):
     kls = [float(g[1]) for g in gammas]
     assert kls[0] > kls[1] > kls[2]  # the higher gamma, the closer pi stays to pi_d (Fig. 3.3)
     blocks = _python_blocks("store.md")
-    assert len(blocks) == 3  # pandas, pyarrow, DuckDB
+    assert len(blocks) == 4  # select_runs, pandas, pyarrow, DuckDB
     cwd = os.getcwd()
     os.chdir(tmp_path)
     try:
@@ -69,6 +69,8 @@ def test_sweep_example_and_the_store_snippets(tmp_path):
             exec(compile(block, "store.md", "exec"), ns)
     finally:
         os.chdir(cwd)
+    assert len(ns["chosen"]) == 6 and set(ns["chosen"]["gamma"]) == {0.0, 1.0}
+    assert (ns["chosen"]["final_kl"] > 0).all()
     assert len(ns["runs"]) == 9 and set(ns["final"]["gamma"]) == {0.0, 0.1, 1.0}
     assert ns["pi_star"].dim == 2 and set(ns["evals"]["policy"]) >= {"optimized"}
     assert ns["table"].num_rows == 9 * 20 and ns["table"].column_names[0] == "run_id"
