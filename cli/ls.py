@@ -35,22 +35,25 @@ def listing(store, filters=()):
     CliError
         For a filter that cannot be applied (one line, exit 2).
     """
-    rows = store.catalog_rows()
-    try:
-        chosen, hint = match_records(records_of(rows), list(filters))
-    except FilterError as exc:
-        raise CliError(str(exc)) from None
-    by_id = {r["run_id"]: r for r in rows}
+    rows = [r for r in store.catalog_rows() if r["reason"] is None]
+    hint = ""
+    if filters:
+        try:
+            chosen, hint = match_records(records_of(rows), list(filters))
+        except FilterError as exc:
+            raise CliError(str(exc)) from None
+        keep = {rec["run_id"] for rec in chosen}
+        rows = [r for r in rows if r["run_id"] in keep]
     out = []
-    for rec in chosen:
-        nums = summary_numbers(by_id[rec["run_id"]])
+    for row in rows:
+        cfg, nums = row["config"], summary_numbers(row)
         out.append({
-            "run_id": rec["run_id"], "experiment": rec.get("experiment"), "task": task_label(rec),
-            "algorithm": rec.get("algorithm.name"), "gamma": rec.get("gamma"),
-            "epsilon": rec.get("epsilon", rec.get("epsilon_w")), "delta": rec.get("delta"),
-            "n_samples": rec.get("n_samples"), "seed": rec.get("seed"), "repeat": rec.get("repeat"),
+            "run_id": row["run_id"], "experiment": cfg.get("experiment"), "task": task_label(cfg),
+            "algorithm": cfg.get("algorithm.name"), "gamma": cfg.get("gamma"),
+            "epsilon": cfg.get("epsilon", cfg.get("epsilon_w")), "delta": cfg.get("delta"),
+            "n_samples": cfg.get("n_samples"), "seed": cfg.get("seed"), "repeat": cfg.get("repeat"),
             "iterations": nums["iterations"], "final_reward": nums["final_reward"], "final_kl": nums["final_kl"],
-            "free_rate": nums["free_rate"], "success": nums["success_rate"], "status": rec.get("status")})
+            "free_rate": nums["free_rate"], "success": nums["success_rate"], "status": row.get("status")})
     return out, hint
 
 
@@ -61,8 +64,12 @@ def _missing(v):
 def sort_rows(rows, keys):
     """Sort ``rows`` by ``keys`` (column names; ``-KEY`` descending); missing values last, numbers as numbers."""
     def order(v):
+        if _missing(v):
+            return (2, 0, "")
         return (0, v, "") if isinstance(v, (int, float)) else (1, 0, str(v))
 
+    if not any(k.startswith("-") for k in keys):  # one sort on all keys
+        return sorted(rows, key=lambda r: tuple(order(r[k]) for k in keys))
     for key in reversed(keys):  # stable sorts, the last key first
         col = key.lstrip("-")
         have = sorted((r for r in rows if not _missing(r[col])), key=lambda r: order(r[col]),
@@ -72,24 +79,26 @@ def sort_rows(rows, keys):
 
 
 def _cell(v):
-    if _missing(v):
+    if v is None or v != v:  # None or NaN
         return "-"
-    if isinstance(v, float):
+    if type(v) is float:
         return f"{v:.4g}"
     return str(v)
 
 
 def table_text(rows, columns):
     """str: ``rows`` as an aligned text table (numbers right-aligned, 4 significant digits; ``-`` if missing)."""
-    cells = [[_cell(r[c]) for c in columns] for r in rows]
-    numeric = [all(isinstance(r[c], (int, float)) or _missing(r[c]) for r in rows) for c in columns]
-    widths = [max([len(c)] + [len(row[i]) for row in cells]) for i, c in enumerate(columns)]
-
-    def line(values):
-        return "  ".join(v.rjust(w) if num else v.ljust(w) for v, w, num in zip(values, widths, numeric,
-                                                                              strict=True)).rstrip()
-
-    return "\n".join([line(columns)] + [line(row) for row in cells])
+    lines = [[] for _ in range(len(rows) + 1)]
+    for c in columns:
+        values = [r[c] for r in rows]
+        cells = [_cell(v) for v in values]
+        numeric = all(v is None or (isinstance(v, (int, float)) and not isinstance(v, bool)) for v in values)
+        width = max(len(c), *map(len, cells)) if cells else len(c)
+        pad = str.rjust if numeric else str.ljust
+        lines[0].append(pad(c, width))
+        for line, cell in zip(lines[1:], cells, strict=True):
+            line.append(pad(cell, width))
+    return "\n".join("  ".join(line).rstrip() for line in lines)
 
 
 def csv_text(rows, columns):

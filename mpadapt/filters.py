@@ -153,25 +153,31 @@ def parse_filters(filters, records) -> list[Filter]:
         One line: not ``key=value``, no value, an unknown key (with the nearest known one), or a value that is
         not of its key's type in the store (``gamma=abc``).
     """
-    columns = {}
+    if not filters:
+        return []
+    keys = set()
     for rec in records:
-        for k, v in rec.items():
-            columns.setdefault(k, []).append(v)
-    if "task.name" in columns:  # custom tasks as ls shows them
-        columns["task.name"] = [task_label(rec) for rec in records]
+        keys.update(rec)
+
+    def column(key):
+        if key == "task.name":  # custom tasks as ls shows them
+            return [task_label(rec) for rec in records]
+        return [rec.get(key) for rec in records if key in rec]
+
     parsed = []
     for flt in filters:  # every filter's syntax and key first, so that a typo is reported whatever matches
         if "=" not in flt:
             raise FilterError(f"filter {flt!r} is not key=value (e.g. task=toy_gamma gamma=0.1)")
         word, text = flt.split("=", 1)
         key = SHORT.get(word, word)
-        if key not in columns:
-            known = sorted(set(columns) | set(SHORT))
+        if key not in keys:
+            known = sorted(keys | set(SHORT))
             raise FilterError(f"filter key {key!r} is unknown{suggest_key(word, known)}; known: {', '.join(known)}")
-        kind = _kind(columns[key])
+        values = column(key)
+        kind = _kind(values)
         if text == "":
             raise FilterError(f"filter {flt} has no value; allowed: a value of {key}, or several separated by "
-                              f"commas{values_there(key, columns[key])}")
+                              f"commas{values_there(key, values)}")
         if kind == "list" or text.startswith("["):
             parts = [text]
         else:
@@ -291,7 +297,7 @@ def select_runs(store, filters=()):
 def summary_numbers(row: dict) -> dict:
     """dict: the numbers ``ls`` shows of one catalog row: iterations, final reward and KL, the combined policy's
     collision-free and success rates (None where the run or its task has none)."""
-    final, ev = row.get("final") or {}, (row.get("eval") or {}).get("combined") or {}
+    final, ev = row.get("final") or {}, row.get("eval") or {}
     return {"iterations": final.get("iteration"), "final_reward": final.get("reward_mean"),
             "final_kl": final.get("kl_target"), "free_rate": ev.get("collision_free_rate"),
             "success_rate": ev.get("success_rate")}

@@ -448,10 +448,11 @@ class Store:
         Its files were written after ``started``, so the row is not trusted as a verdict (the first reader
         checks the run once, see :func:`mpadapt.catalog.trusted`); it saves the listing the manifest read.
         """
-        names = ["manifest.json", *(e["file"] for e in manifest["tables"].values())]
-        facts = _facts(manifest, _final_of(metrics), _eval_of(evaluation))
-        row = {"run_id": run_id, "sig": signature(str(self.runs / run_id), names), "checked_ns": started,
-               "reason": None, **facts}
+        files = ["manifest.json", *(e["file"] for e in manifest["tables"].values())]
+        rows = [None, *(e["rows"] for e in manifest["tables"].values())]
+        row = {"run_id": run_id, "files": files, "stat": signature(str(self.runs / run_id), files),
+               "checked_ns": started, "reason": None, "rows": rows,
+               **_facts(manifest, _final_of(metrics), _eval_of(evaluation))}
         catalog_of(self.runs).record(row)
 
     def _clear_stale(self, run_id):
@@ -521,35 +522,37 @@ class Store:
     def _check_and_record(self, run_id, cat):
         """The catalog row of a full check of ``run_id``, recorded unless the run changed while it was read."""
         started = time.time_ns()
-        reason, facts, sig = self._examine(run_id)
-        row = {"run_id": run_id, "sig": sig, "checked_ns": started, "reason": reason, **facts}
-        if sig is not None:
+        reason, facts, read = self._examine(run_id)
+        row = {"run_id": run_id, "checked_ns": started, "reason": reason, **facts}
+        if read is not None:
+            row.update(files=[f for f, _, _ in read], stat=[x for _, st, _ in read for x in st],
+                       rows=[n for _, _, n in read])
             cat.record(row)
         return row
 
     def _examine(self, run_id):
-        """(reason, facts, signature) of a full check: the reason as :meth:`check_run` returns it, what the
-        catalog keeps of the run (:func:`_facts`), and the stat signature of the files read, taken before
-        each was read (None if the folder is missing or a file changed while it was read)."""
+        """(reason, facts, read) of a full check: the reason as :meth:`check_run` returns it, what the catalog
+        keeps of the run (:func:`_facts`), and ``(file, its stat signature taken before it was read, its
+        Parquet rows or None)`` per file read (None if the folder is missing or a file changed meanwhile)."""
         folder = self.runs / run_id
         if not folder.is_dir():
             return "the run folder is missing", {}, None
-        sig = []
-        reason, facts = self._examine_files(run_id, folder, sig)
-        if signature(str(folder), [s[0] for s in sig]) != sig:
+        read = []
+        reason, facts = self._examine_files(run_id, folder, read)
+        if signature(str(folder), [f for f, _, _ in read]) != [x for _, st, _ in read for x in st]:
             return reason, facts, None
-        return reason, facts, sig
+        return reason, facts, read
 
-    def _examine_files(self, run_id, folder, sig):
-        """(reason, facts) of :meth:`_examine`; appends each file's stat to ``sig`` before reading it."""
+    def _examine_files(self, run_id, folder, read_log):
+        """(reason, facts) of :meth:`_examine`; appends each file's stat to ``read_log`` before reading it."""
         import pyarrow as pa
         import pyarrow.parquet as pq
 
         def read(name):
             path = folder / name
-            (stat,) = signature(str(folder), [name])
-            sig.append(stat)
-            if stat[1] is None:
+            stat = signature(str(folder), [name])
+            read_log.append([name, stat, None])
+            if stat[0] is None:
                 raise FileNotFoundError(path)
             return path.read_bytes()
 
@@ -567,17 +570,17 @@ class Store:
             return f"manifest.json does not parse as JSON ({exc.msg} at line {exc.lineno} column {exc.colno})", {}
         if not isinstance(man, dict):
             return "manifest.json is not a JSON object", {}
-        brief = {"summary": config_summary(man.get("config"))}
+        brief = {"summary": config_summary(man.get("config"))}  # for the damage message
         if man.get("run_id") != run_id or man.get("status") != "complete":
             return f"manifest.json is not the complete manifest of {run_id}", brief
         entries = man.get("tables")
         if entries is None:  # written before the manifest recorded hashes: the files must open
-            sig.extend(signature(str(folder), [FOLDER]))  # which files are read depends on the folder's entries
+            read_log.append([FOLDER, signature(str(folder), [FOLDER]), None])  # the files read depend on it
             entries = {n: {"file": f"{n}.parquet"} for n in TABLES
                        if n != "basis" or (folder / "basis.parquet").exists()}
         if not isinstance(entries, dict) or "metrics" not in entries:
             return "manifest.json lists no metrics table", brief
-        tables, sizes = {}, {}
+        tables = {}
         for name, entry in entries.items():
             fname = Path(str(entry.get("file", f"{name}.parquet"))).name
             try:
@@ -591,7 +594,7 @@ class Store:
             hashed = "sha256" in entry
             if hashed and hashlib.sha256(data).hexdigest() != entry["sha256"]:
                 return f"{fname} does not match its SHA-256 in the manifest (changed on disk)", brief
-            sizes[name] = {"size": len(data), "rows": entry.get("rows")}
+            read_log[-1][2] = entry.get("rows")
             if hashed and name not in _KEPT:  # the writer's own bytes: nothing in them to check again
                 continue
             try:
@@ -602,7 +605,7 @@ class Store:
                 return f"{fname} is not a readable Parquet file ({str(exc).splitlines()[0][:100]})", brief
             if "rows" in entry and table.num_rows != entry["rows"]:
                 return f"{fname} has {table.num_rows} rows, the manifest says {entry['rows']}", brief
-            sizes[name]["rows"] = table.num_rows
+            read_log[-1][2] = table.num_rows
             tables[name] = table
         n_iter = (man.get("config") or {}).get("n_iterations")
         if n_iter is not None and "iteration" in tables["metrics"].column_names:
@@ -611,7 +614,7 @@ class Store:
                 return f"metrics.parquet has {len(its)} iteration rows, not one per iteration (1..{int(n_iter)})", brief
         final = _final_of(tables["metrics"].to_pylist())
         ev = _eval_of(tables["eval"].to_pylist()) if "eval" in tables else {}
-        return None, _facts(dict(man, tables=sizes), final, ev)
+        return None, _facts(man, final, ev)
 
     def summary(self, run_id: str) -> str:
         """str: the config summary of a run (``task=... gamma=...``), or ``""`` if its manifest is unreadable."""
@@ -641,9 +644,11 @@ class Store:
         Returns
         -------
         list of dict
-            ``run_id``, ``reason`` (None if sound), ``summary``, ``config`` (flattened, as in
-            :meth:`runs_frame`), ``status``, ``wall_s``, ``tables`` (size and rows per table),
-            ``final`` (the last iteration's numbers), ``eval`` (per policy), ``sig``, ``checked_ns``.
+            ``run_id``, ``reason`` (None if sound; then ``summary`` names the config), ``config``
+            (flattened, as in :meth:`runs_frame`), ``status``, ``wall_s``, ``final`` (the last iteration's
+            ``iteration``, ``reward_mean``, ``kl_target``), ``eval`` (the combined policy's
+            ``collision_free_rate`` and ``success_rate``), ``files`` (the files checked), ``stat`` (their
+            size, mtime_ns and inode, flat), ``rows`` (their Parquet rows), ``checked_ns``.
         """
         cat = catalog_of(self.runs)
         cat.refresh()
@@ -661,7 +666,7 @@ class Store:
         present = set(folders)
         gone = sum(rid not in present for rid in cat.run_ids())  # folders removed (or quarantined) since
         if cat.needs_compaction(gone):
-            cat.compact({r["run_id"]: r for r in out if r.get("sig") is not None})
+            cat.compact({r["run_id"]: r for r in out if "stat" in r})
         return out
 
     def sound_run_ids(self) -> list[str]:
@@ -753,8 +758,7 @@ class Store:
         import pandas as pd
 
         fname = f"{name}.parquet"
-        ids = [r["run_id"] for r in self._sound_rows(run_ids)
-               if any(s[0] == fname and s[1] is not None for s in r["sig"] or ())]
+        ids = [r["run_id"] for r in self._sound_rows(run_ids) if fname in r.get("files", ())]
         if not ids:
             return pd.DataFrame()
         table = self._scan(fname, ids, columns)
@@ -820,9 +824,11 @@ class Store:
         return out
 
 
-#: the columns of a hashed table that a check decodes, for the catalog: the final iteration's numbers, per-policy
-_KEPT = {"metrics": ("iteration", "reward_mean", "kl_target", "kl_traj", "success_rate", "collision_rate"),
-         "eval": ("policy", "collision_free_rate", "success_rate", "reward_mean", "kl_target", "kl_traj")}
+#: the numbers the catalog keeps of a run (what ``ls`` shows): the last iteration's, the combined policy's evaluation
+FINAL = ("iteration", "reward_mean", "kl_target")
+EVAL = ("collision_free_rate", "success_rate")
+#: the columns of a hashed table that a check decodes, for the catalog
+_KEPT = {"metrics": FINAL, "eval": ("policy", *EVAL)}
 
 
 def _plain(value):
@@ -836,16 +842,15 @@ def _plain(value):
 
 
 def _final_of(records):
-    """dict: the kept metrics columns of the last iteration (``records``: one dict per iteration)."""
-    if not records:
-        return {}
-    last = max(records, key=lambda r: r.get("iteration") or 0)
-    return {k: _plain(last[k]) for k in _KEPT["metrics"] if k in last}
+    """dict: :data:`FINAL` of the last iteration (``records``: one dict per iteration; None where missing)."""
+    last = max(records, key=lambda r: r.get("iteration") or 0) if records else {}
+    return {k: _plain(last.get(k)) for k in FINAL}
 
 
 def _eval_of(records):
-    """dict policy -> the kept eval columns of that policy."""
-    return {str(r.get("policy")): {k: _plain(r[k]) for k in _KEPT["eval"][1:] if k in r} for r in records}
+    """dict: :data:`EVAL` of the combined policy (None where missing)."""
+    combined = next((r for r in records if r.get("policy") == "combined"), {})
+    return {k: _plain(combined.get(k)) for k in EVAL}
 
 
 def flatten_config(config: dict) -> dict:
@@ -869,10 +874,8 @@ def flatten_config(config: dict) -> dict:
 
 
 def _facts(manifest, final, ev):
-    """What the catalog keeps of a sound run: summary, flattened config, status, wall time, table sizes and
-    rows, the last iteration's numbers and the per-policy evaluation."""
+    """What the catalog keeps of a sound run: flattened config, status, wall time, the last iteration's numbers
+    and the combined policy's evaluation."""
     config = manifest.get("config")
-    tables = {n: {"size": e.get("size"), "rows": e.get("rows")} for n, e in manifest.get("tables", {}).items()}
-    return {"summary": config_summary(config), "config": flatten_config(config) if isinstance(config, dict) else {},
-            "status": manifest.get("status"), "wall_s": manifest.get("wall_s"), "tables": tables, "final": final,
-            "eval": ev}
+    return {"config": flatten_config(config) if isinstance(config, dict) else {}, "status": manifest.get("status"),
+            "wall_s": manifest.get("wall_s"), "final": final, "eval": ev}

@@ -68,9 +68,9 @@ def counting(monkeypatch):
     calls = []
     real = Store._examine_files
 
-    def examine(self, run_id, folder, sig):
+    def examine(self, run_id, folder, read):
         calls.append(run_id)
-        return real(self, run_id, folder, sig)
+        return real(self, run_id, folder, read)
 
     monkeypatch.setattr(Store, "_examine_files", examine)
     return calls
@@ -125,10 +125,10 @@ def _truncate(path):
 
 
 def _edit(path):
-    """Change a number in a row by hand, keeping the JSON valid (gamma 0.1 -> 0.7)."""
+    """Change a run's status in the base by hand, keeping the JSON valid (a listing that trusted it would show it)."""
     head, body = path.read_text().split("\n", 1)
-    assert '"gamma":0.1,' in body
-    path.write_text(head + "\n" + body.replace('"gamma":0.1,', '"gamma":0.7,', 1))
+    assert '"complete"' in body
+    path.write_text(head + "\n" + body.replace('"complete"', '"completE"', 1))
 
 
 CATALOG_DAMAGE = {"deleted": lambda p: shutil.rmtree(p.parent), "truncated": _truncate, "edited": _edit,
@@ -144,7 +144,7 @@ def test_a_damaged_catalog_is_rebuilt_and_ls_lists_the_same(store, damage, capsy
     CATALOG_DAMAGE[damage](base)
     fresh_process_view(store)
     code, again, err = ls(store, capsys, "--format", "csv")
-    assert code == 0 and again == first and "0.7" not in again
+    assert code == 0 and again == first and "completE" not in again
     head, body = base.read_bytes().split(b"\n", 1)
     import hashlib
 
@@ -224,8 +224,10 @@ def test_two_processes_writing_at_once_leave_a_correct_catalog(tmp_path, capsys)
     assert sorted(cat.run_ids()) == store.run_folders() and len(cat.run_ids()) == 80
     for rid in cat.run_ids():
         (row,) = cat.rows_of(rid)
-        reason, facts, sig = store._examine(rid)
-        assert reason is None and row["reason"] is None and row["sig"] == sig
+        reason, facts, read = store._examine(rid)
+        assert reason is None and row["reason"] is None
+        assert row["files"] == [f for f, _, _ in read] and row["rows"] == [n for _, _, n in read]
+        assert row["stat"] == [x for _, st, _ in read for x in st]
         assert json.dumps({k: row[k] for k in facts}) == json.dumps(facts)  # NaN-safe comparison
     age(store)
     assert [r["run_id"] for r in store.catalog_rows()] == store.run_folders()
