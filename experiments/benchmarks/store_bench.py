@@ -195,6 +195,9 @@ def store_rows(ctx, row_type):
     rows = []
     try:
         store = Store(base / "store")
+        if len(store.run_folders()) > sizes[0]:
+            raise ValueError(f"--store-dir {base} holds {len(store.run_folders())} runs, more than the first size "
+                             f"{sizes[0]}; give an empty folder, or sizes from {len(store.run_folders())} up")
         made = []
         flt = _filter_of(sources)
         for n in sizes:

@@ -440,7 +440,10 @@ def reproduction_rows(ctx):
 def store_rows_case(ctx):
     from .store_bench import store_rows
 
-    return store_rows(ctx, Row)
+    try:
+        return store_rows(ctx, Row)
+    except ValueError as exc:
+        raise Skip(str(exc)) from None
 
 
 # --------------------------------------------------------------- output
