@@ -25,6 +25,7 @@ _MODULES = (
     "mpadapt.experiments.fig4_5",
     "mpadapt.experiments.fig_activations",
     "mpadapt.experiments.ablation_activations",
+    "mpadapt.experiments.methods_comparison",
 )
 
 
@@ -72,6 +73,9 @@ class Entry:
     on_demand : bool
         ``mpadapt report --run-missing`` makes the entry's runs only when the entry is named with ``--only``
         (an ablation that is not part of the reproduction's budget); it is drawn whenever its runs exist.
+    summary : callable or None
+        A table's ``summary(table) -> [(heading, paragraph), ...]``: what the index page says of it in words,
+        computed from the drawn table (e.g. which method wins where).
     """
 
     name: str
@@ -82,6 +86,7 @@ class Entry:
     thesis_figure: str = ""
     also: tuple = ()
     on_demand: bool = False
+    summary: Callable | None = None
 
     @property
     def experiments(self):
@@ -123,10 +128,10 @@ def _remember_source(module):
             SOURCES[module.__name__] = ""
 
 
-def _register(kind, name, command, caption, thesis_figure, also, on_demand):
+def _register(kind, name, command, caption, thesis_figure, also, on_demand, summary=None):
     def deco(func):
         _REGISTRY[name] = Entry(name, kind, func, command, caption, str(thesis_figure or ""), tuple(also),
-                                bool(on_demand))
+                                bool(on_demand), summary)
         return func
     return deco
 
@@ -141,9 +146,10 @@ def figure(name, command, caption="", thesis_figure="", also=(), on_demand=False
     return _register("figure", name, command, caption, thesis_figure, also, on_demand)
 
 
-def table(name, command, caption="", thesis_figure="", also=(), on_demand=False):
-    """Decorator: register a table function under ``name`` (the other arguments as for :func:`figure`)."""
-    return _register("table", name, command, caption, thesis_figure, also, on_demand)
+def table(name, command, caption="", thesis_figure="", also=(), on_demand=False, summary=None):
+    """Decorator: register a table function under ``name`` (the other arguments as for :func:`figure`;
+    ``summary`` as :class:`Entry`)."""
+    return _register("table", name, command, caption, thesis_figure, also, on_demand, summary)
 
 
 def registry():

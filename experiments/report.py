@@ -182,8 +182,9 @@ def incomplete(store, experiment):
     from .sweeps import load_sweep, select_sweep
 
     sweep = load_sweep(experiment)
-    # the jobs are the cartesian product of the swept values (sweeps.sweep_configs), each run `repeats` times
-    want = math.prod(len(v) for v in sweep.params.values()) * sweep.repeats
+    # the jobs are the cartesian product of the swept values (sweeps.sweep_configs), each run `repeats` times;
+    # a sweep over config groups makes those of each of its cases
+    want = sum(math.prod(len(v) for v in case.params.values()) * case.repeats for case in sweep.cases or (sweep,))
     try:
         have = len(select_sweep(store, sweep))
     except MissingRuns:
@@ -373,6 +374,11 @@ def _sweep_settings(entry):
         sweep = load_sweep(entry.experiment)
     except FileNotFoundError:
         return ""
+    if sweep.cases:
+        names = ", ".join(case.name.split("[", 1)[1].rstrip("]") + f" ({counted(case.repeats, 'repeat')})"
+                          for case in sweep.cases)
+        return (f"<p class=small><b>Sweep</b> <code>conf/experiment/{entry.experiment}.yaml</code> over config "
+                f"groups, {counted(len(sweep.cases), 'case')}: {html.escape(names)}.</p>")
     fixed = ", ".join(f"{k}={v}" for k, v in sweep.criteria.items() if not k.startswith("algorithm."))
     swept = ", ".join(f"{k} in {{{', '.join(map(str, v))}}}" for k, v in sweep.params.items())
     return (f"<p class=small><b>Sweep</b> <code>conf/experiment/{entry.experiment}.yaml</code> "
@@ -482,6 +488,8 @@ def index_html(store, folder, entries, outcomes):
             parts.append(f"<a href='{e.name}.pdf'><img src='{e.name}.png' alt='{e.name}'></a>")
         elif e.kind == "table" and e.name in tables:
             parts.append(_df_html(tables[e.name]))
+            for heading, text in (e.summary(tables[e.name]) if e.summary is not None else ()):
+                parts.append(f"<p><b>{html.escape(heading)}.</b> {html.escape(text)}</p>")
         if files:
             parts.append("<p class=small>Files: " + ", ".join(f"<a href='{f}'>{f}</a>" for f in files) + "</p>")
         parts.append(_sweep_settings(e))

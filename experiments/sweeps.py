@@ -57,6 +57,10 @@ class Sweep:
     unread : tuple of str
         The run keys the sweep's one algorithm does not read (:meth:`mpadapt.methods.MethodSpec.ignores`):
         its runs do not hold them, so a run that holds one was made under another identity rule.
+    cases : tuple of Sweep
+        A sweep over config groups (``+comparison/scene: a,b``, each option a partial experiment file): one
+        sweep per combination of their options, named ``NAME[a,x]``, read as if the experiment file and the
+        option files were one; the sweep itself is their union (no task or algorithm of its own).
     """
 
     name: str
@@ -69,6 +73,7 @@ class Sweep:
     report: dict = field(default_factory=dict)
     per_algorithm: dict = field(default_factory=dict)
     unread: tuple = ()
+    cases: tuple = ()
 
 
 def _float_like(v):
@@ -89,7 +94,8 @@ def load_sweep(name):
     """Read ``conf/experiment/<name>.yaml``, again only when a file it reads changed.
 
     The cache key is the conf folder, the name and the modification time and size of the experiment file,
-    config.yaml and every algorithm file (OmegaConf's YAML loading was most of the figures' time in tests);
+    config.yaml and every group file (algorithms, tasks, the options of swept config groups); OmegaConf's YAML
+    loading was most of the figures' time in tests;
     a :class:`Sweep` is frozen, so callers share it.
 
     Raises
@@ -99,10 +105,46 @@ def load_sweep(name):
     """
     conf = conf_dir()
     key = (str(conf), name, file_stamp(conf / "experiment" / f"{name}.yaml"), file_stamp(conf / "config.yaml"),
-           tuple(sorted((p.name, file_stamp(p)) for p in (conf / "algorithm").glob("*.yaml"))))
+           tuple(sorted((str(p.relative_to(conf)), file_stamp(p)) for p in conf.rglob("*.yaml")
+                        if p.parent.name != "experiment")))
     if key not in _SWEEPS:
         _SWEEPS[key] = _read_sweep(conf, name)
     return _SWEEPS[key]
+
+
+def _swept(raw):
+    """The ``hydra.sweeper.params`` of an experiment file, as written."""
+    return dict(((raw.get("hydra") or {}).get("sweeper") or {}).get("params", {}) or {})
+
+
+def _groups(conf, raw):
+    """The swept keys of an experiment file that select options of a config group (not task or algorithm)."""
+    return {k: v for k, v in _swept(raw).items()
+            if k.lstrip("+") not in ("task", "algorithm") and (conf / k.lstrip("+")).is_dir()}
+
+
+def _cases(conf, raw, groups):
+    """[(options, raw)]: one experiment per combination of the group options, the options' files merged into the
+    experiment file's keys in the order swept (their ``defaults`` appended), its other sweeps kept."""
+    import itertools
+
+    base = {k: v for k, v in raw.items() if k not in ("defaults", "hydra")}
+    rest = {k: v for k, v in _swept(raw).items() if k not in groups}
+    out = []
+    options = [[v.strip() for v in str(values).split(",")] for values in groups.values()]
+    for combo in itertools.product(*options):
+        merged = OmegaConf.create(base)
+        defaults = list(raw.get("defaults", []))
+        for key, option in zip(groups, combo, strict=True):
+            part = OmegaConf.to_container(OmegaConf.load(conf / key.lstrip("+") / f"{option}.yaml"))
+            defaults += part.pop("defaults", [])
+            merged = OmegaConf.merge(merged, part)
+        case = OmegaConf.to_container(merged, resolve=True)
+        case["defaults"] = defaults
+        if rest:
+            case["hydra"] = {"sweeper": {"params": rest}}
+        out.append((combo, case))
+    return out
 
 
 def _read_sweep(conf, name):
@@ -112,6 +154,18 @@ def _read_sweep(conf, name):
         known = ", ".join(sorted(p.stem for p in (conf / "experiment").glob("*.yaml")))
         raise FileNotFoundError(f"experiment {name!r} has no file {path}; known: {known}")
     raw = OmegaConf.to_container(OmegaConf.load(path))
+    command = f"mpadapt run -m +experiment={name}"
+    groups = _groups(conf, raw)
+    if groups:  # a sweep over config groups: one sweep per case, the whole their union
+        cases = tuple(_sweep_of(conf, f"{name}[{','.join(options)}]", case, command)
+                      for options, case in _cases(conf, raw, groups))
+        return Sweep(name, command, None, None, {}, _swept(raw), int(raw.get("repeats", 1)),
+                     dict(raw.get("report") or {}), cases=cases)
+    return _sweep_of(conf, name, raw, command)
+
+
+def _sweep_of(conf, name, raw, command):
+    """The :class:`Sweep` of an experiment's keys ``raw`` (one file, or a case of a sweep over config groups)."""
     top = OmegaConf.to_container(OmegaConf.load(conf / "config.yaml"))
     for key in _DEFAULTED:
         raw.setdefault(key, top[key])
@@ -125,8 +179,8 @@ def _read_sweep(conf, name):
     algo_defaults = OmegaConf.to_container(OmegaConf.load(conf / "algorithm" / f"{algorithm}.yaml"))
     criteria.update({f"algorithm.{k}": v for k, v in algo_defaults.items()})
     for key, value in raw.items():
-        if key == "task" and isinstance(value, dict):  # task keys set by the experiment file
-            criteria.update({f"task.{k}": _float_like(v) for k, v in value.items() if k != "name"})
+        if key in ("task", "algorithm") and isinstance(value, dict):  # task or algorithm keys set by the file
+            criteria.update({f"{key}.{k}": _float_like(v) for k, v in value.items() if k != "name"})
         elif key not in _NOT_CRITERIA:
             criteria[key] = _float_like(value)
     if "epsilon" in criteria:
@@ -152,8 +206,8 @@ def _read_sweep(conf, name):
         for algo in per_algorithm:
             per_algorithm[algo][key] = value if key in reads[algo] else None
     unread = () if per_algorithm else methods.find(algorithm).ignores()
-    return Sweep(name, f"mpadapt run -m +experiment={name}", task, algorithm, criteria, params,
-                 int(raw.get("repeats", 1)), dict(raw.get("report") or {}), per_algorithm, unread)
+    return Sweep(name, command, task, algorithm, criteria, params, int(raw.get("repeats", 1)),
+                 dict(raw.get("report") or {}), per_algorithm, unread)
 
 
 def select_sweep(store, sweep, **extra):
@@ -164,6 +218,18 @@ def select_sweep(store, sweep, **extra):
     MissingRuns
         If none match.
     """
+    if sweep.cases:  # a sweep over config groups: the union of its cases' runs
+        import pandas as pd
+
+        found = []
+        for case in sweep.cases:
+            try:
+                found.append(select_sweep(store, case, **extra))
+            except MissingRuns:
+                pass
+        if not found:
+            raise MissingRuns(sweep.command)
+        return pd.concat(found, ignore_index=True).drop_duplicates("run_id")
     criteria = {k.replace(".", "__"): v for k, v in sweep.criteria.items()}
     criteria.update(extra)
     runs = select_runs(store, sweep.command, sweep.task, skip=[k for k in sweep.params if k.startswith("task.")],
@@ -212,28 +278,38 @@ def sweep_configs(name, **overrides):
 
     config.yaml, the task and algorithm files the experiment selects, the experiment's own keys, then
     one job per combination of its swept values; ``overrides`` (dotted keys) are applied last.  Hydra's
-    expansion (``mpadapt.cli.sweep.jobs``) gives the same configs; a test in tests/cli checks that.
+    expansion (``mpadapt.cli.sweep.jobs``) gives the same configs; a test in tests/cli checks that.  A sweep
+    over config groups gives its cases' jobs, case by case.
 
     Returns
     -------
     list of dict
     """
-    import itertools
-
     conf = conf_dir()
     sweep = load_sweep(name)
+    raw = OmegaConf.to_container(OmegaConf.load(conf / "experiment" / f"{name}.yaml"))
+    groups = _groups(conf, raw)
+    if groups:
+        return [cfg for (_, case_raw), case in zip(_cases(conf, raw, groups), sweep.cases, strict=True)
+                for cfg in _configs(conf, case, case_raw, overrides)]
+    return _configs(conf, sweep, raw, overrides)
+
+
+def _configs(conf, sweep, raw, overrides):
+    """:func:`sweep_configs` of one sweep whose experiment keys are ``raw``."""
+    import itertools
+
     top = OmegaConf.to_container(OmegaConf.load(conf / "config.yaml"))
     top.pop("defaults", None)
     top.pop("hydra", None)
-    raw = OmegaConf.to_container(OmegaConf.load(conf / "experiment" / f"{name}.yaml"))
     base = dict(top)
     base["task"] = OmegaConf.to_container(OmegaConf.load(conf / "task" / f"{sweep.task}.yaml"))
     base["algorithm"] = OmegaConf.to_container(OmegaConf.load(conf / "algorithm" / f"{sweep.algorithm}.yaml"))
     for key, value in raw.items():
         if key in ("defaults", "hydra"):
             continue
-        if key == "task" and isinstance(value, dict):
-            base["task"].update(value)
+        if key in ("task", "algorithm") and isinstance(value, dict):  # keys of the selected task / algorithm
+            base[key].update(value)
         else:
             base[key] = value
     out = []

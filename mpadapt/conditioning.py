@@ -40,9 +40,11 @@ from numpy.typing import ArrayLike
 from scipy.linalg import cho_factor, cho_solve
 
 from .gaussian import Gaussian
+from .methods import Method
 
-__all__ = ["ViaPoint", "TaskViaPoint", "ConditioningSpec", "condition", "posterior_moments", "condition_linear",
-           "joint_via_points", "condition_equality", "selection_rows", "condition_task_points", "ConditioningResult"]
+__all__ = ["Conditioning", "ViaPoint", "TaskViaPoint", "ConditioningSpec", "condition", "posterior_moments",
+           "condition_linear", "joint_via_points", "condition_equality", "selection_rows", "condition_task_points",
+           "ConditioningResult"]
 
 
 @dataclass(frozen=True)
@@ -473,3 +475,52 @@ def condition(policy: Gaussian, basis, n_dofs: int, spec: ConditioningSpec, max_
     cov[pinned, :] = 0.0
     cov[:, pinned] = 0.0
     return ConditioningResult(mean, cov, pinned, 1, 0.0, True)
+
+
+# ---------------------------------------------------------------------- the method (algorithm=conditioning)
+class Conditioning(Method):
+    """``algorithm=conditioning``: pi_d conditioned on the task's via-points, once, without rollouts.
+
+    The task names its via-points (``task.conditioning_spec``, hand-chosen rules: see the task's docstring and
+    docs/methods.md); :func:`condition` makes the one joint update (iterating the linearisation for task-space
+    via-points).  The policy it returns is evaluated like every method's, by sampling it.
+
+    Parameters
+    ----------
+    task : Task
+        With a ``conditioning_spec`` method (hole reaching, the broken joint, table wiping).
+    joint_std, point_std : float, > 0
+        Standard deviations of joint-space [rad] and task-space [m] via-points.
+    clearance : float >= 0 or None
+        How far [m] a via-point clears the obstacle (None: the task's default).
+    tolerance : float, > 0
+        The iterated linearisation stops when the mean's point is this close [m] to a task-space via-point.
+    """
+
+    rollouts = False
+
+    def __init__(self, task, joint_std=1e-3, point_std=1e-3, clearance=None, tolerance=5e-3):
+        if not hasattr(task, "conditioning_spec"):
+            raise ValueError(f"algorithm=conditioning needs the task's via-points and task={task.name!r} names none; "
+                             "allowed: task=hole_reach, hole_reach_broken_joint, table_wipe (a task of your own: "
+                             "give it a conditioning_spec method)")
+        for key, value in (("joint_std", joint_std), ("point_std", point_std), ("tolerance", tolerance)):
+            if not (isinstance(value, (int, float)) and not isinstance(value, bool) and value > 0):
+                raise ValueError(f"algorithm.{key}={value!r} is not allowed; allowed: a number > 0")
+        if clearance is not None and not (isinstance(clearance, (int, float)) and clearance >= 0):
+            raise ValueError(f"algorithm.clearance={clearance!r} is not allowed; allowed: a number >= 0 or null")
+        self.task = task
+        self.keys = {"joint_std": float(joint_std), "point_std": float(point_std), "tolerance": float(tolerance)}
+        if clearance is not None:
+            self.keys["clearance"] = float(clearance)
+        self.policy = task.demo_policy
+        self.result = None
+
+    def solve(self, rng):
+        """Condition pi_d on the task's via-points; ``info`` has ``kl_target`` and ``update`` (``ok``, or
+        ``unconverged`` if the linearisation stopped short of a task-space via-point)."""
+        spec = self.task.conditioning_spec(**self.keys)
+        self.result = condition(self.task.demo_policy, self.task.basis, self.task.n_dofs, spec)
+        self.policy = self.result.policy
+        return {"kl_target": self.policy.kl(self.task.demo_policy),
+                "update": "ok" if self.result.converged else "unconverged"}

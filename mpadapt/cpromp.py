@@ -49,9 +49,10 @@ from scipy.linalg import cho_factor, cho_solve
 
 from .chance import gamma_mass, sigma_points, ut_weights
 from .gaussian import Gaussian
+from .methods import Method
 
-__all__ = ["ChanceConstraint", "Problem", "Solution", "solve", "violation_rates", "sampled_violation_rates",
-           "binomial_margin", "KINDS"]
+__all__ = ["ConstrainedProMP", "ChanceConstraint", "Problem", "Solution", "solve", "violation_rates",
+           "sampled_violation_rates", "binomial_margin", "KINDS"]
 
 KINDS = ("repeller", "waypoint")
 
@@ -527,3 +528,70 @@ def sampled_violation_rates(constraints: Sequence[ChanceConstraint], policy: Gau
             count += violation_rates(con, q) * m
         done += m
     return [count / n_samples for count in counts]
+
+
+# ---------------------------------------------------------------------- the method (algorithm=cpromp)
+def _positive(key, value, integer=False):
+    ok = isinstance(value, int) if integer else isinstance(value, (int, float))
+    if isinstance(value, bool) or not ok or value <= 0:
+        raise ValueError(f"algorithm.{key}={value!r} is not allowed; allowed: {'an integer' if integer else 'a number'}"
+                         " > 0")
+    return value
+
+
+class ConstrainedProMP(Method):
+    """``algorithm=cpromp``: Constrained ProMPs on the task's chance constraints, solved once, without rollouts.
+
+    The task names its constraints (``task.chance_constraints``: repellers for its obstacles, waypoints for its
+    goals, hand-chosen: see docs/methods.md); :func:`solve` finds ``q``.  Pinned weights (``task.forced_zero``,
+    a broken joint) stay at zero.  The policy is evaluated like every method's, by sampling it.
+
+    Parameters
+    ----------
+    task : Task
+        With a ``chance_constraints`` method and a primitive basis.
+    alpha : float in (0, 1)
+    margin : float >= 0
+    lr, lambda0 : float > 0
+        Multiplier learning rate and initial multiplier (:func:`solve`).
+    max_outer, sub_iters : int > 0
+    step_stride : int > 0
+        Constrain every ``step_stride``-th step of the every-step constraints (1: all).
+    """
+
+    rollouts = False
+
+    def __init__(self, task, alpha=0.05, margin=0.0, lr=1.0, lambda0=20.0, max_outer=10, sub_iters=100,
+                 step_stride=1):
+        if not hasattr(task, "chance_constraints") or task.basis is None:
+            raise ValueError(f"algorithm=cpromp needs the task's chance constraints and task={task.name!r} names none; "
+                             "allowed: task=hole_reach, hole_reach_broken_joint, table_wipe (a task of your own: "
+                             "give it a basis and a chance_constraints method)")
+        if isinstance(alpha, bool) or not isinstance(alpha, (int, float)) or not 0 < alpha < 1:
+            raise ValueError(f"algorithm.alpha={alpha!r} is not allowed; allowed: a number in (0, 1)")
+        if isinstance(margin, bool) or not isinstance(margin, (int, float)) or margin < 0:
+            raise ValueError(f"algorithm.margin={margin!r} is not allowed; allowed: a number >= 0")
+        self.task = task
+        self.alpha, self.margin = float(alpha), float(margin)
+        self.options = {"lr": float(_positive("lr", lr)), "lambda0": float(_positive("lambda0", lambda0)),
+                        "max_outer": _positive("max_outer", max_outer, True),
+                        "sub_iters": _positive("sub_iters", sub_iters, True)}
+        self.step_stride = _positive("step_stride", step_stride, True)
+        self.policy = task.demo_policy
+        self.solution = None
+
+    def problem(self) -> Problem:
+        """The :class:`Problem` of the task's constraints (every ``step_stride``-th step)."""
+        cons = self.task.chance_constraints(self.alpha, self.margin)
+        if self.step_stride > 1:
+            cons = [ChanceConstraint(c.name, c.kind, np.asarray(c.steps)[::self.step_stride], c.quantity, c.threshold,
+                                     c.alpha, c.event) if np.size(c.steps) > 1 else c for c in cons]
+        task = self.task
+        return Problem(task.demo_policy, task.basis.phi, task.n_dofs, cons, pinned=task.forced_zero)
+
+    def solve(self, rng):
+        """Solve Constrained ProMPs; ``info`` has ``kl_target`` and ``update`` (``ok``, or ``unconverged`` when
+        the outer iterations ran out before the stopping rule of :func:`solve` held)."""
+        self.solution = solve(self.problem(), **self.options)
+        self.policy = self.solution.policy
+        return {"kl_target": self.solution.kl, "update": "ok" if self.solution.converged else "unconverged"}

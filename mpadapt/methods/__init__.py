@@ -36,6 +36,8 @@ _REGISTRY = {
     "adapter": "mpadapt.adapter:Adapter",
     "reps": "mpadapt.reps:REPS",
     "cmaes": "mpadapt.cmaes:CMAES",
+    "conditioning": "mpadapt.conditioning:Conditioning",
+    "cpromp": "mpadapt.cpromp:ConstrainedProMP",
 }
 
 #: the names of this package's methods

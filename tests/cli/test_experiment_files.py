@@ -12,8 +12,14 @@ from mpadapt.experiments.sweeps import CONF, load_sweep
 NAMES = sorted(p.stem for p in (CONF / "experiment").glob("*.yaml"))
 
 
+def _cases(name):
+    """The sweeps of an experiment file: itself, or the cases of a sweep over config groups."""
+    sweep = load_sweep(name)
+    return sweep.cases or (sweep,)
+
+
 def _n_jobs(name):
-    return len(list(itertools.product(*load_sweep(name).params.values())))
+    return sum(len(list(itertools.product(*case.params.values()))) for case in _cases(name))
 
 
 #: Hydra composes about 0.2 s per job: the sweeps of more than 6 jobs are checked in the full suite only
@@ -28,17 +34,21 @@ def hydra_jobs(name):
 
 @pytest.mark.parametrize("name", COMPOSED)
 def test_experiment_expands_to_the_product_of_its_swept_values(name):
-    """One job per combination of the file's swept values, each with the file's fixed keys."""
-    sweep = load_sweep(name)
-    cfgs = hydra_jobs(name)
-    assert len(cfgs) == len(list(itertools.product(*sweep.params.values())))
-    assert all(c["experiment"] == name and c["task"]["name"] == sweep.task for c in cfgs)
-    for key, value in sweep.criteria.items():
-        section, _, sub = key.partition(".")
-        got = [c[section][sub] if sub else c[key] for c in cfgs]
-        assert all(g == pytest.approx(value) if isinstance(value, float) else g == value for g in got), key
-    if "gamma" in sweep.params:
-        assert sorted({float(c["gamma"]) for c in cfgs}) == sorted({float(g) for g in sweep.params["gamma"]})
+    """One job per combination of the file's swept values, each with the file's fixed keys (a sweep over config
+    groups: each case's jobs, in the order Hydra makes them, with the case's keys)."""
+    everything = hydra_jobs(name)
+    assert len(everything) == _n_jobs(name)
+    start = 0
+    for sweep in _cases(name):
+        n = len(list(itertools.product(*sweep.params.values())))
+        cfgs, start = everything[start:start + n], start + n
+        assert all(c["experiment"] == name and c["task"]["name"] == sweep.task for c in cfgs)
+        for key, value in sweep.criteria.items():
+            section, _, sub = key.partition(".")
+            got = [c[section][sub] if sub else c[key] for c in cfgs]
+            assert all(g == pytest.approx(value) if isinstance(value, float) else g == value for g in got), key
+        if "gamma" in sweep.params:
+            assert sorted({float(c["gamma"]) for c in cfgs}) == sorted({float(g) for g in sweep.params["gamma"]})
 
 
 def test_gamma_sweep_spans_zero_to_collapse():

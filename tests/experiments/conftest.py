@@ -47,6 +47,16 @@ TINY = {
                              "params": {"task.activation_cost": "0"}},
     "activations_broken": {"n_iterations": 2, "n_samples": 32, "repeats": 1, "eval_samples": 60,
                            "params": {"task.activation_cost": "0"}},
+    "methods": {},
+}
+
+#: per option file of a config group that an experiment sweeps (conf/<group>/<option>.yaml): keys to replace
+#: (a mapping value, e.g. ``algorithm``, is merged into the file's)
+TINY_OPTIONS = {
+    "comparison/scene/obstacle": {"n_iterations": 3, "n_samples": 30, "repeats": 2, "eval_samples": 60},
+    "comparison/scene/broken_joint": {"n_iterations": 2, "n_samples": 30, "repeats": 2, "eval_samples": 60},
+    "comparison/scene/table_wipe": {"n_iterations": 2, "n_samples": 40, "repeats": 2, "eval_samples": 40},
+    "comparison/method/cpromp": {"algorithm": {"max_outer": 1, "sub_iters": 3, "step_stride": 40}},
 }
 
 
@@ -62,6 +72,20 @@ def shrink(conf, name, sizes):
     path.write_text(head + "\n" + yaml.safe_dump(data, sort_keys=False))
 
 
+def shrink_option(conf, option, sizes):
+    """Rewrite ``conf/<option>.yaml`` (an option of a config group, e.g. ``comparison/scene/obstacle``) with
+    ``sizes``."""
+    path = conf / f"{option}.yaml"
+    head, body = path.read_text().split("\n", 1)  # keep "# @package _global_"
+    data = yaml.safe_load(body)
+    for key, value in sizes.items():
+        if isinstance(value, dict):
+            data.setdefault(key, {}).update(value)
+        else:
+            data[key] = value
+    path.write_text(head + "\n" + yaml.safe_dump(data, sort_keys=False))
+
+
 def _build(root):
     """Run every sweep of TINY (with $MPADAPT_CONF at the shrunk copy) into ``root``."""
     # A throw-away store: no fsync (durability is tests/test_store_faults.py's), package versions looked up once
@@ -73,7 +97,7 @@ def _build(root):
             sweep = load_sweep(name)
             for raw in sweep_configs(name, results_dir=str(root), verbose=0):
                 cfg = normalise(raw)
-                for rep in range(sweep.repeats):
+                for rep in range(int(raw.get("repeats", sweep.repeats))):  # a case of a group sweep has its own
                     run_one(cfg, rep)
     finally:
         os.fsync, experiment.package_versions = saved
@@ -110,6 +134,8 @@ def tiny_env(tmp_path_factory, request):
     shutil.copytree(CONF, conf)
     for name, sizes in TINY.items():
         shrink(conf, name, sizes)
+    for option, sizes in TINY_OPTIONS.items():
+        shrink_option(conf, option, sizes)
     root = tmp_path_factory.mktemp("store") / "store"
     old = os.environ.get("MPADAPT_CONF")
     os.environ["MPADAPT_CONF"] = str(conf)
