@@ -19,6 +19,7 @@ from matplotlib.figure import Figure
 
 from . import MissingRuns, figure, table
 from .hole_reach_store import stored_basis
+from .plot_style import plain_log_ticks
 from .stats import counted, mean_std, paired_difference
 from .sweeps import load_sweep, select_sweep
 
@@ -26,7 +27,7 @@ NAME = "methods"
 COMMAND = load_sweep(NAME).command
 SCENES = ("obstacle", "broken_joint", "table_wipe")
 METHODS = ("conditioning", "cpromp", "reps", "cmaes", "ours")
-LABELS = {"conditioning": "ProMP conditioning", "cpromp": "Constrained ProMPs", "reps": "REPS (gamma = 0)",
+LABELS = {"conditioning": "ProMP conditioning", "cpromp": "Constrained ProMPs", "reps": "REPS at gamma = 0",
           "cmaes": "CMA-ES", "ours": "ours"}
 SCENE_LABELS = {"obstacle": "hole reaching past the obstacle (4.1.1)", "broken_joint": "the broken joint (4.1.2)",
                 "table_wipe": "table wiping (4.2)"}
@@ -152,8 +153,9 @@ def table_methods(store):
     "(KL to pi_d of the per-step joint marginals, nats per step, log scale)."))
 def fig_methods(store):
     frame = per_run(store, case_runs(store))
-    fig = Figure(figsize=(15, 5.2), layout="constrained")
+    fig = Figure(figsize=(15, 5.6), layout="constrained")
     axes = fig.subplots(1, len(SCENES), sharey=True)
+    handles = {}
     for ax, scene in zip(axes, SCENES, strict=True):
         here = frame[frame["scene"] == scene]
         for method in METHODS:
@@ -162,16 +164,23 @@ def fig_methods(store):
                 continue
             x = np.maximum(grp["kl_traj"].to_numpy(float), 1e-3)
             ax.scatter(x, grp["success"], marker=MARKERS[method], color=COLORS[method], s=22, alpha=0.55)
-            ax.scatter([x.mean()], [grp["success"].mean()], marker=MARKERS[method], color=COLORS[method], s=140,
-                       edgecolors="k", linewidths=1.2, label=f"{LABELS[method]} ({counted(len(grp), 'run')})")
+            handles[method] = ax.scatter([x.mean()], [grp["success"].mean()], marker=MARKERS[method],
+                                         color=COLORS[method], s=140, edgecolors="k", linewidths=1.2)
+            ax.annotate(counted(len(grp), "run"), (x.mean(), grp["success"].mean()), textcoords="offset points",
+                        xytext=(9, -3), fontsize=7.5)
         ax.set_xscale("log")
+        ax.margins(x=0.12)
+        plain_log_ticks(ax.xaxis)
+        ax.set_ylim(-4, 104)
         ax.set_title(SCENE_LABELS[scene], fontsize=10)
         ax.set_xlabel("kl_traj of the executed policy to pi_d (nats per step)")
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7.5, loc="best")
     axes[0].set_ylabel("success rate of 500 samples (%)")
-    fig.suptitle("Which method wins where: success against the distance to the demonstrations "
-                 "(conditioning and Constrained ProMPs use hand-chosen via-points and constraints)")
+    fig.legend([handles[m] for m in METHODS if m in handles], [LABELS[m] for m in METHODS if m in handles],
+               loc="outside lower center", ncols=5, fontsize=8.5)
+    fig.suptitle("Which method wins where: success against the distance to the demonstrations (large markers: the "
+                 "mean over the runs, small: each run)\nconditioning and Constrained ProMPs are told hand-chosen "
+                 "via-points and constraints; REPS, CMA-ES and ours see only the reward", fontsize=11)
     return fig
 
 
@@ -179,9 +188,19 @@ def _fmt(value, unit=""):
     return f"{value:.3g}{unit}"
 
 
+def _pareto(here):
+    """Methods that no other method beats in both success (higher) and kl_traj (lower)."""
+    pts = here[["method", "success_%_mean", "kl_traj_mean"]].to_numpy()
+    keep = []
+    for m, s, k in pts:
+        if not any((s2 >= s and k2 <= k) and (s2 > s or k2 < k) for _, s2, k2 in pts):
+            keep.append(str(m))
+    return keep
+
+
 def paragraphs(tab):
-    """One paragraph per scene from ``table_methods``: who succeeds most, who stays closest to pi_d, at what cost,
-    and where ours' differences are significant (the 95 % interval excludes 0).
+    """One paragraph per scene from ``table_methods``: who succeeds most, who stays closest to pi_d, which methods
+    no other beats in both, and where the differences to ours are significant (the 95 % interval excludes 0).
 
     Parameters
     ----------
@@ -194,6 +213,7 @@ def paragraphs(tab):
         (scene label, paragraph).
     """
     out = []
+    units = {"success_%": " points", "kl_traj": " nats per step"}
     for scene in SCENES:
         here = tab[tab["scene"] == scene]
         if here.empty:
@@ -202,7 +222,8 @@ def paragraphs(tab):
         near = here.loc[here["kl_traj_mean"].idxmin()]
         parts = [f"Highest success: {best['method']} ({_fmt(best['success_%_mean'], ' %')}); "
                  f"closest to the demonstrations (kl_traj): {near['method']} ({_fmt(near['kl_traj_mean'])} nats per "
-                 f"step, success {_fmt(near['success_%_mean'], ' %')})."]
+                 f"step, success {_fmt(near['success_%_mean'], ' %')}). Not beaten in both by another method: "
+                 f"{', '.join(_pareto(here))}."]
         ours = here[here["method"] == "ours"]
         if not ours.empty:
             o = ours.iloc[0]
@@ -218,10 +239,13 @@ def paragraphs(tab):
                     if lo > 0 or hi < 0:
                         word = word_hi if lo > 0 else word_lo
                         what = "successful" if label == "success_%" else "pi_d"
-                        said.append(f"{word} {what} than ours ({r[f'd_{label}']:+.3g} [{lo:.3g}, {hi:.3g}])")
+                        said.append(f"{word} {what} than ours ({r[f'd_{label}']:+.3g} [{lo:.3g}, {hi:.3g}]"
+                                    f"{units[label]})")
+                cost = (f"{r['rollouts']:.0f} rollouts" if r["rollouts"] > 0 else "no rollouts") + \
+                    f", {r['wall_s']:.2g} s"
                 if said:
-                    parts.append(f"{r['method']}: " + ", ".join(said) + ".")
+                    parts.append(f"{r['method']} ({cost}): " + ", ".join(said) + ".")
                 else:
-                    parts.append(f"{r['method']}: not distinguishable from ours in success or kl_traj.")
+                    parts.append(f"{r['method']} ({cost}): not distinguishable from ours in success or kl_traj.")
         out.append((SCENE_LABELS[scene], " ".join(parts)))
     return out

@@ -471,6 +471,10 @@ def index_html(store, folder, entries, outcomes):
     parts.append("</table>")
     # only this build's (or the cache's) files: a missing or failed entry's old files are not shown
     order = [e for e in sorted(entries.values(), key=_order) if e.name in current]
+    for e in (e for e in order if e.summary is not None and e.name in tables):  # a table's words, from its numbers
+        parts.append(f"<h2 id='{e.name}-summary'>In words: <a href='#{e.name}'>{e.name}</a></h2>")
+        parts.extend(f"<p><b>{html.escape(heading)}.</b> {html.escape(text)}</p>"
+                     for heading, text in e.summary(tables[e.name]))
     parts.append("<h2>Contents</h2><ul>" + "".join(
         f"<li><a href='#{e.name}'>{e.name}</a> ({e.kind}{', thesis Fig. ' + e.thesis if e.thesis else ''})</li>"
         for e in order) + (f"<li><a href='#not-drawn'>not drawn yet ({len(rest)})</a></li>" if rest else "")
@@ -488,8 +492,6 @@ def index_html(store, folder, entries, outcomes):
             parts.append(f"<a href='{e.name}.pdf'><img src='{e.name}.png' alt='{e.name}'></a>")
         elif e.kind == "table" and e.name in tables:
             parts.append(_df_html(tables[e.name]))
-            for heading, text in (e.summary(tables[e.name]) if e.summary is not None else ()):
-                parts.append(f"<p><b>{html.escape(heading)}.</b> {html.escape(text)}</p>")
         if files:
             parts.append("<p class=small>Files: " + ", ".join(f"<a href='{f}'>{f}</a>" for f in files) + "</p>")
         parts.append(_sweep_settings(e))
