@@ -38,12 +38,13 @@ def test_unknown_activation_kind():
 
 def test_algorithm_options_of_an_unknown_method():
     """(What the options are: tests/methods/test_protocol.py.)"""
-    with pytest.raises(ValueError, match=r"^algorithm='cma' is unknown; known: adapter, reps, cmaes$"):
+    known = "adapter, reps, cmaes, conditioning, cpromp"
+    with pytest.raises(ValueError, match=rf"^algorithm='cma' is unknown; known: {known}$"):
         algorithm_options("cma")
 
 
 @pytest.mark.parametrize("task_kwargs, algorithm, match", [
-    ({}, {"name": "cma"}, r"^algorithm='cma' is unknown; known: adapter, reps, cmaes$"),
+    ({}, {"name": "cma"}, r"^algorithm='cma' is unknown; known: adapter, reps, cmaes, conditioning, cpromp$"),
     ({}, {"name": "adapter", "reward_estimatr": "mean"},
      r"^algorithm\.reward_estimatr is not a key of algorithm=adapter; known: delta_a, reward_estimator, "
      r"expectation_term, gamma_a \(algorithm=adapter reads gamma, epsilon_w, epsilon_a, delta, n_samples, "

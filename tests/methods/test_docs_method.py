@@ -83,7 +83,7 @@ def test_docs_method_help_and_a_mistyped_key(in_example_folder):
 
     conf = str(in_example_folder / "conf")
     text = run_help(["algorithm=cross_entropy"], conf)
-    assert "algorithm: adapter, cmaes, cross_entropy, reps" in text
+    assert "algorithm: adapter, cmaes, conditioning, cpromp, cross_entropy, reps" in text
     assert "algorithm.elite:  share of each iteration's samples that pi(w) is refitted to [now 0.2]" in text
     assert "algorithm=cross_entropy reads n_samples, n_iterations of the top-level keys, not gamma" in text
     with pytest.raises(CliError) as bad:

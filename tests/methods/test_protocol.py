@@ -12,6 +12,8 @@ import yaml
 from mpadapt import experiment, methods, runner, tasks
 from mpadapt.adapter import Adapter
 from mpadapt.cmaes import CMAES
+from mpadapt.conditioning import Conditioning
+from mpadapt.cpromp import ConstrainedProMP
 from mpadapt.experiment import ConfigError, identity, normalise, run_id, run_one
 from mpadapt.methods import INFO_KEYS, Method, method_spec
 from mpadapt.reps import REPS
@@ -30,10 +32,11 @@ def test_algorithm_options_are_read_in_one_place():
         ("delta_a", 0.0), ("reward_estimator", "joint"), ("expectation_term", True), ("gamma_a", 0.0)]
     assert methods.algorithm_options("reps") == {}
     assert methods.algorithm_options("cmaes") == {"sigma0": 1.0, "search": "joint"}
-    assert runner.ALGORITHMS == methods.BUILTIN == ("adapter", "reps", "cmaes")
+    assert runner.ALGORITHMS == methods.BUILTIN == ("adapter", "reps", "cmaes", "conditioning", "cpromp")
 
 
-@pytest.mark.parametrize("name, cls", [("adapter", Adapter), ("reps", REPS), ("cmaes", CMAES)])
+@pytest.mark.parametrize("name, cls", [("adapter", Adapter), ("reps", REPS), ("cmaes", CMAES),
+                                       ("conditioning", Conditioning), ("cpromp", ConstrainedProMP)])
 def test_defaults_agree_with_the_constructor_and_the_yaml(name, cls):
     """from_task's option defaults are the constructor's, and conf/algorithm/NAME.yaml repeats exactly them."""
     options = methods.algorithm_options(name)
@@ -46,7 +49,7 @@ def test_each_method_says_which_run_keys_it_reads():
     reads = {name: methods.find(name).reads for name in methods.BUILTIN}
     assert reads == {"adapter": ("gamma", "epsilon_w", "epsilon_a", "delta", "n_samples", "n_iterations"),
                      "reps": ("gamma", "epsilon_w", "delta", "n_samples", "n_iterations"),
-                     "cmaes": ("gamma", "n_samples", "n_iterations")}
+                     "cmaes": ("gamma", "n_samples", "n_iterations"), "conditioning": (), "cpromp": ()}
     assert methods.find("cmaes").ignores() == ("epsilon_w", "epsilon_a", "delta")
     assert methods.find("cmaes").describe_reads() == (
         "algorithm=cmaes reads gamma, n_samples, n_iterations of the top-level keys, not epsilon, epsilon_w, "
