@@ -18,9 +18,9 @@ import pandas as pd
 from matplotlib.figure import Figure
 
 from . import MissingRuns, figure, table
-from .hole_reach_store import stored_basis
 from .plot_style import plain_log_ticks
 from .stats import counted, mean_std, paired_difference
+from .stored_trajectories import stored_basis
 from .sweeps import load_sweep, select_sweep
 
 NAME = "methods"
