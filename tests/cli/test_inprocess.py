@@ -79,7 +79,8 @@ BAD = [
     (["task=nope"], r"task='nope' is unknown; known: .*toy_gamma"),
     (["+experiment=nope"], r"experiment='nope' is unknown; known: .*fig3_3"),
     (["task=hole_reech"], r"task='hole_reech' is unknown; did you mean hole_reach\?; known: combination, "),
-    (["algorithm=rep"], r"algorithm='rep' is unknown; did you mean reps\?; known: adapter, cmaes, reps$"),
+    (["algorithm=rep"], r"algorithm='rep' is unknown; did you mean reps\?; known: adapter, cmaes, conditioning, "
+                        r"cpromp, reps$"),
     (["+experiment=fig41"], r"experiment='fig41' is unknown; did you mean fig4_1\?; known: "),
     (["gamma=-1"], r"gamma=-1 is out of range; allowed: a number in \[0, 1e\+100\]"),
     (["gamma=1e300"], r"gamma=1e\+300 is out of range; allowed: a number in \[0, 1e\+100\]"),
