@@ -32,6 +32,7 @@ nav:
   - Running experiments: running.md
   - The result store: store.md
   - Reproducing the thesis: reproducing.md
+  - "Rival methods: conditioning, Constrained ProMPs": methods.md
   - Extending: extending.md
   - Performance: performance.md
   - API reference: api.md

@@ -88,9 +88,23 @@ def per_run(store, runs):
     samples = cols["n_samples"] if "n_samples" in cols else pd.Series(np.nan, index=cols.index)
     iters = cols["n_iterations"] if "n_iterations" in cols else pd.Series(np.nan, index=cols.index)
     out["rollouts"] = (samples.astype(float) * iters.astype(float)).fillna(0.0)  # rollout-free runs hold neither
-    dev = [_deviations(store, rid) for rid in out.index]
+    dev = [_deviations_kept(store, rid) for rid in out.index]
     out["start_dev"], out["end_dev"] = [d[0] for d in dev], [d[1] for d in dev]
     return out.reset_index()
+
+
+#: (store root, run id, manifest stamp) -> deviations: table_methods and fig_methods read the same 96 runs' policies
+_DEVIATIONS: dict = {}
+
+
+def _deviations_kept(store, run_id):
+    """:func:`_deviations`, computed once per run and version of its manifest (a remade run has a new one)."""
+    from mpadapt.configs import file_stamp
+
+    key = (str(store.root), run_id, file_stamp(store.runs / run_id / "manifest.json"))
+    if key not in _DEVIATIONS:
+        _DEVIATIONS[key] = _deviations(store, run_id)
+    return _DEVIATIONS[key]
 
 
 def _compare(frame, base):
