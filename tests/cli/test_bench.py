@@ -149,7 +149,7 @@ def test_store_case_times_every_operation_on_growing_stores(tmp_path, pinned, ca
     """--case store on two tiny synthetic stores copied from four runs: every operation has a row per size, the
     copies are real runs (ls lists them, a sweep of their repeats skips them all), and scaling.png is drawn."""
     from mpadapt.store import Store
-    from tests.test_store_faults import TINY, run_sweep
+    from tests.core.test_store_faults import TINY, run_sweep
 
     source = Store(tmp_path / "source")
     run_sweep(source.root, [*TINY, "gamma=0,0.1", "repeats=2"])

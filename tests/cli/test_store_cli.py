@@ -5,7 +5,7 @@ import os
 import pytest
 
 from mpadapt.store import Store
-from tests.test_store_faults import flip_byte, garbage_manifest, truncate_metrics
+from tests.core.test_store_faults import flip_byte, garbage_manifest, truncate_metrics
 
 from .conftest import run_cli
 
@@ -37,8 +37,8 @@ def test_ls_verify_and_a_rerun_of_the_sweep_repair_exactly_the_damaged_runs(resu
     again = run_cli(["run", *SWEEP], results)
     assert again.returncode == 0, again.stderr
     repaired = [line for line in again.stderr.splitlines() if "was damaged" in line]
-    assert sorted(next(w for w in line.split() if w in bad) for line in repaired) == sorted(bad)
-    assert sum("already in the store, skipped" in line for line in again.stderr.splitlines()) == 1
+    assert sorted(next(r for r in bad if r in line) for line in repaired) == sorted(bad)  # named in the path
+    assert "(3 made, 1 already in the store)" in again.stderr  # the sound run is skipped, the sweep line counts it
     assert len(list((store.runs / ".corrupt").iterdir())) == 3
 
     verify = run_cli(["verify"], results)

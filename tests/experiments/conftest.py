@@ -88,7 +88,7 @@ def shrink_option(conf, option, sizes):
 
 def _build(root):
     """Run every sweep of TINY (with $MPADAPT_CONF at the shrunk copy) into ``root``."""
-    # A throw-away store: no fsync (durability is tests/test_store_faults.py's), package versions looked up once
+    # A throw-away store: no fsync (durability is tests/core/test_store_faults.py's), package versions looked up once
     # (importlib.metadata per run); together about 40 % of the build.
     saved = os.fsync, experiment.package_versions
     os.fsync, experiment.package_versions = (lambda fd: None), functools.cache(experiment.package_versions)

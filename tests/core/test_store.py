@@ -1,4 +1,4 @@
-"""The store writes durably (fsync before and after the rename) and records what it wrote (hashes, sizes, rows)."""
+"""The store: durable writes (fsync around the rename), what it records (hashes, sizes, rows), report files."""
 
 import hashlib
 import json
@@ -8,7 +8,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from mpadapt.experiment import normalise, run_one
-from mpadapt.store import Store, config_summary
+from mpadapt.store import Store, StoreError, config_summary
 
 TOY = {"name": "toy_gamma", "optimum": [2.0, 2.0], "target_mean": [-1.0, -1.0], "target_std": 0.3,
        "disc_center": [0.5, 0.5], "disc_radius": 0.8, "disc_penalty": 4.0, "init_std": 2.0}
@@ -113,3 +113,37 @@ def test_runs_without_hashes_are_still_checked_by_opening_them(made):
     assert Store(store.root).check_run(rid) is None
     (store.runs / rid / "eval.parquet").write_bytes(b"PAR1 not really")
     assert "eval.parquet is not a readable Parquet file" in Store(store.root).check_run(rid)
+
+
+def test_run_folders_and_report_files_get_the_umask(tmp_path):
+    old = os.umask(0o002)
+    try:
+        res = run_one(toy_cfg(tmp_path), 0)
+        path = Store(tmp_path).write_report_file("t.md", "| a |\n")
+    finally:
+        os.umask(old)
+    assert (tmp_path / "runs" / res["run_id"]).stat().st_mode & 0o777 == 0o775
+    assert path.stat().st_mode & 0o777 == 0o664 and path.read_text() == "| a |\n"
+
+
+def test_report_files_are_replaced_whole_and_errors_name_the_path(tmp_path):
+    store = Store(tmp_path)
+    first = store.write_report_file("f.png", b"one")
+    assert store.write_report_file("f.png", b"two") == first and first.read_bytes() == b"two"
+    assert sorted(p.name for p in first.parent.iterdir()) == ["f.png"]
+    with pytest.raises(ValueError, match="report file name '../x' is not allowed"):
+        store.write_report_file("../x", b"")
+    blocked = Store(tmp_path / "b")
+    (tmp_path / "b").mkdir()
+    (tmp_path / "b" / "report").write_text("a file, not a folder")
+    with pytest.raises(StoreError, match=r"cannot write .*/b/report/f\.png"):
+        blocked.write_report_file("f.png", b"x")
+
+
+def test_check_readable_names_the_path(tmp_path):
+    with pytest.raises(StoreError, match=r"results_dir='.*nope' does not exist"):
+        Store(tmp_path / "nope").check_readable()
+    (tmp_path / "f").write_text("")
+    with pytest.raises(StoreError, match="is not a folder"):
+        Store(tmp_path / "f").check_readable()
+    Store(tmp_path).check_readable()

@@ -16,7 +16,7 @@ import mpadapt.catalog as catalog_mod
 from mpadapt.cli.main import main
 from mpadapt.gaussian import Gaussian
 from mpadapt.store import Store
-from tests.test_store_faults import flip_byte
+from tests.core.test_store_faults import flip_byte
 
 TOY = {"name": "toy_gamma", "optimum": [2.0, 2.0]}
 

@@ -111,7 +111,7 @@ def test_cmaes_is_pycma_in_the_whitened_coordinates_of_the_initial_policy(sigma0
     the explicit-inverse KL of the step, ess is pycma's mu_eff (the recombination weights' 1 / sum w^2) and
     sigma its step size (1e-12).  Nothing is written to the working folder (pycma's log off).  Fails if the
     whitening, the embedding of the covariance, the reward's sign or the step size is wrong."""
-    from tests.core.references import kl_dense
+    from .references import kl_dense
 
     monkeypatch.chdir(tmp_path)
     rng0 = np.random.default_rng(4)

@@ -1,4 +1,4 @@
-"""mpadapt.experiment and the store's lock, report files and modes: the library without Hydra or a terminal."""
+"""mpadapt.experiment: checked configs, run identity, progress callbacks, the per-run lock; no Hydra, no terminal."""
 
 import os
 import threading
@@ -16,7 +16,7 @@ from mpadapt.experiment import (
     run_one,
     suggest,
 )
-from mpadapt.store import Store, StoreError
+from mpadapt.store import Store
 
 TOY = {"name": "toy_gamma", "optimum": [2.0, 2.0], "target_mean": [-1.0, -1.0], "target_std": 0.3,
        "disc_center": [0.5, 0.5], "disc_radius": 0.8, "disc_penalty": 4.0, "init_std": 2.0}
@@ -126,37 +126,3 @@ def test_a_waiter_skips_what_the_holder_completed(tmp_path):
     lock.release()
     waiter.join(60)
     assert out["skipped"] and out["by_other"]
-
-
-def test_run_folders_and_report_files_get_the_umask(tmp_path):
-    old = os.umask(0o002)
-    try:
-        res = run_one(normalise(_cfg(tmp_path)), 0)
-        path = Store(tmp_path).write_report_file("t.md", "| a |\n")
-    finally:
-        os.umask(old)
-    assert (tmp_path / "runs" / res["run_id"]).stat().st_mode & 0o777 == 0o775
-    assert path.stat().st_mode & 0o777 == 0o664 and path.read_text() == "| a |\n"
-
-
-def test_report_files_are_replaced_whole_and_errors_name_the_path(tmp_path):
-    store = Store(tmp_path)
-    first = store.write_report_file("f.png", b"one")
-    assert store.write_report_file("f.png", b"two") == first and first.read_bytes() == b"two"
-    assert sorted(p.name for p in first.parent.iterdir()) == ["f.png"]
-    with pytest.raises(ValueError, match="report file name '../x' is not allowed"):
-        store.write_report_file("../x", b"")
-    blocked = Store(tmp_path / "b")
-    (tmp_path / "b").mkdir()
-    (tmp_path / "b" / "report").write_text("a file, not a folder")
-    with pytest.raises(StoreError, match=r"cannot write .*/b/report/f\.png"):
-        blocked.write_report_file("f.png", b"x")
-
-
-def test_check_readable_names_the_path(tmp_path):
-    with pytest.raises(StoreError, match=r"results_dir='.*nope' does not exist"):
-        Store(tmp_path / "nope").check_readable()
-    (tmp_path / "f").write_text("")
-    with pytest.raises(StoreError, match="is not a folder"):
-        Store(tmp_path / "f").check_readable()
-    Store(tmp_path).check_readable()
