@@ -141,15 +141,16 @@ HEADER = f"{'module':<12} {'mutants':>7} {'killed':>7} {'survived':>8} {'no_test
 
 
 def layout(work, module, spec, rev=None):
-    """Make the work folder of ``module``: the package as installed, the tests, a pyproject for mutmut."""
+    """Make the work folder of ``module``: the package as installed, the tests, a pyproject for mutmut.
+
+    ``cli/``, ``experiments/`` and ``conf/`` go inside ``mpadapt/`` (where they install, so the tests import
+    them from the copy) and, unmutated, beside it too (tests that read ``conf/`` or run a script by its path).
+    """
     work.mkdir(parents=True, exist_ok=True)
-    for old in ("mpadapt", "tests"):
+    for old in ("mpadapt", "tests", *INSTALLED_INSIDE):
         shutil.rmtree(work / old, ignore_errors=True)
     if rev is None:
-        shutil.copytree(ROOT / "mpadapt", work / "mpadapt", ignore=shutil.ignore_patterns("__pycache__"))
-        shutil.copytree(ROOT / "tests", work / "tests", ignore=shutil.ignore_patterns("__pycache__"))
-        for sub in INSTALLED_INSIDE:
-            shutil.copytree(ROOT / sub, work / "mpadapt" / sub, ignore=shutil.ignore_patterns("__pycache__"))
+        src = ROOT
     else:
         src = work / ".rev"
         shutil.rmtree(src, ignore_errors=True)
@@ -157,10 +158,12 @@ def layout(work, module, spec, rev=None):
         archive = subprocess.run(["git", "-C", str(ROOT), "archive", rev, "mpadapt", "tests", *INSTALLED_INSIDE],
                                  check=True, capture_output=True).stdout
         subprocess.run(["tar", "-x", "-C", str(src)], input=archive, check=True)
-        shutil.move(src / "mpadapt", work / "mpadapt")
-        shutil.move(src / "tests", work / "tests")
-        for sub in INSTALLED_INSIDE:
-            shutil.move(src / sub, work / "mpadapt" / sub)
+    skip = shutil.ignore_patterns("__pycache__")
+    for sub in ("mpadapt", "tests", *INSTALLED_INSIDE):
+        shutil.copytree(src / sub, work / sub, ignore=skip)
+    for sub in INSTALLED_INSIDE:
+        shutil.copytree(src / sub, work / "mpadapt" / sub, ignore=skip)
+    if rev is not None:
         shutil.rmtree(src)
     sources = [s for s in spec["source"] if (work / s).exists()]
     if not sources:
@@ -172,6 +175,7 @@ def layout(work, module, spec, rev=None):
     text = "\n".join([
         "[tool.mutmut]",
         'source_paths = ["mpadapt"]',
+        f"also_copy = {_toml_list(INSTALLED_INSIDE)}",
         f"only_mutate = {_toml_list(only)}",
         f"pytest_add_cli_args_test_selection = {_toml_list(tests)}",
         "pytest_add_cli_args = " + _toml_list(["-p", "no:cacheprovider", "-m", "not slow",
