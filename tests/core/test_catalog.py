@@ -194,7 +194,7 @@ def test_a_run_replaced_by_another_shows_the_new_one(store, capsys):
 WRITER = """
 import os, sys, time
 sys.path.insert(0, sys.argv[3])
-from tests.test_catalog import write
+from tests.core.test_catalog import write
 from mpadapt.store import Store
 store = Store(sys.argv[1])
 print("ready", flush=True)
@@ -284,7 +284,7 @@ def test_a_bulk_read_equals_reading_run_by_run(store, name):
 def test_a_bulk_read_still_checks_page_checksums(store, monkeypatch):
     """A byte flipped in a data page with the file's stat restored (the catalog cannot see it): the scan's page
     checksum fails, that run is left out as damaged and the others are read."""
-    from tests.test_store import data_page_byte
+    from tests.core.test_store import data_page_byte
 
     Store(store.root).sound_run_ids()
     path = store.runs / "run00000002" / "metrics.parquet"
