@@ -64,13 +64,35 @@ def load(target: str, key: str) -> Any:
     return obj
 
 
+#: (group, the import path and its folders' mtimes) -> the group's entry points, read once per installation state
+_ENTRY_POINTS: dict = {}
+
+
+def _entry_points(group):
+    """``importlib.metadata.entry_points(group=group)``, read again only when ``sys.path`` or a folder on it changed
+    (installing or removing a distribution changes its site-packages folder): scanning every installed
+    distribution took 14 ms, twice per run identity, which was most of a sweep's skip check."""
+    stamps = []
+    for entry in sys.path:
+        try:
+            stamps.append((entry, os.stat(entry or ".").st_mtime_ns))
+        except OSError:
+            stamps.append((entry, None))
+    key = (group, tuple(stamps))
+    if key not in _ENTRY_POINTS:
+        if len(_ENTRY_POINTS) > 32:
+            _ENTRY_POINTS.clear()
+        _ENTRY_POINTS[key] = tuple(metadata.entry_points(group=group))
+    return _ENTRY_POINTS[key]
+
+
 def registered(group: str, builtin) -> dict[str, str]:
     """dict name -> ``"module:attr (distribution)"``: what installed packages register in entry-point ``group``.
 
     Names in ``builtin`` are left out (mpadapt's own win).
     """
     out = {}
-    for ep in metadata.entry_points(group=group):
+    for ep in _entry_points(group):
         if ep.name not in builtin and ep.name not in out:
             dist = getattr(ep, "dist", None)
             out[ep.name] = f"{ep.value} ({dist.name})" if dist is not None else ep.value
@@ -79,4 +101,4 @@ def registered(group: str, builtin) -> dict[str, str]:
 
 def entry_point(group: str, name: str):
     """The first entry point ``name`` of ``group`` (``importlib.metadata.EntryPoint``), or None."""
-    return next((ep for ep in metadata.entry_points(group=group) if ep.name == name), None)
+    return next((ep for ep in _entry_points(group) if ep.name == name), None)

@@ -599,7 +599,8 @@ class Store:
                 continue
             try:
                 pf = pq.ParquetFile(pa.BufferReader(data), page_checksum_verification=True)
-                cols = [c for c in _KEPT[name] if c in pf.schema_arrow.names] if hashed else None
+                have = set(pf.schema_arrow.names)
+                cols = [c for c in _KEPT[name] if c in have] if hashed else None
                 table = pf.read(columns=cols, use_threads=False)
             except (pa.ArrowException, OSError) as exc:
                 return f"{fname} is not a readable Parquet file ({str(exc).splitlines()[0][:100]})", brief

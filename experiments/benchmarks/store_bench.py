@@ -2,9 +2,10 @@
 
 A synthetic store is made of real runs: every sound run of a source store (``--store-from``, else the bench's
 results folder if it holds runs, else one run of each experiment file's first job, made once into
-``<results>/bench/store-source``) is written again under new run ids, through :meth:`Store.write_run`, with
-its repeat index moved by a multiple of :data:`STRIDE` (so each copy is the run that ``mpadapt run`` would
-make for that repeat, and a sweep over those repeats skips it).  The store grows to each size in turn; at
+``<results>/bench/store-source``) is written again under new run ids with its repeat index moved by a multiple
+of :data:`STRIDE`, by :func:`mpadapt.experiment.run_one` with the computation replaced by the source run's
+stored result (so each copy is the run that ``mpadapt run`` would write for that repeat, through
+:meth:`Store.write_run`, and a sweep over those repeats skips it).  The store grows to each size in turn; at
 each size, in fresh processes: ``mpadapt ls`` cold (catalog removed) and warm, a filtered ``ls``, the
 report's selection for table4_1, the skip check of a sweep of 1,000 done runs (cold catalog as the baseline),
 and ``mpadapt verify`` in full and ``--changed``.  Times are the child's wall clock; its CPU time and peak
@@ -33,13 +34,13 @@ PROBE = str(Path(__file__).resolve().with_name("store_probe.py"))
 ENTRY = "table4_1"
 
 
-def identity_of(config):
-    """The run identity of a stored config (the manifest's ``config`` minus the keys that are not hashed)."""
-    return {k: v for k, v in config.items() if k not in ("epsilon", "experiment", "repeats")}
-
-
 def source_runs(store):
-    """list of (manifest, metrics records, policies, eval records, basis or None) of every sound run of ``store``."""
+    """list of (job, repeat, result) of every sound run of ``store``: the config :func:`mpadapt.experiment.normalise`
+    takes (without ``results_dir``), the repeat, and the run's stored tables as a :class:`mpadapt.runner.RunResult`."""
+    import numpy as np
+
+    from mpadapt.runner import RunResult
+
     out = []
     for rid in store.sound_run_ids():
         man = store.manifest(rid)
@@ -48,10 +49,9 @@ def source_runs(store):
         basis = None
         if "basis" in man.get("tables", {}):
             b = store.read_table("basis", [rid]).sort_values("step")
-            import numpy as np
-
             basis = (b["t"].to_numpy(), np.stack(b["phi"].to_numpy()))
-        out.append((man, metrics, store.policies(rid), ev, basis))
+        job, repeat = job_of(man["config"])
+        out.append((job, repeat, RunResult(metrics, store.policies(rid), ev, basis, float(man.get("wall_s") or 0.0))))
     return out
 
 
@@ -71,30 +71,38 @@ def make_source(folder, log, quick=False):
         run_one(normalise(cfg), 0)
 
 
-def copy_run(store, source, k):
-    """Write copy ``k`` (>= 1) of a source run into ``store``; return (new run id, config, repeat)."""
-    from mpadapt.store import run_id_of
+def grow(root, sources, n, made):
+    """Add copies of the source runs to the store at ``root`` until ``made`` (its (job, repeat) list) has ``n``.
 
-    man, metrics, policies, ev, basis = source
-    config = dict(man["config"])
-    repeat = int(config.get("repeat", 0)) + k * STRIDE
-    config["repeat"] = repeat
-    rid = run_id_of(identity_of(config))
-    if store.is_complete(rid):  # a kept store (--store-dir) grows from where it was
-        return rid, config, repeat
-    manifest = {key: man[key] for key in ("versions", "wall_s", "finished") if key in man}
-    manifest["config"] = config
-    manifest["rng"] = dict(man.get("rng") or {}, spawn_key=[repeat])
-    store.write_run(rid, manifest, metrics, policies, ev, basis)
-    return rid, config, repeat
+    Each copy is made by :func:`mpadapt.experiment.run_one` with the run's computation replaced by the source
+    run's stored result: its identity, run id, manifest and files are what ``mpadapt run`` writes for that
+    repeat (a copy already in a kept store is skipped, as a sweep skips it)."""
+    import mpadapt.experiment as experiment
+
+    normalised, real = {}, experiment.execute
+    try:
+        while len(made) < n:
+            i, k = len(made) % len(sources), 1 + len(made) // len(sources)
+            job, repeat, result = sources[i]
+            if i not in normalised:
+                normalised[i] = experiment.normalise(dict(job, results_dir=str(root)))
+            experiment.execute = lambda *args, _result=result, **kwargs: _result
+            experiment.run_one(normalised[i], repeat + k * STRIDE)
+            made.append((job, repeat + k * STRIDE))
+    finally:
+        experiment.execute = real
 
 
 def job_of(config):
-    """(config for :func:`mpadapt.experiment.normalise` without results_dir, repeat) of a stored config."""
+    """(config for :func:`mpadapt.experiment.normalise` without results_dir, repeat) of a stored config; the run
+    keys a method does not read (and so a manifest may lack) get a valid value that its identity leaves out."""
     raw = {k: v for k, v in config.items() if k != "repeat"}
-    raw.setdefault("epsilon_a", raw.get("epsilon", raw.get("epsilon_w")))  # REPS runs do not store it
+    raw.setdefault("epsilon_w", raw.get("epsilon", 0.5))
+    raw.setdefault("epsilon_a", raw.get("epsilon", raw["epsilon_w"]))
+    raw.setdefault("epsilon", raw["epsilon_w"])
+    raw.setdefault("delta", 0.0)
     raw.update(n_jobs=1, verbose=0, dask_address=None, report=None)
-    return raw, int(config["repeat"])
+    return raw, int(config.get("repeat", 0))
 
 
 def _child(argv, env=None):
@@ -116,9 +124,9 @@ def _filter_of(sources):
     """A filter that selects some but not all runs: the most common task and its most common gamma."""
     from collections import Counter
 
-    tasks = Counter(man["config"]["task"]["name"] for man, *_ in sources)
+    tasks = Counter(job["task"]["name"] for job, *_ in sources)
     task = tasks.most_common(1)[0][0]
-    gammas = Counter(man["config"].get("gamma") for man, *_ in sources if man["config"]["task"]["name"] == task)
+    gammas = Counter(job.get("gamma") for job, *_ in sources if job["task"]["name"] == task)
     return [f"task={task}", f"gamma={gammas.most_common(1)[0][0]:g}"]
 
 
@@ -202,14 +210,12 @@ def store_rows(ctx, row_type):
         flt = _filter_of(sources)
         for n in sizes:
             t0 = time.perf_counter()
-            while len(made) < n:
-                source = sources[len(made) % len(sources)]
-                made.append(copy_run(store, source, 1 + len(made) // len(sources)))
+            grow(store.root, sources, n, made)
             write_s = time.perf_counter() - t0
             ctx.log(f"store bench: {n} runs written ({write_s:.0f} s); timing")
             size = _folder_bytes(store.runs)
             jobs_file = base / "skip-jobs.json"
-            jobs_file.write_text(json.dumps([job_of(cfg) for _, cfg, _ in made[-min(1000, n):]]))
+            jobs_file.write_text(json.dumps(made[-min(1000, n):]))
             time.sleep(2.1)  # the newest files older than the catalog's racy window, as in a store in use
             ours = _Timer(sys.executable, store.root, str(jobs_file), flt).run()
             before = _Timer(ctx.store_before, store.root, str(jobs_file), flt).run() if ctx.store_before else {}
