@@ -10,5 +10,5 @@ experiment: methods
 hydra:
   sweeper:
     params:
-      +comparison/scene: obstacle,broken_joint,table_wipe
-      +comparison/method: conditioning,cpromp,reps,cmaes,ours
+      +comparison/scene: table_wipe,broken_joint,obstacle  # the longest runs first: the two workers stay busy
+      +comparison/method: cmaes,ours,reps,cpromp,conditioning
