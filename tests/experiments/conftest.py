@@ -13,6 +13,8 @@ import os
 for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
+import contextlib  # noqa: E402
+import fcntl  # noqa: E402
 import functools  # noqa: E402
 import shutil  # noqa: E402
 
@@ -86,21 +88,41 @@ def shrink_option(conf, option, sizes):
     path.write_text(head + "\n" + yaml.safe_dump(data, sort_keys=False))
 
 
-def _build(root):
-    """Run every sweep of TINY (with $MPADAPT_CONF at the shrunk copy) into ``root``."""
-    # A throw-away store: no fsync (durability is tests/core/test_store_faults.py's), package versions looked up once
-    # (importlib.metadata per run); together about 40 % of the build.
-    saved = os.fsync, experiment.package_versions
+def _tiny_runs(root):
+    """[(cfg, repeat)]: every run of every sweep of TINY into ``root``, once per run id, in TINY's order (the first
+    sweep that names a run writes it, so its manifest's experiment is the same as in a serial build)."""
+    runs = {}
+    for name in TINY:
+        sweep = load_sweep(name)
+        for raw in sweep_configs(name, results_dir=str(root), verbose=0):
+            cfg = normalise(raw)
+            for rep in range(int(raw.get("repeats", sweep.repeats))):  # a case of a group sweep has its own
+                runs.setdefault(experiment.run_id(cfg, rep), (cfg, rep))
+    return list(runs.values())
+
+
+def _run_throwaway(cfg, repeat, conf):
+    """run_one into a throw-away store: no fsync (durability is tests/core/test_store_faults.py's) and package
+    versions looked up once (importlib.metadata per run); together about 40 % of the build.  Restores both."""
+    saved = os.fsync, experiment.package_versions, os.environ.get("MPADAPT_CONF")
     os.fsync, experiment.package_versions = (lambda fd: None), functools.cache(experiment.package_versions)
+    os.environ["MPADAPT_CONF"] = conf
     try:
-        for name in TINY:
-            sweep = load_sweep(name)
-            for raw in sweep_configs(name, results_dir=str(root), verbose=0):
-                cfg = normalise(raw)
-                for rep in range(int(raw.get("repeats", sweep.repeats))):  # a case of a group sweep has its own
-                    run_one(cfg, rep)
+        run_one(cfg, repeat, wait=True)
     finally:
-        os.fsync, experiment.package_versions = saved
+        os.fsync, experiment.package_versions = saved[:2]
+        if saved[2] is None:
+            os.environ.pop("MPADAPT_CONF", None)
+        else:
+            os.environ["MPADAPT_CONF"] = saved[2]
+
+
+def _build(root):
+    """Run every sweep of TINY (with $MPADAPT_CONF at the shrunk copy) into ``root``, on both cores."""
+    from joblib import Parallel, delayed
+
+    conf = os.environ["MPADAPT_CONF"]
+    Parallel(n_jobs=2)(delayed(_run_throwaway)(cfg, rep, conf) for cfg, rep in _tiny_runs(root))
 
 
 def _inputs_key():
@@ -122,6 +144,18 @@ def _inputs_key():
     return h.hexdigest()[:16]
 
 
+@contextlib.contextmanager
+def _build_lock(kept):
+    """An exclusive flock beside ``kept`` (nothing to lock when there is nowhere to keep the store)."""
+    if kept is None:
+        yield
+        return
+    kept.parent.mkdir(parents=True, exist_ok=True)
+    with open(kept.with_name(f".{kept.name}.lock"), "w") as handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        yield
+
+
 @pytest.fixture(scope="session")
 def tiny_env(tmp_path_factory, request):
     """(Store, conf folder): every sweep of TINY run into one store (its runs_frame read once, as the report does).
@@ -140,23 +174,26 @@ def tiny_env(tmp_path_factory, request):
     old = os.environ.get("MPADAPT_CONF")
     os.environ["MPADAPT_CONF"] = str(conf)
     cache = getattr(request.config, "cache", None)
-    kept = None
+    kept = None  # where a finished store is kept for the next session, or for the other xdist workers of this one
     if cache is not None and not os.environ.get("MPADAPT_TEST_FRESH"):
         kept = cache.mkdir("mpadapt_tiny_store") / _inputs_key()
+    elif os.environ.get("PYTEST_XDIST_WORKER"):
+        kept = tmp_path_factory.getbasetemp().parent / "mpadapt_tiny_store"  # shared by this session's workers
     try:
-        if kept is not None and (kept / "complete").is_file():
-            shutil.copytree(kept / "store", root)
-        else:
-            _build(root)
-            if kept is not None:  # keep a copy; a concurrent session may have kept one first
-                tmp = kept.with_name(f".{kept.name}.{os.getpid()}")
-                shutil.rmtree(tmp, ignore_errors=True)
-                shutil.copytree(root, tmp / "store")
-                (tmp / "complete").write_text("")
-                try:
-                    os.replace(tmp, kept) if not kept.exists() else shutil.rmtree(tmp)
-                except OSError:
+        with _build_lock(kept):  # one xdist worker builds (on both cores); the others wait and copy
+            if kept is not None and (kept / "complete").is_file():
+                shutil.copytree(kept / "store", root)
+            else:
+                _build(root)
+                if kept is not None:  # keep a copy; a concurrent session may have kept one first
+                    tmp = kept.with_name(f".{kept.name}.{os.getpid()}")
                     shutil.rmtree(tmp, ignore_errors=True)
+                    shutil.copytree(root, tmp / "store")
+                    (tmp / "complete").write_text("")
+                    try:
+                        os.replace(tmp, kept) if not kept.exists() else shutil.rmtree(tmp)
+                    except OSError:
+                        shutil.rmtree(tmp, ignore_errors=True)
     finally:
         if old is None:
             os.environ.pop("MPADAPT_CONF", None)

@@ -10,10 +10,13 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def mpadapt(args, cwd, results, check=True):
-    """Run ``mpadapt ARGS`` in ``cwd`` with the store ``results``; return the CompletedProcess."""
+def mpadapt(args, cwd, results, check=True, path=()):
+    """Run ``mpadapt ARGS`` in ``cwd`` with the store ``results`` (and the folders ``path`` on PYTHONPATH);
+    return the CompletedProcess."""
     env = dict(os.environ, MPADAPT_RESULTS=str(results), PYTHONWARNINGS="ignore")
     env.pop("PYTHONPATH", None)
+    if path:
+        env["PYTHONPATH"] = os.pathsep.join(path)
     proc = subprocess.run([sys.executable, "-m", "mpadapt.cli.main", *args], cwd=cwd, env=env,
                           capture_output=True, text=True, timeout=600)
     if check and proc.returncode != 0:
