@@ -175,21 +175,18 @@ def entry_key(store, entry, run_ids, dpi=DPI):
 
 
 def incomplete(store, experiment):
-    """(have, want): runs of the sweep ``experiment`` (an experiment file's name) in the store, and the runs the
-    sweep makes (repeats x jobs)."""
-    import math
+    """(have, want): of the runs that the sweep ``experiment`` (an experiment file's name) makes, those present
+    and sound in the store, and all of them (its jobs x repeats; jobs that give the same run count once,
+    :func:`.sweeps.sweep_run_ids`).
 
-    from .sweeps import load_sweep, select_sweep
+    Only the sweep's own runs count: a run of another sweep that its selection also reads (fig4_1's repeats
+    5-9 in fig4_1_gamma's, which makes 5 repeats per gamma) is not one of them.
+    """
+    from .sweeps import sweep_run_ids
 
-    sweep = load_sweep(experiment)
-    # the jobs are the cartesian product of the swept values (sweeps.sweep_configs), each run `repeats` times;
-    # a sweep over config groups makes those of each of its cases
-    want = sum(math.prod(len(v) for v in case.params.values()) * case.repeats for case in sweep.cases or (sweep,))
-    try:
-        have = len(select_sweep(store, sweep))
-    except MissingRuns:
-        have = 0
-    return have, want
+    want = sweep_run_ids(experiment)
+    sound = set(store.sound_run_ids()) if store.runs.is_dir() else set()
+    return sum(rid in sound for rid in want), len(want)
 
 
 def _render(entry, result, dpi=DPI):

@@ -88,6 +88,20 @@ def _float_like(v):
 
 #: (conf folder, name, stamps of the files read) -> Sweep
 _SWEEPS: dict = {}
+#: (path, stamp) -> a YAML file's content
+_FILES: dict = {}
+
+
+def _yaml(path):
+    """dict: the content of a YAML file (as OmegaConf reads it, interpolations unresolved), a fresh copy; read
+    again only when the file changed (a sweep over config groups reads config.yaml and each group file once per
+    case)."""
+    import copy
+
+    key = (str(path), file_stamp(path))
+    if key not in _FILES:
+        _FILES[key] = OmegaConf.to_container(OmegaConf.load(path))
+    return copy.deepcopy(_FILES[key])
 
 
 def load_sweep(name):
@@ -104,12 +118,40 @@ def load_sweep(name):
         If there is no such experiment file.
     """
     conf = conf_dir()
-    key = (str(conf), name, file_stamp(conf / "experiment" / f"{name}.yaml"), file_stamp(conf / "config.yaml"),
-           tuple(sorted((str(p.relative_to(conf)), file_stamp(p)) for p in conf.rglob("*.yaml")
-                        if p.parent.name != "experiment")))
+    key = _stamps(conf, name)
     if key not in _SWEEPS:
         _SWEEPS[key] = _read_sweep(conf, name)
     return _SWEEPS[key]
+
+
+def _stamps(conf, name):
+    """The cache key of the sweep ``name`` in the conf folder ``conf`` (see :func:`load_sweep`)."""
+    return (str(conf), name, file_stamp(conf / "experiment" / f"{name}.yaml"), file_stamp(conf / "config.yaml"),
+            tuple(sorted((str(p.relative_to(conf)), file_stamp(p)) for p in conf.rglob("*.yaml")
+                         if p.parent.name != "experiment")))
+
+
+#: the cache key of load_sweep -> the sweep's run ids
+_RUN_IDS: dict = {}
+
+
+def sweep_run_ids(name):
+    """list of str: the distinct run ids that ``mpadapt run -m +experiment=NAME`` makes, in the order of its jobs.
+
+    Every job of :func:`sweep_configs`, normalised as ``mpadapt run`` does, times its repeats; jobs that give
+    the same run (e.g. ``algorithm=cmaes epsilon=0.25,0.5``: CMA-ES does not read epsilon) count once.  Read
+    again only when a file the sweep reads changed (as :func:`load_sweep`).
+    """
+    from mpadapt.experiment import normalise, run_id
+
+    key = _stamps(conf_dir(), name)
+    if key not in _RUN_IDS:
+        ids = {}
+        for raw in sweep_configs(name):
+            cfg = normalise(raw)
+            ids.update(dict.fromkeys(run_id(cfg, r) for r in range(cfg["repeats"])))
+        _RUN_IDS[key] = list(ids)
+    return list(_RUN_IDS[key])
 
 
 def _swept(raw):
@@ -136,7 +178,7 @@ def _cases(conf, raw, groups):
         merged = OmegaConf.create(base)
         defaults = list(raw.get("defaults", []))
         for key, option in zip(groups, combo, strict=True):
-            part = OmegaConf.to_container(OmegaConf.load(conf / key.lstrip("+") / f"{option}.yaml"))
+            part = _yaml(conf / key.lstrip("+") / f"{option}.yaml")
             defaults += part.pop("defaults", [])
             merged = OmegaConf.merge(merged, part)
         case = OmegaConf.to_container(merged, resolve=True)
@@ -153,7 +195,7 @@ def _read_sweep(conf, name):
     if not path.exists():
         known = ", ".join(sorted(p.stem for p in (conf / "experiment").glob("*.yaml")))
         raise FileNotFoundError(f"experiment {name!r} has no file {path}; known: {known}")
-    raw = OmegaConf.to_container(OmegaConf.load(path))
+    raw = _yaml(path)
     command = f"mpadapt run -m +experiment={name}"
     groups = _groups(conf, raw)
     if groups:  # a sweep over config groups: one sweep per case, the whole their union
@@ -166,7 +208,7 @@ def _read_sweep(conf, name):
 
 def _sweep_of(conf, name, raw, command):
     """The :class:`Sweep` of an experiment's keys ``raw`` (one file, or a case of a sweep over config groups)."""
-    top = OmegaConf.to_container(OmegaConf.load(conf / "config.yaml"))
+    top = _yaml(conf / "config.yaml")
     for key in _DEFAULTED:
         raw.setdefault(key, top[key])
     overrides = {}
@@ -176,7 +218,7 @@ def _sweep_of(conf, name, raw, command):
                 overrides[key.replace("override ", "").strip().lstrip("/")] = value
     task, algorithm = overrides.get("task"), overrides.get("algorithm", "adapter")
     criteria = {}
-    algo_defaults = OmegaConf.to_container(OmegaConf.load(conf / "algorithm" / f"{algorithm}.yaml"))
+    algo_defaults = _yaml(conf / "algorithm" / f"{algorithm}.yaml")
     criteria.update({f"algorithm.{k}": v for k, v in algo_defaults.items()})
     for key, value in raw.items():
         if key in ("task", "algorithm") and isinstance(value, dict):  # task or algorithm keys set by the file
@@ -196,7 +238,7 @@ def _sweep_of(conf, name, raw, command):
             for k in [k for k in criteria if k.startswith("algorithm.")]:
                 criteria.pop(k)
             for algo in params[key]:
-                opts = OmegaConf.to_container(OmegaConf.load(conf / "algorithm" / f"{algo}.yaml"))
+                opts = _yaml(conf / "algorithm" / f"{algo}.yaml")
                 per_algorithm[algo] = {f"algorithm.{k}": v for k, v in opts.items()}
     reads = {algo: methods.find(algo).reads for algo in (per_algorithm or [algorithm])}
     for key in [k for k in RUN_KEYS if k in criteria]:  # a run key that some algorithm does not read
@@ -263,7 +305,7 @@ def select_sweep(store, sweep, **extra):
 def _set_dotted(cfg, key, value, conf):
     """Set ``a.b=value`` in a nested dict; ``algorithm=NAME`` / ``task=NAME`` load that group file."""
     if key in ("algorithm", "task") and isinstance(value, str):
-        cfg[key] = OmegaConf.to_container(OmegaConf.load(conf / key / f"{value}.yaml"))
+        cfg[key] = _yaml(conf / key / f"{value}.yaml")
         return
     head, _, rest = key.partition(".")
     if rest:
@@ -287,7 +329,7 @@ def sweep_configs(name, **overrides):
     """
     conf = conf_dir()
     sweep = load_sweep(name)
-    raw = OmegaConf.to_container(OmegaConf.load(conf / "experiment" / f"{name}.yaml"))
+    raw = _yaml(conf / "experiment" / f"{name}.yaml")
     groups = _groups(conf, raw)
     if groups:
         return [cfg for (_, case_raw), case in zip(_cases(conf, raw, groups), sweep.cases, strict=True)
@@ -299,12 +341,12 @@ def _configs(conf, sweep, raw, overrides):
     """:func:`sweep_configs` of one sweep whose experiment keys are ``raw``."""
     import itertools
 
-    top = OmegaConf.to_container(OmegaConf.load(conf / "config.yaml"))
+    top = _yaml(conf / "config.yaml")
     top.pop("defaults", None)
     top.pop("hydra", None)
     base = dict(top)
-    base["task"] = OmegaConf.to_container(OmegaConf.load(conf / "task" / f"{sweep.task}.yaml"))
-    base["algorithm"] = OmegaConf.to_container(OmegaConf.load(conf / "algorithm" / f"{sweep.algorithm}.yaml"))
+    base["task"] = _yaml(conf / "task" / f"{sweep.task}.yaml")
+    base["algorithm"] = _yaml(conf / "algorithm" / f"{sweep.algorithm}.yaml")
     for key, value in raw.items():
         if key in ("defaults", "hydra"):
             continue

@@ -1,0 +1,50 @@
+"""What ``mpadapt report`` counts and prices: a sweep's own runs present and sound, its distinct runs, and the
+time of every sweep ``--run-missing`` may run."""
+
+import shutil
+
+from mpadapt.experiments import registry
+from mpadapt.experiments.sweeps import sweep_run_ids
+from mpadapt.store import Store
+
+
+def _store_with(tiny, tmp_path, *sweeps):
+    """A store holding copies of the tiny store's runs of ``sweeps`` (nothing else)."""
+    store, _ = tiny
+    root = tmp_path / "store"
+    (root / "runs").mkdir(parents=True)
+    for name in sweeps:
+        for rid in sweep_run_ids(name):
+            shutil.copytree(store.runs / rid, root / "runs" / rid)
+    return Store(root)
+
+
+def test_a_sweep_counts_only_its_own_runs(tiny, tmp_path, capsys, monkeypatch):
+    """fig4_1's runs (gamma 0 and 0.01, 3 repeats in the tiny conf) are selected by fig4_1_gamma's criteria too,
+    but fig4_1_gamma makes 2 repeats of each gamma: 4 of its 6 runs are in the store, not 6 (which also said
+    "complete"), and --run-missing says so before it runs the sweep."""
+    from mpadapt.cli import report
+
+    store = _store_with(tiny, tmp_path, "fig4_1")
+    assert len(store.run_ids()) == 6
+    todo = report.missing_experiments(store, registry(), ["table4_1_gamma"])
+    assert todo == [("fig4_1_gamma", 4, 6)]
+    ran = []
+    monkeypatch.setattr("mpadapt.cli.run.main", lambda argv, run_lines=True: ran.append(argv))
+    report.run_experiments(todo, str(store.root))
+    err = capsys.readouterr().err.splitlines()
+    assert err[0] == ("mpadapt report: [1/1] mpadapt run -m +experiment=fig4_1_gamma (4 of 6 runs in the store; "
+                      "0 s so far)")
+    assert ran == [["-m", "+experiment=fig4_1_gamma", f"results_dir={store.root}"]]
+
+
+def test_a_damaged_run_is_not_counted(tiny, tmp_path):
+    """A run folder whose table no longer matches its manifest is not one of the sweep's runs in the store."""
+    from mpadapt.experiments.report import incomplete
+
+    store = _store_with(tiny, tmp_path, "fig3_3")
+    assert incomplete(store, "fig3_3") == (6, 6)
+    first = sweep_run_ids("fig3_3")[0]
+    with open(store.runs / first / "metrics.parquet", "ab") as fh:
+        fh.write(b"garbage")
+    assert incomplete(Store(store.root), "fig3_3") == (5, 6)
