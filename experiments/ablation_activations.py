@@ -171,7 +171,12 @@ def fig_activations_ablation(store):
             ax.set_xlim(-5, 105)
             ax.grid(alpha=0.3)
         row[0].set_ylabel(f"{label}\nsuccess of pi+ (%)")
-        row[0].set_title(f"{label}: conf/experiment/{experiment}.yaml, {reps} repeats per setting", fontsize=10)
+        sweep = load_sweep(experiment)
+        n_settings = int(np.prod([len(v) for v in sweep.params.values()]))
+        missing = (f"; {len(s)} of {n_settings} settings in the store ({sweep.command} makes the rest)"
+                   if len(s) < n_settings else "")
+        row[0].set_title(f"{label}: conf/experiment/{experiment}.yaml, {reps} repeats per setting{missing}",
+                         fontsize=10, loc="left")
         handles = [row[0].errorbar([], [], fmt="o", color=c)[0] for c in ("C0", "C3")]
         row[1].legend(handles, ["per_basis (binarised)", "sigmoid_diff (one window)"], fontsize=8, loc="lower right")
     fig.suptitle("Activation ablation: does pi+ switch to pi* only where the context needs it, and at what cost in "
