@@ -370,10 +370,15 @@ def trajectory_kl(phi: np.ndarray, p: Gaussian, q: Gaussian, n_dofs: int) -> flo
     """
     n_dofs, n_basis = int(n_dofs), phi.shape[1]
 
+    n_steps = phi.shape[0]
+
     def moments(g):
         mean = phi @ np.asarray(g.mean).reshape(n_dofs, n_basis).T  # (T, J)
         cov = np.asarray(g.cov).reshape(n_dofs, n_basis, n_dofs, n_basis)
-        return mean, np.einsum("ts,jskr,tr->tjk", phi, cov, phi)  # (T, J, J)
+        # C_t[j, k] = phi_t^T Sigma_jk phi_t (eq. A.3): one GEMM (Phi Sigma_jk for every j, k), then per step a
+        # matrix-vector product with phi_t; a three-operand einsum summed both indices in one naive loop (30x)
+        left = np.tensordot(phi, cov, axes=([1], [1])).reshape(n_steps, n_dofs * n_dofs, n_basis)  # (T, J*J, S)
+        return mean, (left @ phi[:, :, None]).reshape(n_steps, n_dofs, n_dofs)  # (T, J, J)
 
     mp, cp = moments(p)
     mq, cq = moments(q)
