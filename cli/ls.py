@@ -146,9 +146,9 @@ def main(argv):
     keys = [k.strip() for k in args.sort.split(",") if k.strip()] if args.sort is not None else list(DEFAULT_SORT)
     for key in keys:
         if key.lstrip("-") not in COLUMNS:
-            from mpadapt.filters import suggest_key
+            from mpadapt.text import suggest
 
-            raise CliError(f"--sort {key} is not a column{suggest_key(key.lstrip('-'), COLUMNS)}; "
+            raise CliError(f"--sort {key} is not a column{suggest(key.lstrip('-'), COLUMNS)}; "
                            f"allowed: {', '.join(COLUMNS)} (-KEY for descending)")
     root, filters = split_results_dir(args, args.filters)
     store = open_store(root)

@@ -49,9 +49,9 @@ def _unknown_option_message(exc):
     if "Available options" in text:
         block = text.split("Available options", 1)[1].split("Config search path", 1)[0]
         known = [line.strip() for line in block.splitlines()[1:] if line.strip()]
-    from mpadapt.filters import suggest_key
+    from mpadapt.text import suggest
 
-    return f"{group}={value!r} is unknown{suggest_key(value, known)}; known: {', '.join(known) or '(none)'}"
+    return f"{group}={value!r} is unknown{suggest(value, known)}; known: {', '.join(known) or '(none)'}"
 
 
 def _compose(overrides):
