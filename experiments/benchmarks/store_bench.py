@@ -130,6 +130,13 @@ def _filter_of(sources):
     return [f"task={task}", f"gamma={gammas.most_common(1)[0][0]:g}"]
 
 
+def _skipped(res):
+    """The skip probe's count: ``"982/982 skipped (18 jobs have another run id in this install)"``."""
+    other = res.get("other_identity", 0)
+    return f"{res['skipped']}/{res['runs']} skipped" + (f" ({other} jobs have another run id in this install)"
+                                                        if other else "")
+
+
 class _Timer:
     """Times the operations of one store with one interpreter (ours or --store-before's)."""
 
@@ -166,11 +173,10 @@ class _Timer:
         res, w, c, r = self.probe("selection", ENTRY)
         out[f"report selection {ENTRY}"] = (res["seconds"], c, r, f"{res['runs']} runs selected; process {w:.2f} s")
         res, w, c, r = self.probe("skip", self.jobs_file)
-        out["skip check"] = (res["seconds"], c, r, f"{res['skipped']}/{res['runs']} skipped; normalise "
-                                                   f"{res['normalise_s']:.2f} s")
+        out["skip check"] = (res["seconds"], c, r, f"{_skipped(res)}; normalise {res['normalise_s']:.2f} s")
         self.uncatalogued()
         res, w, c, r = self.probe("skip", self.jobs_file)
-        out["skip check cold"] = (res["seconds"], c, r, f"{res['skipped']}/{res['runs']} skipped, no catalog")
+        out["skip check cold"] = (res["seconds"], c, r, f"{_skipped(res)}, no catalog")
         w, c, r, _ = self.cli("verify")
         out["verify"] = (w, c, r, "every file hashed")
         try:

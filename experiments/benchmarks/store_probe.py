@@ -2,11 +2,11 @@
 
 ``python store_probe.py selection ROOT ENTRY``: the run ids the report selects for ``ENTRY`` (as ``mpadapt
 report`` does, from a fresh :class:`Store`).  ``python store_probe.py skip ROOT JOBS.json``: the sweep's skip
-check, ``run_one(cfg, repeat)`` of every job (all done, so all skipped).  ``python store_probe.py cli ROOT
-ARGS...``: ``mpadapt ARGS --results-dir ROOT`` (its output discarded).  Each also reports the process's peak
-RSS (``VmHWM``: the parent's pages before ``exec`` do not count, unlike ``ru_maxrss``).  It uses only what
-every mpadapt version with a ``Store`` has, so ``--store-before PYTHON`` can time an older install on the
-same store.
+check, ``run_one(cfg, repeat)`` of every job that is done for this install (so all skipped).  ``python
+store_probe.py cli ROOT ARGS...``: ``mpadapt ARGS --results-dir ROOT`` (its output discarded).  Each also
+reports the process's peak RSS (``VmHWM``: the parent's pages before ``exec`` do not count, unlike
+``ru_maxrss``).  It uses only what every mpadapt version with a ``Store`` has, so ``--store-before PYTHON``
+can time an older install on the same store.
 """
 
 from __future__ import annotations
@@ -31,7 +31,12 @@ def selection(root, entry):
 
 
 def skip(root, jobs_file):
-    from mpadapt.experiment import normalise, run_one
+    """The skip check of the jobs that are done for this install.  A job whose run identity this install computes
+    differently (an older install, after a method's identity changed) has no run in the store and would be
+    computed, not skipped: it is left out of the timing (``other_identity``) and nothing is written."""
+    import os
+
+    from mpadapt.experiment import identity, normalise, run_id_of, run_one
 
     with open(jobs_file) as fh:
         jobs = json.load(fh)
@@ -42,8 +47,13 @@ def skip(root, jobs_file):
         if key not in made:  # a sweep normalises each configuration once (prevalidate)
             made[key] = normalise(dict(raw, results_dir=root))
     t1 = time.perf_counter()
-    skipped = sum(bool(run_one(made[json.dumps(raw, sort_keys=True)], repeat)["skipped"]) for raw, repeat in jobs)
-    return {"seconds": time.perf_counter() - t1, "normalise_s": t1 - t0, "runs": len(jobs), "skipped": skipped}
+    done = [(made[json.dumps(raw, sort_keys=True)], repeat) for raw, repeat in jobs]
+    done = [(cfg, repeat) for cfg, repeat in done
+            if os.path.isdir(os.path.join(root, "runs", run_id_of(identity(cfg, repeat))))]
+    t2 = time.perf_counter()
+    skipped = sum(bool(run_one(cfg, repeat)["skipped"]) for cfg, repeat in done)
+    return {"seconds": time.perf_counter() - t2, "normalise_s": t1 - t0, "runs": len(done), "skipped": skipped,
+            "other_identity": len(jobs) - len(done)}
 
 
 def cli(root, *argv):

@@ -165,3 +165,26 @@ def test_store_case_times_every_operation_on_growing_stores(tmp_path, pinned, ca
     assert list(skip["baseline_note"].str.extract(r"(\d+/\d+) skipped")[0]) == ["6/6", "10/10"]
     assert len(Store(tmp_path / "kept" / "store").sound_run_ids()) == 10
     assert (tmp_path / "bench" / "scaling.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_store_probe_times_only_the_jobs_done_for_its_install(tmp_path):
+    """The skip probe leaves out a job whose run id is not in the store (an older install that computes another
+    identity for it) instead of computing it: one done job skipped, one counted as other_identity, no run made."""
+    import json
+    import subprocess
+
+    from experiments.benchmarks.store_bench import PROBE, job_of
+    from mpadapt.store import Store
+    from tests.core.test_store_faults import TINY, run_sweep
+
+    store = Store(tmp_path / "store")
+    run_sweep(store.root, [*TINY, "gamma=0.1"])
+    (rid,) = store.sound_run_ids()
+    job, repeat = job_of(store.manifest(rid)["config"])
+    jobs = tmp_path / "jobs.json"
+    jobs.write_text(json.dumps([[job, repeat], [job, repeat + 7]]))  # repeat 7 was never run
+    proc = subprocess.run([sys.executable, PROBE, "skip", str(store.root), str(jobs)], capture_output=True,
+                          text=True, check=True)
+    res = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert (res["runs"], res["skipped"], res["other_identity"]) == (1, 1, 1)
+    assert store.sound_run_ids() == [rid]
