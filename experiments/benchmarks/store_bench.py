@@ -137,6 +137,12 @@ def _skipped(res):
                                                         if other else "")
 
 
+def _cpu(res):
+    """``" in 0.52 s CPU"``: the CPU time of the timed operation alone (the process's CPU column adds imports
+    and, for the skip check, normalising the configs); empty for a probe that does not say."""
+    return f" in {res['cpu_seconds']:.2f} s CPU" if "cpu_seconds" in res else ""
+
+
 class _Timer:
     """Times the operations of one store with one interpreter (ours or --store-before's)."""
 
@@ -171,12 +177,13 @@ class _Timer:
         w, c, r, lines = self.cli("ls", *self.flt)
         out["ls filtered"] = (w, c, r, f"{' '.join(self.flt)}: {max(lines - 2, 0)} runs")
         res, w, c, r = self.probe("selection", ENTRY)
-        out[f"report selection {ENTRY}"] = (res["seconds"], c, r, f"{res['runs']} runs selected; process {w:.2f} s")
+        out[f"report selection {ENTRY}"] = (res["seconds"], c, r, f"{res['runs']} runs selected{_cpu(res)}; "
+                                                                  f"process {w:.2f} s")
         res, w, c, r = self.probe("skip", self.jobs_file)
-        out["skip check"] = (res["seconds"], c, r, f"{_skipped(res)}; normalise {res['normalise_s']:.2f} s")
+        out["skip check"] = (res["seconds"], c, r, f"{_skipped(res)}{_cpu(res)}; normalise {res['normalise_s']:.2f} s")
         self.uncatalogued()
         res, w, c, r = self.probe("skip", self.jobs_file)
-        out["skip check cold"] = (res["seconds"], c, r, f"{_skipped(res)}, no catalog")
+        out["skip check cold"] = (res["seconds"], c, r, f"{_skipped(res)}{_cpu(res)}, no catalog")
         w, c, r, _ = self.cli("verify")
         out["verify"] = (w, c, r, "every file hashed")
         try:

@@ -22,12 +22,12 @@ def selection(root, entry):
     from mpadapt.store import Store
 
     entries = registry()
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     try:
         ids = _selected(_Frozen(Store(root)), entries[entry])
     except MissingRuns:
         ids = []
-    return {"seconds": time.perf_counter() - t0, "runs": len(ids)}
+    return {"seconds": time.perf_counter() - t0, "cpu_seconds": time.process_time() - c0, "runs": len(ids)}
 
 
 def skip(root, jobs_file):
@@ -50,10 +50,10 @@ def skip(root, jobs_file):
     done = [(made[json.dumps(raw, sort_keys=True)], repeat) for raw, repeat in jobs]
     done = [(cfg, repeat) for cfg, repeat in done
             if os.path.isdir(os.path.join(root, "runs", run_id_of(identity(cfg, repeat))))]
-    t2 = time.perf_counter()
+    t2, c2 = time.perf_counter(), time.process_time()
     skipped = sum(bool(run_one(cfg, repeat)["skipped"]) for cfg, repeat in done)
-    return {"seconds": time.perf_counter() - t2, "normalise_s": t1 - t0, "runs": len(done), "skipped": skipped,
-            "other_identity": len(jobs) - len(done)}
+    return {"seconds": time.perf_counter() - t2, "cpu_seconds": time.process_time() - c2, "normalise_s": t1 - t0,
+            "runs": len(done), "skipped": skipped, "other_identity": len(jobs) - len(done)}
 
 
 def cli(root, *argv):
