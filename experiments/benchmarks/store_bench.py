@@ -8,8 +8,10 @@ stored result (so each copy is the run that ``mpadapt run`` would write for that
 :meth:`Store.write_run`, and a sweep over those repeats skips it).  The store grows to each size in turn; at
 each size, in fresh processes: ``mpadapt ls`` cold (catalog removed) and warm, a filtered ``ls``, the
 report's selection for table4_1, the skip check of a sweep of 1,000 done runs (cold catalog as the baseline),
-and ``mpadapt verify`` in full and ``--changed``.  Times are the child's wall clock; its CPU time and peak
-RSS go into the notes.  With ``--store-before PYTHON`` (an interpreter with another mpadapt installed) the
+and ``mpadapt verify`` in full and ``--changed``.  Times are CPU seconds (less disturbed by other jobs on a
+shared machine): the child process's for a command, the timed operation's alone for the selection and the
+skip check (without imports and normalising); the wall clock and peak RSS go into the notes.  With
+``--store-before PYTHON`` (an interpreter with another mpadapt installed) the
 same operations are timed with that install on the same store, in the peer columns.  The operating system's
 file cache is warm throughout (the files were just written); "cold" means without the catalog.
 """
@@ -137,10 +139,10 @@ def _skipped(res):
                                                         if other else "")
 
 
-def _cpu(res):
-    """``" in 0.52 s CPU"``: the CPU time of the timed operation alone (the process's CPU column adds imports
-    and, for the skip check, normalising the configs); empty for a probe that does not say."""
-    return f" in {res['cpu_seconds']:.2f} s CPU" if "cpu_seconds" in res else ""
+def _op_cpu(res, process_cpu):
+    """CPU seconds of the timed operation alone (the process's also count imports and normalising the configs),
+    or the process's for a probe that does not say."""
+    return res.get("cpu_seconds", process_cpu)
 
 
 class _Timer:
@@ -177,13 +179,15 @@ class _Timer:
         w, c, r, lines = self.cli("ls", *self.flt)
         out["ls filtered"] = (w, c, r, f"{' '.join(self.flt)}: {max(lines - 2, 0)} runs")
         res, w, c, r = self.probe("selection", ENTRY)
-        out[f"report selection {ENTRY}"] = (res["seconds"], c, r, f"{res['runs']} runs selected{_cpu(res)}; "
-                                                                  f"process {w:.2f} s")
+        out[f"report selection {ENTRY}"] = (res["seconds"], _op_cpu(res, c), r, f"{res['runs']} runs selected; "
+                                                                                 f"process {w:.2f} s, {c:.2f} s CPU")
         res, w, c, r = self.probe("skip", self.jobs_file)
-        out["skip check"] = (res["seconds"], c, r, f"{_skipped(res)}{_cpu(res)}; normalise {res['normalise_s']:.2f} s")
+        out["skip check"] = (res["seconds"], _op_cpu(res, c), r, f"{_skipped(res)}; normalise "
+                                                                 f"{res['normalise_s']:.2f} s; process {c:.2f} s CPU")
         self.uncatalogued()
         res, w, c, r = self.probe("skip", self.jobs_file)
-        out["skip check cold"] = (res["seconds"], c, r, f"{_skipped(res)}{_cpu(res)}, no catalog")
+        out["skip check cold"] = (res["seconds"], _op_cpu(res, c), r, f"{_skipped(res)}, no catalog; process "
+                                                                      f"{c:.2f} s CPU")
         w, c, r, _ = self.cli("verify")
         out["verify"] = (w, c, r, "every file hashed")
         try:
@@ -210,7 +214,7 @@ def store_rows(ctx, row_type):
     if not sources:
         raise ValueError(f"--store-from {src_root}: no sound runs to copy")
     ctx.notes.append(f"store: synthetic stores of {len(sources)} real runs from {src_root}, copied under new run ids "
-                     f"(repeat + k x {STRIDE}) by Store.write_run; times are wall clock of a fresh process")
+                     f"(repeat + k x {STRIDE}) by Store.write_run; times are CPU seconds, the wall clock in the notes")
     keep = ctx.store_dir is not None
     base = Path(ctx.store_dir) if keep else Path(tempfile.mkdtemp(prefix="mpadapt-store-bench-"))
     rows = []
@@ -233,16 +237,16 @@ def store_rows(ctx, row_type):
             ours = _Timer(sys.executable, store.root, str(jobs_file), flt).run()
             before = _Timer(ctx.store_before, store.root, str(jobs_file), flt).run() if ctx.store_before else {}
             for what, (sec, cpu, rss, note) in ours.items():
-                row = row_type("store", what, f"{n} runs", sec, sec, unit="call", x=n, series=f"store: {what}",
-                               baseline_note=f"{note}; CPU {cpu:.2f} s, peak RSS {rss:.0f} MB".lstrip("; "))
+                row = row_type("store", what, f"{n} runs", cpu, sec, unit="call", x=n, series=f"store: {what}",
+                               baseline_note=f"{note}; wall {sec:.2f} s, peak RSS {rss:.0f} MB".lstrip("; "))
                 base_of = {"ls warm": "ls cold", "ls filtered": "ls cold", "skip check": "skip check cold",
                            "verify --changed": "verify"}.get(what)
                 if base_of in ours:
-                    row.baseline_s = ours[base_of][0]
+                    row.baseline_s = ours[base_of][1]
                     row.baseline_note += f"; baseline: {base_of}"
                 if what in before:
-                    row.peer, row.peer_s = f"mpadapt at {ctx.store_before}", before[what][0]
-                    row.peer_note = f"CPU {before[what][1]:.2f} s, peak RSS {before[what][2]:.0f} MB"
+                    row.peer, row.peer_s = f"mpadapt at {ctx.store_before}", before[what][1]
+                    row.peer_note = f"wall {before[what][0]:.2f} s, peak RSS {before[what][2]:.0f} MB"
                 rows.append(row)
             added = n - (sizes[sizes.index(n) - 1] if sizes.index(n) else 0)
             ctx.notes.append(f"store: {n} runs, {size / 1e6:.0f} MB; the last {added} written in {write_s:.0f} s "

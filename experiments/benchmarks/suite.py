@@ -559,7 +559,7 @@ def _store_panel(ax, rows):
     ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:,.0f}"))
     ax.xaxis.set_minor_formatter(NullFormatter())
     ax.set_xlabel("runs in the store")
-    ax.set_ylabel("wall time [s]")
+    ax.set_ylabel("CPU time [s]")
     ax.set_title("the result store: one call")
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax.grid(True, which="both", alpha=0.3)
