@@ -29,6 +29,7 @@ folder stays (mutmut resumes where it stopped, ``--fresh`` starts over).
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import re
 import shutil
@@ -212,6 +213,9 @@ def run(module, spec, max_children=2, rev=None, fresh=False):
         shutil.rmtree(work, ignore_errors=True)
     if not (work / "mutants").is_dir():
         layout(work, module, spec, rev)
+    elif rev is None:  # resuming: the current tests (mutmut re-tests the survivors of functions new tests cover)
+        shutil.rmtree(work / "tests")
+        shutil.copytree(ROOT / "tests", work / "tests", ignore=shutil.ignore_patterns("__pycache__"))
     with open(work / "run.log", "a") as log:  # mutmut's progress, for a look while it runs
         done = subprocess.run(["nice", "-n", "10", sys.executable, "-m", "mutmut", "run", "--max-children",
                                str(max_children)], cwd=work, check=False, stdout=log, stderr=subprocess.STDOUT,
@@ -223,6 +227,31 @@ def run(module, spec, max_children=2, rev=None, fresh=False):
     return collect(module, work)
 
 
+#: ``mutmut show`` for many mutants in one process (one ``mutmut show`` call costs an interpreter start and a
+#: parse of the mutated module: seconds each, half an hour for a module's few hundred survivors)
+_SHOW_ALL = """
+import json, sys
+from mutmut.__main__ import find_mutant
+from mutmut.mutation.diff_apply import get_diff_for_mutant
+paths, out = {}, {}
+for name in json.load(sys.stdin):
+    module = name.rsplit(".", 1)[0]
+    if module not in paths:
+        paths[module] = find_mutant(name).path
+    out[name] = get_diff_for_mutant(name, path=paths[module])
+json.dump(out, sys.stdout)
+"""
+
+
+def show_all(work, names):
+    """name -> unified diff of each mutant in ``names`` (what ``mutmut show NAME`` prints), one process."""
+    if not names:
+        return {}
+    done = subprocess.run([sys.executable, "-c", _SHOW_ALL], cwd=work, input=json.dumps(list(names)),
+                          capture_output=True, text=True, check=True, env=dict(os.environ, **_ENV))
+    return json.loads(done.stdout)
+
+
 def collect(module, work):
     """Statuses of every mutant of a finished (or interrupted) run in ``work``, and the survivors' diffs."""
     res = Result(module)
@@ -232,11 +261,8 @@ def collect(module, work):
         if sep and "__mutmut_" in name:
             res.statuses[name] = status.strip()
     judged = [e for e in equivalents() if e.module == module]
-    for name, status in res.statuses.items():
-        if status in ("killed", "timeout"):
-            continue
-        diff = _mutmut(work, "show", name, check=False).stdout
-        res.diffs[name] = diff
+    res.diffs = show_all(work, [n for n, s in res.statuses.items() if s not in ("killed", "timeout")])
+    for name, diff in res.diffs.items():
         removed, added = diff_lines(diff)
         fn = function_of(name)
         for e in judged:
