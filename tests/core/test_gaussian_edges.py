@@ -254,7 +254,7 @@ def test_factor_or_repair_jitter_paths_agree():
 
 
 def test_from_factor_equals_the_validating_constructor():
-    """``Gaussian.from_factor`` keeps the arrays it is given (read-only), carries the jitter, and equals
+    """``Gaussian.from_factor`` keeps the arrays it is given (read-only), carries the jitter (0 by default), and equals
     ``Gaussian(mean, cov)`` in mean, covariance, factor, log-determinant and density."""
     cov = np.array([[2.0, 0.4], [0.4, 1.0]])
     chol = np.linalg.cholesky(cov)
@@ -267,6 +267,7 @@ def test_from_factor_equals_the_validating_constructor():
     x = np.array([[0.0, 0.0], [1.0, 2.0]])
     np.testing.assert_allclose(g.logpdf(x), ref.logpdf(x), rtol=1e-15)
     assert g.inverse_trace() == pytest.approx(np.trace(np.linalg.inv(cov)), rel=1e-14)
+    assert Gaussian.from_factor(np.zeros(2), cov.copy(), chol.copy()).jitter == 0.0  # the default: no repair
 
 
 def test_sample_normals_full_pinned_and_empty():
@@ -301,3 +302,20 @@ def test_frobenius_inner_in_every_memory_order():
     assert _covariance._sum_of_squares(a) == pytest.approx(float(np.sum(a * a)), rel=1e-13)
     m = np.array([[1.0, -2.0], [-3.0, 0.5]])
     assert _covariance._norm_inf(m) == 4.0
+
+
+def test_repr_names_the_dimension_and_the_pinned_count():
+    """No other test executes ``__repr__`` (mutmut: "no tests"): the text is pinned here."""
+    assert repr(Gaussian([0.0, 0.0, 0.0], np.eye(3))) == "Gaussian(dim=3)"
+    assert repr(Gaussian([0.0, 0.0, 0.0], np.diag([1.0, 0.0, 1.0]))) == "Gaussian(dim=3, pinned=1)"
+
+
+def test_logpdf_marks_only_the_points_off_the_pinned_values():
+    """In a batch, only the points whose pinned coordinates differ from the mean get ``-inf``; the others keep the
+    density of the support.  Fails if the test of being off is taken over the whole batch (``axis=None``)."""
+    g = Gaussian([0.5, 2.0, -1.0], np.diag([1.0, 0.0, 4.0]))
+    x = np.array([[0.0, 2.0, 0.0], [0.0, 2.5, 0.0], [1.0, 2.0, -1.0]])
+    logp = g.logpdf(x)
+    assert logp[1] == -np.inf
+    ref = g.marginal([0, 2]).logpdf(x[[0, 2]][:, [0, 2]])
+    np.testing.assert_allclose(logp[[0, 2]], ref, rtol=1e-14)
