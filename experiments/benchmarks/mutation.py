@@ -22,8 +22,10 @@ For each module the script
    selected test executes counts as not killed.  ``--survivors`` also prints every surviving mutant's diff
    that is not judged equivalent (what a new test has to kill).
 
-This is a benchmark, not part of ``.ci/run``: a module takes minutes to an hour on two cores.  The work
-folder stays (mutmut resumes where it stopped, ``--fresh`` starts over).
+This is a benchmark, not part of ``.ci/run``: a module takes minutes to an hour on two idle cores (hours on a
+shared machine).  The work folder stays: mutmut resumes where it stopped, and a resumed run without ``--rev``
+copies the current tests in first, so that mutmut re-tests the survivors of the functions that new tests cover
+(``--fresh`` starts over).
 """
 
 from __future__ import annotations

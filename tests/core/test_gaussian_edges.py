@@ -319,3 +319,27 @@ def test_logpdf_marks_only_the_points_off_the_pinned_values():
     assert logp[1] == -np.inf
     ref = g.marginal([0, 2]).logpdf(x[[0, 2]][:, [0, 2]])
     np.testing.assert_allclose(logp[[0, 2]], ref, rtol=1e-14)
+
+
+def test_factor_or_repair_suspect_does_not_repair_a_small_well_conditioned_matrix():
+    """With ``suspect``, a matrix of small scale that needs no repair (eigenvalues 1e-3, 5e-4, 1e-10: condition
+    1e7) is accepted as it is.  The proof of a repair compares the inverse-iteration bound with ``jitter +
+    min_rcond eig_max``; fails if that is ``min_rcond / eig_max`` (1e-9 here, above eig_min: a repair "proven"
+    for a matrix that needs none)."""
+    cov = _rotated([1e-3, 5e-4, 1e-10], seed=8)
+    for suspect in (False, True):
+        fixed, chol, rep = factor_or_repair(cov, suspect=suspect)
+        assert rep == PSDRepair("none", 0.0)
+        np.testing.assert_array_equal(fixed, cov)
+
+
+def test_factor_or_repair_repairs_an_unsure_matrix_that_needs_it():
+    """Eigenvalues 1, 0.5, 0.2 and 1.5e-12 (just above min_rcond = 1e-12 times eig_max, but below what the
+    shifted Cholesky can certify): LAPACK's estimate is ``"unsure"``, and the bounded jitter is added.  Fails if
+    an ``"unsure"`` verdict is accepted without the shifted Cholesky (``and`` -> ``or``)."""
+    cov = _rotated([1.0, 0.5, 0.2, 1.5e-12])
+    assert _covariance._factor_check(cov, 1e-12)[1] == "unsure"
+    fixed, chol, rep = factor_or_repair(cov)
+    jitter = 1.1e-12 * min(np.trace(cov), np.abs(cov).sum(0).max(), np.linalg.norm(cov))
+    assert rep.action == "jitter" and rep.jitter == pytest.approx(jitter, rel=1e-12)
+    np.testing.assert_array_equal(fixed, cov + rep.jitter * np.eye(4))

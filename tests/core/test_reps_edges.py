@@ -85,3 +85,38 @@ def test_dual_default_gamma_is_plain_reps():
     h = 1e-6
     num = (dual(eta + h, f, eps)[0] - dual(eta - h, f, eps)[0]) / (2 * h)
     assert dg == pytest.approx(num, rel=1e-7)
+
+
+def test_target_dimension_message_and_the_iteration_count():
+    """A target of another dimension is refused with the whole message; ``iteration`` counts the tells from 0.
+    Fails if the message changes or the count starts at 1 or steps by anything but 1."""
+    with pytest.raises(ValueError, match=r"^target has dimension 2, init has 1$"):
+        REPS(Gaussian([0.0], [[1.0]]), 0.5, target=Gaussian([0.0, 0.0], np.eye(2)))
+    opt = REPS(Gaussian([0.0, 0.0], np.eye(2)), 0.5)
+    assert opt.iteration == 0
+    rng = np.random.default_rng(2)
+    for k in (1, 2):
+        x = opt.ask(10, rng)
+        opt.tell(x, -np.sum(x**2, axis=1))
+        assert opt.iteration == k
+
+
+def test_asked_normals_belong_to_one_policy_and_update_with_kl_defaults():
+    """The normals remembered at ``ask`` are handed out only for the same samples of the same policy (another
+    policy, or edited samples, get None); ``update_with_kl(old, x, p)`` uses delta 0 by default and returns the
+    KL of the new policy to the old one (eq. A.5).  Fails if ``of`` accepts another policy (``or`` -> ``and``)
+    or if the default delta changes."""
+    from mpadapt.reps import AskedNormals, update_with_kl
+
+    a = Gaussian([0.0, 0.0], np.eye(2))
+    b = Gaussian([0.0, 0.0], np.eye(2))
+    x, z = a.sample_normals(8, np.random.default_rng(4))
+    asked = AskedNormals()
+    asked.remember(z, a, x)
+    assert asked.of(x, b) is None
+    assert asked.of(x + 1.0, a) is None
+    assert asked.of(x, a) is z
+    p = np.full(8, 1 / 8)
+    new, status, kl = update_with_kl(a, x, p)
+    np.testing.assert_allclose(new.cov, np.cov(x.T), rtol=1e-12)
+    assert status == "ok" and kl == pytest.approx(new.kl(a), rel=1e-12)
