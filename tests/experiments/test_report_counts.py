@@ -48,3 +48,29 @@ def test_a_damaged_run_is_not_counted(tiny, tmp_path):
     with open(store.runs / first / "metrics.parquet", "ab") as fh:
         fh.write(b"garbage")
     assert incomplete(Store(store.root), "fig3_3") == (5, 6)
+
+
+def test_every_experiment_file_has_a_sweep_time():
+    """Each sweep `report --run-missing` can run (every entry's, the on-demand ones too) and every experiment file
+    of the package has a measured time in SWEEP_SECONDS, and SWEEP_SECONDS names no file that is gone: a new
+    sweep cannot be priced at the 15 s of an unknown one by being forgotten."""
+    from mpadapt.experiments.report import SWEEP_SECONDS
+    from mpadapt.experiments.sweeps import CONF
+
+    files = {p.stem for p in (CONF / "experiment").glob("*.yaml")}
+    used = {exp for entry in registry().values() for exp in entry.experiments}
+    assert used <= files
+    assert sorted(files - set(SWEEP_SECONDS)) == [] and sorted(set(SWEEP_SECONDS) - files) == []
+
+
+def test_the_methods_sweep_is_priced_by_its_measured_time(tmp_path, capsys):
+    """An empty store and the methods table: 115 s of sweep + 25 s of drawing (it said 40 s: 15 s for a sweep it
+    did not know)."""
+    from mpadapt.cli.report import main
+
+    root = tmp_path / "empty"
+    root.mkdir()
+    main(["--results-dir", str(root), "--out", str(tmp_path / "r"), "--only", "table_methods"])
+    assert capsys.readouterr().out.splitlines()[1] == (
+        "1 entry needs runs: `mpadapt report --run-missing` (about 2.5 minutes), or `mpadapt run -m "
+        "+experiment=NAME` for one")
