@@ -26,9 +26,11 @@ import sys
 import tempfile
 import threading
 import time
+from collections import Counter
 from pathlib import Path
 
 from mpadapt.experiment import run_id
+from mpadapt.experiments.words import counted
 from mpadapt.store import Store
 
 #: environment variable with the path of the event file the runs of a command append to
@@ -116,11 +118,16 @@ class Progress:
         The post-hoc evaluation's samples in iterations' worth of samples.
     sink : callable, optional
         ``sink(dict)``: receives the events (default: nothing is sent).
+    rollouts : bool
+        False for a rollout-free method (:attr:`mpadapt.methods.Method.rollouts`): the runner calls back once,
+        after its one solve; the event says how long the solve took (``solved_s``), and no time left is
+        estimated (what the evaluation costs is unknown before it runs).
     """
 
-    def __init__(self, verbose=1, every_s=0.5, eval_ratio=0.0, clock=time.perf_counter, n_policies=4, sink=None):
+    def __init__(self, verbose=1, every_s=0.5, eval_ratio=0.0, clock=time.perf_counter, n_policies=4, sink=None,
+                 rollouts=True):
         self.verbose, self.every_s, self.eval_ratio, self.clock = verbose, every_s, eval_ratio, clock
-        self.n_policies, self.sink = n_policies, sink
+        self.n_policies, self.sink, self.rollouts = n_policies, sink, rollouts
         self.start = self.last = clock()
         self.previous = None  # clock at the end of the latest iteration
         self.best = -float("inf")
@@ -147,9 +154,13 @@ class Progress:
         return per * (total - it) + self.eval_ratio * sampling + self.n_policies * diagnostics
 
     def iteration(self, run_id, it, total, record):
-        """Called by the runner after each iteration."""
-        self.best = max(self.best, record["reward_max"])
+        """Called by the runner after each iteration (after the solve of a rollout-free method)."""
         now = self.clock()
+        if not self.rollouts:
+            if self.sink is not None and self.verbose:
+                self.sink({"run_id": run_id, "solved_s": now - self.start, "kl": record["kl_target"]})
+            return
+        self.best = max(self.best, record["reward_max"])
         if self.previous is not None:
             self.iteration_s.append(now - self.previous)
             if "evaluate_s" in record:
@@ -345,24 +356,36 @@ class SweepMonitor:
         self.verbose, self.run_lines, self.clock = verbose, run_lines, clock
         self.tty = bool(getattr(self.stream, "isatty", lambda: False)()) if tty is None else tty
         self.status_every_s, self.iteration_every_s = status_every_s, iteration_every_s
-        self.keys = swept_keys(jobs)
+        job_runs = [[run_id(cfg, r) for r in range(cfg["repeats"])] for cfg in jobs]
+        #: run id -> how many jobs give it (jobs that differ only in keys their method does not read share runs)
+        self.shares = Counter(rid for ids in job_runs for rid in ids)
+        distinct = {}  # the jobs that make different runs: what tells the runs apart
+        for cfg, ids in zip(jobs, job_runs, strict=True):
+            distinct.setdefault(tuple(ids), cfg)
+        self.keys = swept_keys(list(distinct.values()))
         self.runs = {}  # run id -> (label, cfg, repeat)
-        for cfg in jobs:
+        for cfg, ids in zip(jobs, job_runs, strict=True):
             label = job_label(cfg, self.keys) if self.keys else (
                 f"task={cfg['task']['name']} algorithm={cfg['algorithm']['name']} gamma={cfg['gamma']:g}")
-            for r in range(cfg["repeats"]):
+            for r, rid in enumerate(ids):
                 rep = f"repeat {r}" if cfg["repeats"] > 1 else ""
-                self.runs.setdefault(run_id(cfg, r), (" ".join(p for p in (label, rep) if p), cfg, r))
+                self.runs.setdefault(rid, (" ".join(p for p in (label, rep) if p), cfg, r))
         self.roots = sorted({cfg["results_dir"] for cfg in jobs})
         self.total = len(self.runs)
-        self.single = len(jobs) == 1
+        self.single = len(distinct) == 1
         values = {rid: tuple(json.dumps(_flatten(cfg).get(k), default=str) for k in self.keys)
                   for rid, (_, cfg, _r) in self.runs.items()}
-        units = [[rid] for rid in self.runs] if len(jobs) == 1 else [
-            list(dict.fromkeys(run_id(cfg, r) for r in range(cfg["repeats"]))) for cfg in jobs]
-        self.eta = EtaEstimator([[(rid, values[rid]) for rid in unit] for unit in units])
+        if len(jobs) == 1:
+            units = [[rid] for rid in self.runs]
+        else:  # a run that several jobs give is laid out once, in the first of them
+            seen, units = set(), []
+            for ids in job_runs:
+                units.append([rid for rid in dict.fromkeys(ids) if rid not in seen])
+                seen.update(ids)
+        self.eta = EtaEstimator([[(rid, values[rid]) for rid in unit] for unit in units if unit])
         self.done, self.made, self.skipped, self.other = set(), 0, 0, 0
         self.in_flight = {}  # run id -> latest iteration event (or {})
+        self.solving = set()  # runs of a rollout-free method (one solve, then the evaluation)
         self.start_t = clock()
         self.last_status = self.start_t
         self.last_iteration_line = {}
@@ -422,6 +445,11 @@ class SweepMonitor:
             if kind == "start":
                 self.eta.start(rid, ev["t"], ev.get("pid"))
                 self.in_flight.setdefault(rid, {})
+                if ev.get("solve"):
+                    self.solving.add(rid)
+            elif kind == "iter" and "solved_s" in ev:  # a rollout-free run: solved, now evaluated
+                self.in_flight[rid] = ev
+                self._iteration_line(rid, ev)
             elif kind == "iter":
                 self.in_flight[rid] = ev
                 self.eta.iteration(rid, ev["t"], ev.get("left_s", 0.0))
@@ -431,7 +459,7 @@ class SweepMonitor:
             elif kind == "in_flight":
                 self.in_flight.pop(rid, None)
                 self.eta.finish(rid, ev["t"], ev.get("pid"), made=False)
-                if self.verbose:
+                if self.verbose and self.shares.get(rid, 1) == 1:  # not just another job of this sweep making it
                     self.write(f"{self.label(rid)}: run {rid} is in flight in another process; waiting for it "
                                "at the end")
 
@@ -480,7 +508,8 @@ class SweepMonitor:
         if self.verbose >= 2 or not self.keys:  # a single configuration: nothing else tells the runs apart
             free = res.get("free")
             free_txt = "" if free is None or free != free else f", collision free {100 * free:.1f} %"
-            what += f": reward {res['reward']:.4g}, KL(pi||pi_d) {res['kl_target']:.4g}{free_txt} (run {rid})"
+            reward = "" if res["reward"] != res["reward"] else f"reward {res['reward']:.4g}, "  # none without rollouts
+            what += f": {reward}KL(pi||pi_d) {res['kl_target']:.4g}{free_txt} (run {rid})"
         if res.get("damaged"):
             what = f"was damaged ({res['damaged']}); moved to {res['quarantined']} and recomputed: " + what
         return f"{count}{label}: {what}"
@@ -492,13 +521,24 @@ class SweepMonitor:
         if self.verbose < 2:
             if not self.single or self.total > 1 and len(self.in_flight) > 1:
                 return
-            begun = self.eta.started.get(rid, ev["t"])
-            last = self.last_iteration_line.get(rid, begun - self.iteration_every_s + 2.0)
-            if ev["t"] - last < self.iteration_every_s or ev["it"] >= ev["total"]:
-                return
+            if "solved_s" in ev:  # one line once the solve is done, if it lasted
+                if ev["solved_s"] < 2.0:
+                    return
+            else:
+                begun = self.eta.started.get(rid, ev["t"])
+                last = self.last_iteration_line.get(rid, begun - self.iteration_every_s + 2.0)
+                if ev["t"] - last < self.iteration_every_s or ev["it"] >= ev["total"]:
+                    return
         self.last_iteration_line[rid] = ev["t"]
-        self.write(f"  {self.label(rid)}: iteration {ev['it']}/{ev['total']}, reward {ev['reward']:.4g} "
-                   f"(best {ev['best']:.4g}), KL(pi||pi_d) {ev['kl']:.4g}, ~{_fmt_s(ev['left_s'])} left")
+        self.write(f"  {self.label(rid)}: {self._doing(ev)}")
+
+    @staticmethod
+    def _doing(ev):
+        """What a run is doing, from its latest event: its iteration and time left, or its solve."""
+        if "solved_s" in ev:
+            return f"solved in {_took(ev['solved_s'])} (no rollouts), KL(pi||pi_d) {ev['kl']:.4g}; evaluating"
+        return (f"iteration {ev['it']}/{ev['total']}, reward {ev['reward']:.4g} (best {ev['best']:.4g}), "
+                f"KL(pi||pi_d) {ev['kl']:.4g}, ~{_fmt_s(ev['left_s'])} left")
 
     # ------------------------------------------------------------- output
     def write(self, line):
@@ -535,10 +575,17 @@ class SweepMonitor:
         if self.in_flight:
             now_runs = []
             for rid, ev in self.in_flight.items():
-                it = f" (it {ev['it']}/{ev['total']})" if ev else ""
-                now_runs.append(self.label(rid) + it)
+                now_runs.append(self.label(rid) + self._stage(rid, ev))
             text += "; now: " + ", ".join(now_runs)
         return text
+
+    def _stage(self, rid, ev):
+        """`` (it 12/30)``, `` (solving)`` or `` (evaluating)``: where a run in flight is."""
+        if "solved_s" in ev:
+            return " (evaluating)"
+        if ev:
+            return f" (it {ev['it']}/{ev['total']})"
+        return " (solving)" if rid in self.solving else ""
 
     def tick(self, now=None):
         """Redraw the live line (terminal) or, every ``status_every_s``, write a status line (plain)."""
@@ -557,7 +604,11 @@ class SweepMonitor:
         if single_run:
             ev = next(iter(self.in_flight.values()), None) or {}
             first = next(iter(self.runs))
-            if not ev or (self.bar is None and now - self.eta.started.get(first, now) < 2.0):
+            begun = self.eta.started.get(first, now)
+            if first in self.solving and first in self.in_flight and now - begun >= 2.0:
+                self._line(now, first, ev, begun)  # a rollout-free run: what it does, no bar, no ETA
+                return
+            if not ev or "solved_s" in ev or (self.bar is None and now - begun < 2.0):
                 return  # a single run shows its iterations once it has lasted a couple of seconds
             n, total = ev["it"], ev["total"]
             left = max(ev["left_s"] - (now - ev["t"]), 0.0)
@@ -569,8 +620,18 @@ class SweepMonitor:
             head = f"sweep {n}/{total} "
             tail = " " + status.split(", ", 1)[1] if ", " in status else ""
         # the text around a bar of 16 characters, cut to the terminal's width (tqdm trims the line to ncols)
-        bar_format = head.replace("{", "{{").replace("}", "}}") + "|{bar:16}|" + tail.replace(
-            "{", "{{").replace("}", "}}")
+        self._show(n, total, _braces(head) + "|{bar:16}|" + _braces(tail))
+
+    def _line(self, now, rid, ev, begun):
+        """The live line of a rollout-free run: solving, or solved and evaluating, with the time it has run."""
+        if "solved_s" in ev:
+            text = f"{self.label(rid)}: {self._doing(ev)}, {_fmt_s(now - begun)} so far"
+        else:
+            text = f"{self.label(rid)}: solving (one solve, no rollouts), {_fmt_s(now - begun)} so far"
+        self._show(0, 1, _braces(text))
+
+    def _show(self, n, total, bar_format):
+        """Draw the live line (tqdm's ``bar_format``), ``n`` of ``total`` done."""
         width = shutil.get_terminal_size((100, 24)).columns - 1
         if self.bar is None:
             from tqdm import tqdm
@@ -580,9 +641,20 @@ class SweepMonitor:
         self.bar.total, self.bar.n, self.bar.ncols, self.bar.bar_format = total, n, width, bar_format
         self.bar.refresh()
 
+    def shared(self):
+        """``" (2 jobs share it)"``: how the sweep's jobs share its runs ("" when each job makes runs of its own)."""
+        if sum(self.shares.values()) == self.total:
+            return ""
+        counts = set(self.shares.values())
+        if len(counts) == 1:
+            return f" ({counts.pop()} jobs share {'it' if self.total == 1 else 'each'})"
+        return f" ({sum(n > 1 for n in self.shares.values())} of them given by several jobs)"
+
     def summary(self):
-        """The closing line of a sweep of more than one run."""
-        if not self.verbose or self.total <= 1:
+        """The closing line of a sweep of more than one run, or of several jobs that share their runs.
+
+        It counts distinct runs: ``sweep: 1 run (2 jobs share it) in 3 s (1 made); it is in the store``."""
+        if not self.verbose or self.total <= 1 and not self.shared():
             return
         took = self.clock() - self.start_t
         done = self._store_count()
@@ -591,8 +663,17 @@ class SweepMonitor:
             parts.append(f"{self.skipped} already in the store")
         if self.other:
             parts.append(f"{self.other} made by another process")
-        state = f"all {self.total} in the store" if done >= self.total else f"{done} of {self.total} in the store"
-        self.write(f"sweep: {self.total} runs in {_fmt_s(took)} ({', '.join(parts)}); {state}")
+        if self.total == 1:
+            state = "it is in the store" if done else "it is not in the store"
+        else:
+            state = f"all {self.total} in the store" if done >= self.total else f"{done} of {self.total} in the store"
+        self.write(f"sweep: {counted(self.total, 'run')}{self.shared()} in {_fmt_s(took)} ({', '.join(parts)}); "
+                   f"{state}")
+
+
+def _braces(text):
+    """``text`` as literal text of a tqdm ``bar_format``."""
+    return text.replace("{", "{{").replace("}", "}}")
 
 
 def emitter():

@@ -38,16 +38,18 @@ def run_repeat(cfg, repeat, verbose=1, wait=False, events=None):
     ``events`` is the path of the command's event file (:class:`cli.progress.EventLog`); without one the run
     is silent (the caller prints its result).
     """
+    from mpadapt import methods
     from mpadapt.experiment import run_id
 
+    rollouts = methods.spec_of(cfg["algorithm"]).rollouts  # False: one solve, then the evaluation
     rows = 3 if cfg["algorithm"].get("reward_estimator") == "mean" else 1  # evaluations per sample pair
     eval_ratio = 4 * cfg["eval_samples"] / (rows * cfg["n_samples"])  # 4 policies are evaluated at the end
     log = EventLog(events) if events else None
     rid = run_id(cfg, repeat)
     sink = None if log is None else (lambda ev: log.emit("iter", **ev))
-    progress = Progress(verbose, eval_ratio=eval_ratio, sink=sink)
+    progress = Progress(verbose, eval_ratio=eval_ratio, sink=sink, rollouts=rollouts)
     if log is not None:
-        log.emit("start", run_id=rid)
+        log.emit("start", run_id=rid, **({} if rollouts else {"solve": True}))
     try:
         res = dict(run_one(cfg, repeat, progress=progress.iteration, wait=wait), repeat=repeat)
     except StoreError as exc:  # e.g. no space left on device: one line, exit 1; nothing partial is visible

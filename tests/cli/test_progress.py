@@ -272,3 +272,90 @@ def test_plain_status_lines_come_at_doubling_intervals(tmp_path):
             at.append(t)
     assert at == [30, 90, 210, 450]
     assert out.getvalue().splitlines()[0] == "sweep: 0/4 runs"
+
+
+def test_jobs_that_give_one_run_are_counted_as_one_run(tmp_path):
+    """algorithm=conditioning reads neither n_samples nor n_iterations: `n_samples=10,20` is 2 jobs and 1 run.  The
+    monitor counts the run once, names it by what tells runs apart (nothing here, so task, algorithm and gamma,
+    not n_samples=10), says nothing of the second job waiting for the first, and closes with the sharing said."""
+    jobs = _jobs(tmp_path, "-m", "task=hole_reach", "algorithm=conditioning", "n_samples=10,20")
+    (rid,) = {run_id(job, 0) for job in jobs}
+    out = io.StringIO()
+    clock = [0.0]
+    mon = SweepMonitor(jobs, verbose=1, stream=out, tty=False, clock=lambda: clock[0])
+    assert (mon.total, mon.keys, mon.single) == (1, [], True)
+    assert sum(len(unit) for unit in mon.eta.units) == 1  # laid out once
+    mon.handle([{"kind": "start", "t": 0.1, "pid": 1, "run_id": rid, "solve": True},
+                {"kind": "start", "t": 0.2, "pid": 2, "run_id": rid, "solve": True},
+                {"kind": "in_flight", "t": 0.3, "pid": 2, "run_id": rid, "skipped": False, "in_flight": True},
+                {"kind": "done", "t": 0.9, "pid": 1, "run_id": rid, "skipped": False, "wall_s": 0.8,
+                 "reward": float("nan"), "kl_target": 30.4, "free": 0.024, "repeat": 0},
+                {"kind": "done", "t": 1.0, "pid": 2, "run_id": rid, "skipped": True, "by_other": True, "repeat": 0}])
+    clock[0] = 3.0
+    mon.summary()
+    assert out.getvalue().splitlines() == [
+        f"task=hole_reach algorithm=conditioning gamma=0: done in 0.8 s: KL(pi||pi_d) 30.4, collision free 2.4 % "
+        f"(run {rid})",
+        "sweep: 1 run (2 jobs share it) in 3 s (1 made); it is not in the store"]
+    cmaes = _jobs(tmp_path, "-m", "task=hole_reach", "algorithm=cmaes", "epsilon=0.25,0.5", "repeats=2")
+    mon = SweepMonitor(cmaes, verbose=1, stream=io.StringIO(), tty=False, clock=lambda: 0.0)
+    assert (mon.total, mon.shared(), mon.keys) == (2, " (2 jobs share each)", [])
+    assert mon.label(run_id(cmaes[1], 1)) == "task=hole_reach algorithm=cmaes gamma=0 repeat 1"
+    mixed = _jobs(tmp_path, "-m", "task=hole_reach", "algorithm=cmaes,adapter", "epsilon=0.25,0.5")
+    mon = SweepMonitor(mixed, verbose=1, stream=io.StringIO(), tty=False)
+    assert (mon.total, mon.shared(), mon.keys) == (3, " (1 of them given by several jobs)", ["algorithm", "epsilon"])
+
+
+def test_a_rollout_free_run_says_it_solves_then_evaluates_and_guesses_no_time(tmp_path, monkeypatch):
+    """Constrained ProMPs: one solve, then the evaluation.  Its progress says so, with the time it has run and
+    no time left (there are no iterations to price; n_samples is not what it does)."""
+    from mpadapt.cli.progress import Progress
+
+    sent, now = [], [0.0]
+    progress = Progress(verbose=1, sink=sent.append, clock=lambda: now[0], rollouts=False, eval_ratio=8.0)
+    now[0] = 5.0
+    progress.iteration("r", 1, 1, {"reward_max": float("nan"), "kl_target": 20.3})
+    assert sent == [{"run_id": "r", "solved_s": 5.0, "kl": 20.3}]
+
+    (job,) = _jobs(tmp_path, "task=hole_reach", "algorithm=cpromp")
+    rid = run_id(job, 0)
+    start = {"kind": "start", "t": 0.0, "pid": 1, "run_id": rid, "solve": True}
+    solved = {"kind": "iter", "t": 5.0, "pid": 1, "run_id": rid, "solved_s": 5.0, "kl": 20.3}
+    done = {"kind": "done", "t": 6.0, "pid": 1, "run_id": rid, "skipped": False, "wall_s": 6.0,
+            "reward": float("nan"), "kl_target": 20.3, "free": 0.97, "repeat": 0}
+    out = io.StringIO()
+    mon = SweepMonitor([job], verbose=1, stream=out, tty=False, clock=lambda: 3.0)
+    mon.handle([start])
+    assert mon.status() == "0/1 runs; now: task=hole_reach algorithm=cpromp gamma=0 (solving)"
+    mon.handle([solved, done])
+    assert out.getvalue().splitlines() == [
+        "  task=hole_reach algorithm=cpromp gamma=0: solved in 5.0 s (no rollouts), KL(pi||pi_d) 20.3; evaluating",
+        f"task=hole_reach algorithm=cpromp gamma=0: done in 6.0 s: KL(pi||pi_d) 20.3, collision free 97.0 % "
+        f"(run {rid})"]
+    monkeypatch.setenv("COLUMNS", "200")
+    clock = [3.0]
+    tty = io.StringIO()
+    mon = SweepMonitor([job], verbose=1, stream=tty, tty=True, clock=lambda: clock[0])
+    mon.handle([start])
+    mon.tick()
+    assert tty.getvalue().split("\r")[-1] == ("task=hole_reach algorithm=cpromp gamma=0: solving (one solve, no "
+                                              "rollouts), 3 s so far")
+    clock[0] = 7.0
+    mon.handle([solved])
+    mon.tick()
+    assert tty.getvalue().split("\r")[-1] == ("task=hole_reach algorithm=cpromp gamma=0: solved in 5.0 s (no "
+                                              "rollouts), KL(pi||pi_d) 20.3; evaluating, 7 s so far")
+
+
+def test_a_rollout_free_run_sends_its_solve_not_iterations(tmp_path):
+    """The events of a real ProMP-conditioning run (run_repeat, as the workers call it): a start that says it
+    solves, one event with the solve's time and no time left, then done."""
+    from mpadapt.cli.run import run_repeat
+
+    (job,) = _jobs(tmp_path, "task=hole_reach", "algorithm=conditioning", "eval_samples=20")
+    events = tmp_path / "events.jsonl"
+    events.touch()
+    run_repeat(job, 0, verbose=1, events=str(events))
+    kinds = [(e["kind"], sorted(set(e) - {"kind", "t", "pid"})) for e in EventLog(events).read()]
+    assert kinds[0] == ("start", ["run_id", "solve"]) and kinds[1] == ("iter", ["kl", "run_id", "solved_s"])
+    assert kinds[2][0] == "done" and len(kinds) == 3
