@@ -63,16 +63,17 @@ _SHARED_SOURCES = _code_digest()
 
 
 #: wall seconds of each sweep's new runs, in the order ``mpadapt report --run-missing`` runs them from an empty
-#: store, on 2 cores at load about 1; what "about N minutes" adds up.  The thesis sweeps' from one such call
-#: (docs/reproducing.md has the table); the newer ones from CPU time at 0.33 s per CPU second (fig4_1's ratio:
-#: 9 s here, 27 CPU-s measured): methods 345 CPU-s for its 70 runs that the thesis sweeps do not make (of 377 s
-#: for all 96), activations_obstacle 46 CPU-s (measured), activations_broken and activations_wipe 99 and 323
-#: CPU-s (scaled from activations_obstacle by the run times of the store where the three ran together)
-SWEEP_SECONDS = {"fig2_1": 2, "fig3_1": 2, "fig3_2": 13, "fig3_3": 4, "fig3_4": 5, "fig4_1": 9, "fig4_1_gamma": 15,
-                 "fig4_1_cmaes": 10, "fig4_2": 19, "fig4_5": 95, "fig4_1_estimators": 6, "methods": 115,
+#: store, on 2 cores at load about 1; what "about N minutes" adds up.  All but the ablations from one such call
+#: (`/usr/bin/time mpadapt report --run-missing`: 4 min 41 s in all, 44 s of it drawing; docs/reproducing.md has
+#: the table).  The on-demand ablations are estimates from CPU time at 0.33 s per CPU second, measured before the
+#: faster kl_traj (so probably high): activations_obstacle 46 CPU-s (measured), activations_broken and
+#: activations_wipe 99 and 323 CPU-s (scaled from activations_obstacle by the run times of a store where the
+#: three ran together)
+SWEEP_SECONDS = {"fig2_1": 3, "fig3_1": 1, "fig3_2": 15, "fig3_3": 3, "fig3_4": 2, "fig4_1": 6, "fig4_1_gamma": 14,
+                 "fig4_1_cmaes": 8, "fig4_2": 27, "fig4_5": 24, "methods": 121, "fig4_1_estimators": 7,
                  "activations_obstacle": 15, "activations_broken": 33, "activations_wipe": 105}
 #: seconds of a sweep that is not in SWEEP_SECONDS, and of drawing the report after the sweeps
-_OTHER_SWEEP_S, _DRAW_S = 15, 25
+_OTHER_SWEEP_S, _DRAW_S = 15, 44
 
 
 def minutes_to_run(experiments):

@@ -96,8 +96,8 @@ def test_missing_runs_are_one_line_and_the_commands_come_with_verbose_or_on_the_
     main(["--results-dir", str(root), "--out", str(tmp_path / "r2"), "--only", "fig3_3", "fig4_2"])
     out, err = capsys.readouterr()
     assert out.splitlines() == [f"report: the store {root} is empty; nothing to draw",
-                                "2 entries need runs: `mpadapt report --run-missing` (about 50 s), or "
-                                "`mpadapt run -m +experiment=NAME` for one"] and not err  # 4 + 19 + 25 s
+                                "2 entries need runs: `mpadapt report --run-missing` (about 70 s), or "
+                                "`mpadapt run -m +experiment=NAME` for one"] and not err  # 3 + 27 + 44 s
     main(["--results-dir", str(root), "--out", str(tmp_path / "r2"), "--only", "fig3_3", "fig4_2", "--verbose"])
     lines = capsys.readouterr().out.splitlines()
     assert lines[:2] == ["[1/2] fig3_3: missing runs; make them with: mpadapt run -m +experiment=fig3_3",

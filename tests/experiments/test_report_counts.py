@@ -72,5 +72,5 @@ def test_the_methods_sweep_is_priced_by_its_measured_time(tmp_path, capsys):
     root.mkdir()
     main(["--results-dir", str(root), "--out", str(tmp_path / "r"), "--only", "table_methods"])
     assert capsys.readouterr().out.splitlines()[1] == (
-        "1 entry needs runs: `mpadapt report --run-missing` (about 2.5 minutes), or `mpadapt run -m "
+        "1 entry needs runs: `mpadapt report --run-missing` (about 3 minutes), or `mpadapt run -m "
         "+experiment=NAME` for one")
