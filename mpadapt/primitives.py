@@ -368,9 +368,8 @@ def trajectory_kl(phi: np.ndarray, p: Gaussian, q: Gaussian, n_dofs: int) -> flo
     float
         ``inf`` if ``q`` is pinned where ``p`` is not.
     """
-    n_dofs, n_basis = int(n_dofs), phi.shape[1]
-
-    n_steps = phi.shape[0]
+    n_steps, n_basis = phi.shape
+    n_dofs = int(n_dofs)
 
     def moments(g):
         mean = phi @ np.asarray(g.mean).reshape(n_dofs, n_basis).T  # (T, J)
