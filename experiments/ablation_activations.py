@@ -176,7 +176,7 @@ def fig_activations_ablation(store):
         missing = (f"; {len(s)} of {n_settings} settings in the store ({sweep.command} makes the rest)"
                    if len(s) < n_settings else "")
         row[0].set_title(f"{label}: conf/experiment/{experiment}.yaml, {reps} repeats per setting{missing}",
-                         fontsize=10, loc="left")
+                         fontsize=10, loc="left", wrap=True)  # wrapped at the figure's edge when drawn
         handles = [row[0].errorbar([], [], fmt="o", color=c)[0] for c in ("C0", "C3")]
         row[1].legend(handles, ["per_basis (binarised)", "sigmoid_diff (one window)"], fontsize=8, loc="lower right")
     fig.suptitle("Activation ablation: does pi+ switch to pi* only where the context needs it, and at what cost in "
