@@ -3,7 +3,7 @@
 Run ``python experiments/benchmarks/mutation.py --module gaussian`` (or ``--module all``; ``--list`` names the
 modules).  The modules, their source files and the tests that may kill their mutants are in ``pyproject.toml``
 (``[tool.mpadapt.mutation.modules]``); mutants judged equivalent (no observable behaviour changes) are listed,
-each with its reason, in ``experiments/benchmarks/mutation_equivalents.toml``.
+each with its reason, in ``experiments/benchmarks/mutation_equivalents/<module>.toml``.
 
 For each module the script
 
@@ -42,7 +42,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
-EQUIVALENTS = Path(__file__).with_name("mutation_equivalents.toml")
+#: one TOML file of judged-equivalent mutants per module (format: README.md in that folder)
+EQUIVALENTS = Path(__file__).with_name("mutation_equivalents")
 #: the folders that install inside the package (pyproject.toml's package-dir), laid out as installed
 INSTALLED_INSIDE = ("cli", "experiments", "conf")
 
@@ -74,11 +75,12 @@ class Equivalent:
 
 
 def equivalents(path=EQUIVALENTS):
-    """The judged-equivalent mutants of the equivalents file (a list of :class:`Equivalent`)."""
-    if not Path(path).is_file():
-        return []
+    """The judged-equivalent mutants (a list of :class:`Equivalent`) of every ``*.toml`` in the folder ``path``
+    (or of the one file ``path``)."""
+    path = Path(path)
+    files = sorted(path.glob("*.toml")) if path.is_dir() else [path] if path.is_file() else []
     out = []
-    for e in tomllib.loads(Path(path).read_text()).get("equivalent", []):
+    for e in (e for f in files for e in tomllib.loads(f.read_text()).get("equivalent", [])):
         before = e["before"] if isinstance(e["before"], list) else [e["before"]]
         after = e["after"] if isinstance(e["after"], list) else [e["after"]]
         out.append(Equivalent(e["module"], e["function"], [_norm(x) for x in before], [_norm(x) for x in after],
