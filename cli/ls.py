@@ -10,6 +10,7 @@ import argparse
 import json
 import math
 
+from mpadapt.catalog import paused_gc
 from mpadapt.experiments.words import counted
 from mpadapt.filters import FilterError, match_records, records_of, summary_numbers, task_label
 from mpadapt.filters import values_there as _values_there  # noqa: F401  (the hint's wording, tested here)
@@ -61,19 +62,22 @@ def _missing(v):
     return v is None or (isinstance(v, float) and math.isnan(v))
 
 
+def _order(values):
+    """The sort keys of one column: numbers first (as numbers), then text, then missing values (None, NaN)."""
+    return [(2, 0, "") if v is None or v != v else (0, v, "") if isinstance(v, (int, float)) else (1, 0, str(v))
+            for v in values]
+
+
 def sort_rows(rows, keys):
     """Sort ``rows`` by ``keys`` (column names; ``-KEY`` descending); missing values last, numbers as numbers."""
-    def order(v):
-        if _missing(v):
-            return (2, 0, "")
-        return (0, v, "") if isinstance(v, (int, float)) else (1, 0, str(v))
-
-    if not any(k.startswith("-") for k in keys):  # one sort on all keys
-        return sorted(rows, key=lambda r: tuple(order(r[k]) for k in keys))
+    if not any(k.startswith("-") for k in keys):  # one sort on all keys, each column's keys made once
+        order = list(zip(*(_order([r[k] for r in rows]) for k in keys), strict=True))
+        return [rows[i] for i in sorted(range(len(rows)), key=order.__getitem__)]
     for key in reversed(keys):  # stable sorts, the last key first
         col = key.lstrip("-")
-        have = sorted((r for r in rows if not _missing(r[col])), key=lambda r: order(r[col]),
-                      reverse=key.startswith("-"))
+        have = [r for r in rows if not _missing(r[col])]
+        order = _order([r[col] for r in have])
+        have = [have[i] for i in sorted(range(len(have)), key=order.__getitem__, reverse=key.startswith("-"))]
         rows = have + [r for r in rows if _missing(r[col])]
     return rows
 
@@ -153,7 +157,9 @@ def main(argv):
     root, filters = split_results_dir(args, args.filters)
     store = open_store(root)
     try:
-        rows, hint = listing(store, filters)
+        with paused_gc():  # 10,000 rows of small dicts and tuples, no cycles (see paused_gc)
+            rows, hint = listing(store, filters)
+            rows = sort_rows(rows, keys) if rows else rows
     except StoreError as exc:
         raise CliError(str(exc)) from None
     finally:
@@ -163,7 +169,7 @@ def main(argv):
               + (f": {hint}" if hint else ""))
         return
     total = len(rows)
-    rows = sort_rows(rows, keys)[:args.limit]
+    rows = rows[:args.limit]
     count = (f"{len(rows)} of {counted(total, 'run')}" if len(rows) < total else counted(total, "run")) + \
         f" in {root}" + (f" matching {' '.join(filters)}" if filters else "")
     if fmt == "csv":

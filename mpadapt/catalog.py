@@ -39,6 +39,8 @@ mpadapt, so this only delays the detection of damage done by hand.
 
 from __future__ import annotations
 
+import contextlib
+import gc
 import hashlib
 import json
 import os
@@ -46,7 +48,7 @@ import socket
 import time
 import zlib
 
-__all__ = ["Catalog", "RACY_NS", "catalog_of", "signature", "trusted"]
+__all__ = ["Catalog", "RACY_NS", "catalog_of", "paused_gc", "signature", "trusted"]
 
 #: a row's verdict is trusted only if its check started this long after its files' newest mtime (ns)
 RACY_NS = 2_000_000_000
@@ -60,6 +62,24 @@ VERSION = 2
 FOLDER = "."
 
 _TOKEN = os.urandom(4).hex()  # this process's journal segment: <host>-<pid>-<token>.jsonl
+
+
+@contextlib.contextmanager
+def paused_gc():
+    """Pause Python's cyclic garbage collector in the block (restored as it was after it).
+
+    Reading 10,000 catalog rows makes some 300,000 small lists and dicts, none of them in a reference cycle;
+    each 700 new containers start a collection that walks the young ones, and every few of those a full one
+    that walks all of them: a third of the parse time of a 10,000-run base.  Reference counting still frees
+    everything in the block; only cycles made in it wait for the next collection.
+    """
+    was = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was:
+            gc.enable()
 
 
 def signature(folder: str, names) -> list:
@@ -207,6 +227,10 @@ class Catalog:
     # ------------------------------------------------------------------ read
     def refresh(self) -> None:
         """Read what changed on disk: base.json (again, if it was replaced) and new journal lines."""
+        with paused_gc():
+            self._refresh()
+
+    def _refresh(self):
         self._refreshed = time.monotonic()
         try:
             st = os.stat(self.base)

@@ -655,8 +655,9 @@ class Store:
         cat.refresh()
         folders = self.run_folders()
         out = []
+        prefix = str(self.runs) + os.sep
         for i, rid in enumerate(folders):
-            row = None if full else cat.match(rid, str(self.runs / rid))
+            row = None if full else cat.match(rid, prefix + rid)
             if row is None:
                 row = self._check_and_record(rid, cat)
             if row["reason"] is not None:

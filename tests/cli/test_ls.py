@@ -4,12 +4,14 @@ and :func:`mpadapt.filters.select_runs`, the same selection as a frame."""
 
 import json
 import math
+import random
 from io import StringIO
 
 import numpy as np
 import pandas as pd
 import pytest
 
+from mpadapt.cli.ls import sort_rows
 from mpadapt.cli.main import main
 from mpadapt.filters import FilterError, select_runs, suggest_key
 from mpadapt.gaussian import Gaussian
@@ -174,3 +176,36 @@ def test_select_runs_is_the_same_selection_as_a_frame(five):
     assert empty.attrs["hint"] == "gamma=7 matches none of the 5 runs (gamma there: 0.0, 0.01, 0.1, 0.2)"
     with pytest.raises(FilterError, match=r"filter key 'gama' is unknown; did you mean gamma\?"):
         select_runs(Store(five.root), ["gama=1"])
+
+
+def _sorted_by_reference(rows, keys):
+    """The order ``sort_rows`` promises, written out: per key (last first) a stable sort with numbers before
+    text before missing values (None, NaN), numbers by value and text as text; ``-KEY`` reverses the present
+    values and leaves the missing ones last."""
+    def rank(v):
+        if v is None or (isinstance(v, float) and math.isnan(v)):
+            return None
+        return (0, v, "") if isinstance(v, (int, float)) else (1, 0, str(v))
+
+    for key in reversed(keys):
+        col = key.lstrip("-")
+        present = [r for r in rows if rank(r[col]) is not None]
+        missing = [r for r in rows if rank(r[col]) is None]
+        rows = sorted(present, key=lambda r: rank(r[col]), reverse=key.startswith("-")) + missing
+    return rows
+
+
+@pytest.mark.parametrize("keys", [["a"], ["b", "a"], ["-a"], ["-b", "a"], ["a", "-b", "c"], ["c", "b", "a"]])
+def test_sort_rows_equals_the_written_out_order(keys):
+    """Mixed columns (ints, floats, NaN, None, text, booleans) in 300 seeded rows, ascending and descending keys
+    mixed: ``sort_rows`` gives exactly the reference order, also among ties (stability; each row carries its
+    index).  Fails if a column's keys are computed once for the wrong rows, if NaN sorts among the numbers, or
+    if a descending key moves the missing values first."""
+    rng = random.Random(3)
+    pool = [0, 1, 2, 2.5, -1.0, float("nan"), None, "x", "b", True, 10**6]
+    rows = [{"i": i, "a": rng.choice(pool), "b": rng.choice(pool[:5] + [None]), "c": rng.choice(["p", "q", None])}
+            for i in range(300)]
+    got = [r["i"] for r in sort_rows(rows, keys)]
+    assert got == [r["i"] for r in _sorted_by_reference(rows, keys)]
+    assert sorted(got) == list(range(300))
+

@@ -1,6 +1,7 @@
 """The store's catalog: rebuilt when damaged or stale, never trusted over the run folders, safe with two writers;
 the stat-signature cache that spares unchanged runs a re-read; bulk reads equal to reading run by run."""
 
+import gc
 import json
 import os
 import shutil
@@ -315,3 +316,22 @@ def test_ls_of_a_catalogued_store_imports_only_what_it_uses(store, capsys):
     out = subprocess.run([sys.executable, "-c", IMPORTS, str(store.root)], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert "6 runs in" in out.stdout and out.stdout.strip().splitlines()[-1] == "[]"
+
+
+def test_paused_gc_restores_the_collector_as_it_was():
+    """Inside the block the cyclic collector is off; after it (also after an exception) it is as before:
+    on stays on, off stays off."""
+    assert gc.isenabled()
+    with catalog_mod.paused_gc():
+        assert not gc.isenabled()
+    assert gc.isenabled()
+    with pytest.raises(KeyError, match="boom"), catalog_mod.paused_gc():
+        raise KeyError("boom")
+    assert gc.isenabled()
+    gc.disable()
+    try:
+        with catalog_mod.paused_gc():
+            assert not gc.isenabled()
+        assert not gc.isenabled()
+    finally:
+        gc.enable()
