@@ -3,9 +3,9 @@
 ``python store_probe.py selection ROOT ENTRY``: the run ids the report selects for ``ENTRY`` (as ``mpadapt
 report`` does, from a fresh :class:`Store`).  ``python store_probe.py skip ROOT JOBS.json``: the sweep's skip
 check, ``run_one(cfg, repeat)`` of every job that is done for this install (so all skipped).  ``python
-store_probe.py cli ROOT ARGS...``: ``mpadapt ARGS --results-dir ROOT`` (its output discarded).  Each also
-reports the process's peak RSS (``VmHWM``: the parent's pages before ``exec`` do not count, unlike
-``ru_maxrss``).  It uses only what every mpadapt version with a ``Store`` has, so ``--store-before PYTHON``
+store_probe.py cli ROOT ARGS...``: ``mpadapt ARGS --results-dir ROOT`` as the console script runs it (its
+output discarded).  Each also reports the process's peak RSS (``VmHWM``: the parent's pages before ``exec`` do
+not count, unlike ``ru_maxrss``).  It uses only what every mpadapt version with a ``Store`` has, so ``--store-before PYTHON``
 can time an older install on the same store.
 """
 
@@ -60,11 +60,15 @@ def cli(root, *argv):
     import io
     from contextlib import redirect_stdout
 
-    from mpadapt.cli.main import main
+    import mpadapt.cli.main as cli_main
 
+    # as the installed console script runs it (``console``, where the install has one, freezes what is alive
+    # before the process exits)
+    entry = getattr(cli_main, "console", None) or cli_main.main
+    sys.argv = ["mpadapt", *argv, "--results-dir", root]
     t0 = time.perf_counter()
     with redirect_stdout(io.StringIO()) as out:
-        code = main([*argv, "--results-dir", root])
+        code = entry()
     return {"seconds": time.perf_counter() - t0, "code": code, "lines": len(out.getvalue().splitlines())}
 
 
