@@ -5,8 +5,8 @@ report`` does, from a fresh :class:`Store`).  ``python store_probe.py skip ROOT 
 check, ``run_one(cfg, repeat)`` of every job that is done for this install (so all skipped).  ``python
 store_probe.py cli ROOT ARGS...``: ``mpadapt ARGS --results-dir ROOT`` as the console script runs it (its
 output discarded).  Each also reports the process's peak RSS (``VmHWM``: the parent's pages before ``exec`` do
-not count, unlike ``ru_maxrss``).  It uses only what every mpadapt version with a ``Store`` has, so ``--store-before PYTHON``
-can time an older install on the same store.
+not count, unlike ``ru_maxrss``).  It uses only what every mpadapt version with a ``Store`` has, so
+``--store-before PYTHON`` can time an older install on the same store.
 """
 
 from __future__ import annotations
