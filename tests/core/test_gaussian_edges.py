@@ -2,6 +2,8 @@
 verdicts, the eigenvalue bounds).  Each test names the mutations of the code it fails on (mutation testing:
 experiments/benchmarks/mutation.py --module gaussian)."""
 
+from fractions import Fraction
+
 import numpy as np
 import pytest
 
@@ -343,3 +345,130 @@ def test_factor_or_repair_repairs_an_unsure_matrix_that_needs_it():
     jitter = 1.1e-12 * min(np.trace(cov), np.abs(cov).sum(0).max(), np.linalg.norm(cov))
     assert rep.action == "jitter" and rep.jitter == pytest.approx(jitter, rel=1e-12)
     np.testing.assert_array_equal(fixed, cov + rep.jitter * np.eye(4))
+
+
+def test_factor_or_repair_repairs_a_small_scale_matrix_that_needs_it():
+    """Eigenvalues 1e-2 (1, 0.5, 0.2, 3e-13): condition 3.3e12, above 1 / min_rcond, at a scale where ``||cov||_inf``
+    is 0.013.  LAPACK's estimate (1.5e-13) is far below ``margin min_rcond = 1e-9``, so the matrix gets the
+    bounded jitter and comes back with ``eig_min >= min_rcond eig_max``.  Fails if factor_or_repair passes
+    ``anorm`` where ``_factor_check`` takes the margin (``_factor_check(cov, min_rcond, anorm)``): the threshold
+    is then ``0.013 min_rcond``, the estimate clears it, and the matrix is accepted unrepaired."""
+    cov = 1e-2 * _rotated([1.0, 0.5, 0.2, 3e-13])
+    assert _covariance._factor_check(cov, 1e-12)[1] == "repair"
+    fixed, chol, rep = factor_or_repair(cov)
+    jitter = 1.1e-12 * min(np.trace(cov), np.abs(cov).sum(0).max(), np.linalg.norm(cov))
+    assert rep.action == "jitter" and rep.jitter == pytest.approx(jitter, rel=1e-12)
+    np.testing.assert_array_equal(fixed, cov + rep.jitter * np.eye(4))
+    eig = np.linalg.eigvalsh(fixed)
+    assert eig[0] >= 1e-12 * eig[-1]
+
+
+def test_constructor_reads_any_numeric_input_as_float_and_freezes_it():
+    """A scalar mean is a 1-d mean; a mean and covariance of Fractions or integers are read as float64 and give the
+    Gaussian of the same floats; mean, covariance, support and factor are read-only.  Fails if the mean is not
+    flattened (``reshape(None)``), if either array keeps its own dtype (Fractions stay objects and the checks
+    refuse them; integers stay integers) or if any array stays writeable."""
+    g = Gaussian(2.0, [[4.0]])
+    assert g.mean.shape == (1,) and g.chol.tolist() == [[2.0]]
+    exact = Gaussian([Fraction(1, 2), 1], [[Fraction(1, 4), 0], [0, 1]])
+    assert exact == Gaussian([0.5, 1.0], [[0.25, 0.0], [0.0, 1.0]])
+    assert exact.mean.dtype == np.float64 and exact.cov.dtype == np.float64
+    ints = Gaussian([1, 2], [[2, 1], [1, 2]])
+    assert ints.mean.dtype == np.float64 and ints.cov.dtype == np.float64
+    assert all(not a.flags.writeable for a in (ints.mean, ints.cov, ints.support, ints.chol))
+
+
+def test_constructor_symmetry_tolerance_and_messages():
+    """``cov`` is symmetric if ``|c_ij - c_ji| <= 1e-12 max(1, max|c|) + 1e-8 |c_ji|``: at scale 1 an asymmetry of
+    1.5e-12 on a zero entry is refused, 0.5e-12 accepted; at scale 100 5e-11 is accepted; a relative asymmetry
+    of 2e-7 is refused.  Every refusal is one whole line.  Fails if the tolerance's factors, its floor of 1, its
+    relative part (numpy's default 1e-5 or 1.00000001) or any message change, or if a non-finite covariance
+    with a finite mean passes (``and`` -> ``or``)."""
+    with pytest.raises(ValueError, match=r"^cov must be symmetric$"):
+        Gaussian([0.0, 0.0], [[1.0, 1.5e-12], [0.0, 1.0]])
+    Gaussian([0.0, 0.0], [[1.0, 0.5e-12], [0.0, 1.0]])
+    Gaussian([0.0, 0.0], [[100.0, 5e-11], [0.0, 100.0]])
+    with pytest.raises(ValueError, match=r"^cov must be symmetric$"):
+        Gaussian([0.0, 0.0], [[1.0, 0.5 + 1e-7], [0.5, 1.0]])
+    with pytest.raises(ValueError, match=r"^mean and cov must be finite$"):
+        Gaussian([0.0, 0.0], [[np.nan, 0.0], [0.0, 1.0]])
+    with pytest.raises(ValueError, match=r"^mean and cov must be finite$"):
+        Gaussian([np.inf, 0.0], np.eye(2))
+    with pytest.raises(ValueError, match=r"^cov must have shape \(2, 2\) to match mean, got \(3, 3\)$"):
+        Gaussian([0.0, 0.0], np.eye(3))
+    with pytest.raises(ValueError, match=r"^a dimension with zero variance must have zero covariance with all "
+                                         r"others$"):
+        Gaussian([0.0, 0.0], [[1.0, 0.5], [0.5, 0.0]])
+    with pytest.raises(ValueError, match=r"^cov is not positive definite \(use repair_covariance to fix it\)$"):
+        Gaussian([0.0, 0.0], [[1.0, 2.0], [2.0, 1.0]])
+    with pytest.raises(ValueError, match=r"^Gaussians have different dimensions: 2 and 1$"):
+        Gaussian([0.0, 0.0], np.eye(2)).kl(Gaussian([0.0], [[1.0]]))
+
+
+def test_precision_uses_the_lower_factor_for_its_condition_estimate():
+    """Variances 1 and correlation ``1 - 1.5e-6``: condition 1.3e6, so the precision is refused (LAPACK's estimate
+    from the lower factor is 7.5e-7).  Fails if the estimate reads the factor's upper triangle (pocon's default
+    ``uplo="U"``: only the diagonal, estimate 1.5e-6, accepted)."""
+    delta = 1.5e-6
+    g = Gaussian([0.0, 0.0], [[1.0, 1.0 - delta], [1.0 - delta, 1.0]])
+    assert g._precision() is None
+    assert Gaussian([0.0, 0.0], [[1.0, 1.0 - 3e-6], [1.0 - 3e-6, 1.0]])._precision() is not None
+
+
+def test_sample_normals_scale_in_one_dimension_and_for_one_sample():
+    """``x = mean + z L^T`` also for one dimension and for one sample (not ``z + mean``, which the empty cases
+    return).  Fails if the shortcut for empty draws fires for d = 1 or n = 1."""
+    g = Gaussian([1.0], [[4.0]])
+    x, z = g.sample_normals(3, np.random.default_rng(1))
+    np.testing.assert_allclose(x, 1.0 + 2.0 * z, rtol=1e-15)
+    h = Gaussian([1.0, -1.0], [[4.0, 1.0], [1.0, 2.0]])
+    x, z = h.sample_normals(1, np.random.default_rng(2))
+    np.testing.assert_allclose(x, h.mean + z @ h.chol.T, rtol=1e-15)
+    assert not np.allclose(x, h.mean + z)
+
+
+def test_weighted_moments_edges_one_weight_exact_inputs_and_integer_support():
+    """One non-zero weight: the mean is that sample and the covariance exactly zero (the normaliser's floor
+    ``1 - 1/min_ess`` keeps ``Z`` above 0; ``unbiased_normaliser([1]) = 1 - 1/(1 + 1e-9)``).  Samples and
+    weights given as Fractions give float64 moments equal to those of the floats; a support of 0/1 integers
+    zeroes exactly the rows and columns of its zeros.  Fails if the floor's sign, factor or default change (a
+    zero normaliser gives nan), if an input keeps its own dtype, or if the support is not read as bool
+    (``~`` of integers indexes other rows)."""
+    from mpadapt.gaussian import unbiased_normaliser
+
+    assert unbiased_normaliser(np.array([1.0])) == pytest.approx(1.0 - 1.0 / (1.0 + 1e-9), rel=1e-12)
+    x = np.array([[0.0, 1.0], [2.0, -1.0], [4.0, 3.0]])
+    mean, cov = weighted_moments(x, [0.0, 1.0, 0.0])
+    np.testing.assert_array_equal(mean, [2.0, -1.0])
+    np.testing.assert_array_equal(cov, np.zeros((2, 2)))
+    xf = [[Fraction(0), Fraction(1)], [Fraction(2), Fraction(-1)], [Fraction(4), Fraction(3)]]
+    mean, cov = weighted_moments(xf, [Fraction(1), Fraction(2), Fraction(1)])
+    ref_mean, ref_cov = weighted_moments(x, [1.0, 2.0, 1.0])
+    assert mean.dtype == np.float64 and cov.dtype == np.float64
+    np.testing.assert_allclose(mean, ref_mean, rtol=1e-15)
+    np.testing.assert_allclose(cov, ref_cov, rtol=1e-15)
+    x3 = np.random.default_rng(3).normal(size=(8, 3))
+    mean, cov = weighted_moments(x3, None, support=[1, 1, 0])
+    np.testing.assert_array_equal(cov[2], 0.0)
+    np.testing.assert_array_equal(cov[:, 2], 0.0)
+    np.testing.assert_allclose(cov[:2, :2], np.cov(x3[:, :2].T), rtol=1e-12)
+
+
+def test_factor_or_repair_refuses_what_the_eigenvalue_repair_cannot_fix():
+    """With ``min_rcond = 0`` the eigenvalue repair of diag(1, -1) lifts the smallest eigenvalue to exactly 0,
+    which no Cholesky factorisation accepts: the whole message.  Fails if the failure is not detected or the
+    message changes."""
+    with pytest.raises(np.linalg.LinAlgError, match=r"^covariance is not positive definite after the repair$"):
+        factor_or_repair(np.diag([1.0, -1.0]), min_rcond=0.0)
+
+
+@pytest.mark.parametrize("scale", [1e-3, 1e3])
+def test_factor_or_repair_certifies_an_unsure_matrix_at_any_scale(scale):
+    """Eigenvalues ``scale`` (1, 0.5, 0.2, 1e-10): condition 1e10, the estimate "unsure", no repair needed, at
+    scales 1e-3 and 1e3.  The inverse-iteration test compares with ``min_rcond`` times a lower bound of
+    ``eig_max``; fails if that is ``min_rcond / eig_max`` (at scale 1e-3 a repair is then "proven" for a matrix
+    that needs none)."""
+    cov = scale * _rotated([1.0, 0.5, 0.2, 1e-10])
+    assert _covariance._factor_check(cov, 1e-12)[1] == "unsure"
+    fixed, chol, rep = factor_or_repair(cov)
+    assert rep == PSDRepair("none", 0.0) and fixed is cov

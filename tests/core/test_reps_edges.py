@@ -2,14 +2,20 @@
 from_task, the sample-count check, log_ratio with and without the normals, the dual's default gamma).  Each test
 names the mutations it fails on (mutation testing: experiments/benchmarks/mutation.py --module reps)."""
 
+import math
+from decimal import Decimal
+from fractions import Fraction
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from scipy.special import logsumexp
+from scipy.special import logsumexp, softmax
 
 from mpadapt import REPS, Gaussian
-from mpadapt.reps import dual, weighted_update
+from mpadapt import dual as dual_module
+from mpadapt.reps import GAMMA_MAX, check_hyperparameters, check_rewards, dual, sample_kl, solve_dual, weighted_update
+
+from .references import dual_slope, dual_value, independent_eta
 
 
 def test_weighted_update_is_eq_2_9_with_the_limiter_and_returns_the_policy_and_status():
@@ -120,3 +126,155 @@ def test_asked_normals_belong_to_one_policy_and_update_with_kl_defaults():
     new, status, kl = update_with_kl(a, x, p)
     np.testing.assert_allclose(new.cov, np.cov(x.T), rtol=1e-12)
     assert status == "ok" and kl == pytest.approx(new.kl(a), rel=1e-12)
+
+
+def test_check_hyperparameters_at_the_ends_of_each_range():
+    """The ends of the documented ranges: gamma 0 and GAMMA_MAX (1e100) and delta 0 are accepted, epsilon 0,
+    delta 1 and gamma just above 1e100 refused; a key is judged by its last dotted part (``a.b.delta``), a None
+    value is skipped without ending the check of the others, and a value that is no number or not finite is
+    named.  Fails if the gamma range is open at 1e100, the key is split at its first dot, a None value stops
+    the loop (``continue`` -> ``break``) or a message changes."""
+    check_hyperparameters(epsilon=1e-300, gamma=0.0, delta=0.0)
+    check_hyperparameters(gamma=GAMMA_MAX, delta=0.999)
+    with pytest.raises(ValueError, match=r"^gamma=1\.0000001e\+100 must lie in \[0, 1e\+100\]$"):
+        check_hyperparameters(gamma=1.0000001e100)
+    with pytest.raises(ValueError, match=r"^a\.b\.delta=1\.0 must lie in \[0, 1\)$"):
+        check_hyperparameters(**{"a.b.delta": 1.0})
+    with pytest.raises(ValueError, match=r"^gamma=-1\.0 must lie in \[0, 1e\+100\]$"):
+        check_hyperparameters(epsilon=None, gamma=-1.0)
+    with pytest.raises(ValueError, match=r"^epsilon='abc' is not a number$"):
+        check_hyperparameters(epsilon="abc")
+    with pytest.raises(ValueError, match=r"^gamma=inf must be finite$"):
+        check_hyperparameters(gamma=math.inf)
+    with pytest.raises(ValueError, match=r"^epsilon_w=0 must be > 0$"):
+        check_hyperparameters(epsilon_w=0)
+
+
+def test_check_rewards_flattens_converts_and_says_what_is_wrong():
+    """Rewards of shape (n, 1) are read as (n,), Python Decimals as floats; the wrong count and a non-finite reward
+    are refused with their whole messages.  Fails if the rewards are not flattened (``reshape(None)``), not
+    converted to float (Decimals stay objects, which ``isfinite`` refuses), or if a message changes."""
+    r = check_rewards(np.arange(4.0)[:, None], 4)
+    assert r.shape == (4,) and r.dtype == np.float64
+    np.testing.assert_array_equal(check_rewards([Decimal("0.5"), Decimal("-1.25")], 2), [0.5, -1.25])
+    with pytest.raises(ValueError, match=r"^got 3 rewards for 4 samples$"):
+        check_rewards(np.zeros(3), 4)
+    with pytest.raises(ValueError, match=r"^rewards must be finite$"):
+        check_rewards([0.0, np.inf], 2)
+
+
+def test_forced_zero_as_integers_pins_its_dimensions_and_a_wrong_shape_is_named():
+    """A forced-zero mask of 0/1 integers pins the same dimensions as a boolean one, also after a tell; a mask of
+    the wrong shape is refused with the whole message.  Fails if the mask is not read as bool (``~`` of integers
+    is -1/-2: every dimension free after the first update) or if the message changes."""
+    init = Gaussian(np.ones(3), np.eye(3))
+    opt = REPS(init, 0.5, forced_zero=[0, 1, 0])
+    rng = np.random.default_rng(5)
+    x = opt.ask(20, rng)
+    opt.tell(x, -np.sum(x**2, axis=1))
+    assert opt.policy.support.tolist() == [True, False, True]
+    assert opt.policy.mean[1] == 0.0 and np.all(opt.policy.cov[1] == 0.0)
+    with pytest.raises(ValueError, match=r"^forced_zero must have shape \(3,\), got \(2,\)$"):
+        REPS(init, 0.5, forced_zero=[True, False])
+
+
+def test_sample_kl_skips_zero_weights_and_takes_exact_fractions():
+    """``sum_i p_i log(n p_i)`` over the non-zero weights: (1/2, 1/2, 0) gives log(3/2); weights given as
+    Fractions give the float answer.  Fails if zero weights enter the sum (``p >= 0``: 0 log 0 = nan) or if the
+    weights are not converted to float."""
+    assert sample_kl(np.array([0.5, 0.5, 0.0])) == pytest.approx(math.log(1.5), rel=1e-15)
+    assert sample_kl([Fraction(1, 4), Fraction(3, 4)]) == pytest.approx(sample_kl([0.25, 0.75]), rel=1e-15)
+    assert sample_kl(np.full(7, 1 / 7)) == pytest.approx(0.0, abs=1e-15)
+
+
+def test_log_eta_bounds_are_the_span_around_the_spread():
+    """``(log spread - 40, log spread + 25)``, the spread floored at 1e-250; None for constant values; non-finite
+    values are refused with the whole message.  Fails on any change of the span's signs or ends, of the floor or
+    of the test for a constant ``f`` (e.g. a spread of exactly 1 read as constant)."""
+    lo, hi = dual_module.log_eta_bounds(np.array([0.0, 0.01, 0.004]))
+    assert lo == pytest.approx(math.log(0.01) - 40.0, rel=1e-15)
+    assert hi == pytest.approx(math.log(0.01) + 25.0, rel=1e-15)
+    assert dual_module.log_eta_bounds(np.array([3.0, 2.0])) == (-40.0, 25.0)
+    lo, hi = dual_module.log_eta_bounds(np.array([0.0, 1e-300]))
+    assert lo == pytest.approx(math.log(1e-250) - 40.0, rel=1e-15) and hi == pytest.approx(math.log(1e-250) + 25.0)
+    assert dual_module.log_eta_bounds(np.full(4, 2.5)) is None
+    with pytest.raises(ValueError, match=r"^rewards \(and log densities\) must be finite$"):
+        dual_module.log_eta_bounds(np.array([0.0, np.inf]))
+
+
+@pytest.mark.parametrize("eta, gamma", [(0.3, 0.0), (1.5, 1.0), (40.0, 3.0)])
+def test_dual_terms_value_slope_and_curvature_against_scipy(eta, gamma):
+    """:func:`dual_terms` at ``tau = gamma + eta``: the value is eq. A.24 less ``max f`` (scipy's logsumexp), the
+    slope eq. A.26, the curvature ``Var_p(f) / tau^3`` with ``p = softmax(f / tau)`` (1e-12); the same with and
+    without a work buffer.  Fails on any change of a sign, factor, index or power of tau (``/ tau / tau * tau``
+    and its kin), or of the moments' rows."""
+    f = np.random.default_rng(7).normal(size=40) * 2.0
+    fs = f - f.max()
+    tau, eps = gamma + eta, 0.4
+    moments = dual_module.dual_moments(fs)
+    np.testing.assert_array_equal(moments, np.stack([np.ones_like(fs), fs, fs * fs]))
+    p = softmax(f / tau)
+    curvature = (p @ f**2 - (p @ f) ** 2) / tau**3
+    for out in (None, np.empty(fs.size)):
+        value, slope, curv = dual_module.dual_terms(tau, eta, moments, math.log(f.size), eps, out)
+        assert value + f.max() == pytest.approx(dual_value(eta, f, eps, gamma), rel=1e-12)
+        assert slope == pytest.approx(dual_slope(eta, f, eps, gamma), rel=1e-12, abs=1e-14)
+        assert curv == pytest.approx(curvature, rel=1e-10)
+    s, c = dual_module.dual_slope_and_curvature(math.log(eta), moments, math.log(f.size), eps, gamma)
+    assert s == pytest.approx(dual_slope(eta, f, eps, gamma), rel=1e-12, abs=1e-14)
+    assert c == pytest.approx(curvature, rel=1e-10)
+
+
+def test_dual_slope_and_curvature_at_an_overflowing_log_eta():
+    """At ``log eta = 800`` (``exp`` overflows) eta is infinite: the weights are uniform, the slope is epsilon and
+    the curvature 0.  Fails if the overflow gives no eta (None)."""
+    fs = np.array([0.0, -1.0, -3.0])
+    s, c = dual_module.dual_slope_and_curvature(800.0, dual_module.dual_moments(fs), math.log(3), 0.25, 0.5)
+    assert (s, c) == (0.25, 0.0)
+
+
+@pytest.mark.parametrize("epsilon, gamma", [(0.7, 0.0), (0.2, 0.5), (3.0, 0.0)])
+def test_newton_finds_the_root_to_machine_precision(epsilon, gamma):
+    """newton_log_eta converges itself (no fallback: it returns a root, not None) to the independent root of eq.
+    A.26 within 1e-12 (1 + |log eta|), from its own start, from a warm start near the root and from one outside
+    the bracket (ignored).  Fails if the iteration ends without converging (a flipped or mis-scaled stopping
+    test, a wrong step or bracket, a wrong start) or if its result is reported as inactive."""
+    f = np.random.default_rng(13).gumbel(size=50)
+    fs = f - f.max()
+    lo, hi = dual_module.log_eta_bounds(f)
+    ref = math.log(independent_eta(f, epsilon, gamma))
+    for x0 in (None, ref + 0.3, ref - 2.0, hi + 1.0):
+        found = dual_module.newton_log_eta(fs, epsilon, gamma, lo, hi, x0)
+        assert found is not None
+        x, active = found
+        assert active and abs(x - ref) <= 1e-12 * (1.0 + abs(ref))
+
+
+def test_newton_reports_an_inactive_constraint_at_the_lower_end():
+    """epsilon = 5 > log 50: the slope is positive down to the lower end, so newton_log_eta returns ``(lo, False)``
+    and solve_dual ``(exp(lo), False)``.  Fails if the end is reported as active, or the test of its slope is
+    taken at another point or with another sign."""
+    f = np.random.default_rng(13).gumbel(size=50)
+    lo, hi = dual_module.log_eta_bounds(f)
+    assert dual_module.newton_log_eta(f - f.max(), 5.0, 0.0, lo, hi) == (lo, False)
+    eta, active = solve_dual(f, 5.0)
+    assert not active and eta == pytest.approx(math.exp(lo), rel=1e-15)
+
+
+def test_solve_dual_on_huge_spreads_uses_brent_and_scales():
+    """Rewards of spread 1e200 (``fs^2`` would overflow, so Newton hands over to Brent's method): eta is 1e200 times
+    the eta of the unscaled rewards (1e-9) and the independent root, active; with epsilon > log n the constraint
+    is inactive at the lower end of the bracket.  Constant rewards give the uniform temperature, inactive; a
+    warm start of 0 is ignored.  Fails on any change of the Brent fallback's bracket, tolerances, slope or
+    activity flags."""
+    g = np.random.default_rng(17).normal(size=30)
+    for eps in (0.3, 1.0):
+        eta, active = solve_dual(1e200 * g, eps)
+        assert active
+        assert eta == pytest.approx(1e200 * solve_dual(g, eps)[0], rel=1e-9)
+        assert eta == pytest.approx(independent_eta(1e200 * g, eps, 0.0), rel=1e-9)
+    lo, _ = dual_module.log_eta_bounds(1e200 * g)
+    eta, active = solve_dual(1e200 * g, 4.0)  # log 30 = 3.4
+    assert not active and eta == pytest.approx(math.exp(lo), rel=1e-12)
+    assert solve_dual(np.full(5, 1.5), 0.5) == (dual_module.UNIFORM_ETA, False)
+    assert solve_dual(g, 0.5, eta0=0.0) == solve_dual(g, 0.5)
