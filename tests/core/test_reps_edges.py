@@ -233,31 +233,34 @@ def test_dual_slope_and_curvature_at_an_overflowing_log_eta():
     assert (s, c) == (0.25, 0.0)
 
 
+@pytest.mark.parametrize("scale", [1.0, 1e3])
 @pytest.mark.parametrize("epsilon, gamma", [(0.7, 0.0), (0.2, 0.5), (3.0, 0.0)])
-def test_newton_finds_the_root_to_machine_precision(epsilon, gamma):
+def test_newton_finds_the_root_to_machine_precision(epsilon, gamma, scale):
     """newton_log_eta converges itself (no fallback: it returns a root, not None) to the independent root of eq.
-    A.26 within 1e-12 (1 + |log eta|), from its own start, from a warm start near the root and from one outside
-    the bracket (ignored).  Fails if the iteration ends without converging (a flipped or mis-scaled stopping
-    test, a wrong step or bracket, a wrong start) or if its result is reported as inactive."""
-    f = np.random.default_rng(13).gumbel(size=50)
+    A.26 within 1e-14 (1 + |log eta|) (its last step is below 1e-8 and the error after it of order its square),
+    for log eta near 0 and near 7, from its own start, from a warm start near the root and from one outside the
+    bracket (ignored).  Fails if the iteration ends without converging or on a bisection bracket instead of a
+    Newton step (a flipped or mis-scaled stopping test, a wrong step, a curvature threshold that turns Newton
+    into bisection, a wrong bracket or start), or if its result is reported as inactive."""
+    f = scale * np.random.default_rng(13).gumbel(size=50)
     fs = f - f.max()
     lo, hi = dual_module.log_eta_bounds(f)
-    ref = math.log(independent_eta(f, epsilon, gamma))
+    ref = math.log(independent_eta(f, epsilon, gamma * scale))
     for x0 in (None, ref + 0.3, ref - 2.0, hi + 1.0):
-        found = dual_module.newton_log_eta(fs, epsilon, gamma, lo, hi, x0)
+        found = dual_module.newton_log_eta(fs, epsilon, gamma * scale, lo, hi, x0)
         assert found is not None
         x, active = found
-        assert active and abs(x - ref) <= 1e-12 * (1.0 + abs(ref))
+        assert active and abs(x - ref) <= 1e-14 * (1.0 + abs(ref))
 
 
 def test_newton_reports_an_inactive_constraint_at_the_lower_end():
-    """epsilon = 5 > log 50: the slope is positive down to the lower end, so newton_log_eta returns ``(lo, False)``
-    and solve_dual ``(exp(lo), False)``.  Fails if the end is reported as active, or the test of its slope is
-    taken at another point or with another sign."""
+    """epsilon = 4.2 > log 50: the slope is positive (0.29) down to the lower end, so newton_log_eta returns ``(lo,
+    False)`` and solve_dual ``(exp(lo), False)``.  Fails if the end is reported as active, or the test of its
+    slope is skipped or taken at another point, of another quantity or against another threshold (1)."""
     f = np.random.default_rng(13).gumbel(size=50)
     lo, hi = dual_module.log_eta_bounds(f)
-    assert dual_module.newton_log_eta(f - f.max(), 5.0, 0.0, lo, hi) == (lo, False)
-    eta, active = solve_dual(f, 5.0)
+    assert dual_module.newton_log_eta(f - f.max(), 4.2, 0.0, lo, hi) == (lo, False)
+    eta, active = solve_dual(f, 4.2)
     assert not active and eta == pytest.approx(math.exp(lo), rel=1e-15)
 
 
@@ -278,3 +281,29 @@ def test_solve_dual_on_huge_spreads_uses_brent_and_scales():
     assert not active and eta == pytest.approx(math.exp(lo), rel=1e-12)
     assert solve_dual(np.full(5, 1.5), 0.5) == (dual_module.UNIFORM_ETA, False)
     assert solve_dual(g, 0.5, eta0=0.0) == solve_dual(g, 0.5)
+    assert solve_dual([Decimal(str(float(v))) for v in g], 0.5) == solve_dual(g, 0.5)  # read as floats
+
+
+def test_weighted_update_refuses_and_labels_each_path():
+    """Identical samples (a zero covariance: no jitter can repair it) and a non-finite sample are refused, keeping
+    the old policy, with and without a support; two samples in a two-dimensional support need a jitter, and so
+    do two samples in full support, whose jitter the new Gaussian carries (the next update's ``suspect``).
+    Fails if a status string changes on any path, if a repair is labelled "ok" or if the jitter is not passed
+    to the new Gaussian."""
+    from mpadapt.reps import _weighted_update
+
+    old = Gaussian([0.0, 0.0, 0.0], np.eye(3))
+    support = np.array([True, False, True])
+    same = np.ones((5, 3))
+    bad = np.random.default_rng(1).normal(size=(5, 3))
+    bad[0, 0] = np.inf
+    p = np.full(5, 0.2)
+    for s in (None, support):
+        assert weighted_update(old, same, p, 0.0, s) == (old, "refused")
+        with np.errstate(invalid="ignore"):
+            assert weighted_update(old, bad, p, 0.0, s) == (old, "refused")
+    two = np.random.default_rng(2).normal(size=(2, 3))
+    new, status, jitter = _weighted_update(old, two, np.array([0.5, 0.5]))
+    assert status == "jitter" and jitter > 0.0 and new.jitter == jitter
+    new, status = weighted_update(old, two, np.array([0.5, 0.5]), 0.0, support)
+    assert status == "jitter" and new.support.tolist() == [True, False, True]
