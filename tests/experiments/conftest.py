@@ -17,6 +17,7 @@ import contextlib  # noqa: E402
 import fcntl  # noqa: E402
 import functools  # noqa: E402
 import shutil  # noqa: E402
+from collections.abc import Mapping  # noqa: E402
 
 import pytest  # noqa: E402
 import yaml  # noqa: E402
@@ -212,23 +213,46 @@ def _draw(entry, store):
         return exc
 
 
+class _Drawn(Mapping):
+    """name -> what registered entry ``name`` returns on the tiny store, drawn on first use and kept.
+
+    Every xdist worker draws only the entries its own tests read (drawing all 29 took about 9 s in each worker).
+    """
+
+    def __init__(self, store, conf):
+        from mpadapt.experiments import registry
+
+        self._entries, self._store, self._conf, self._out = registry(), store, str(conf), {}
+
+    def __getitem__(self, name):
+        if name not in self._out:
+            entry = self._entries[name]  # KeyError for a name that is not registered
+            old = os.environ.get("MPADAPT_CONF")
+            os.environ["MPADAPT_CONF"] = self._conf
+            try:
+                self._out[name] = _draw(entry, self._store)
+            finally:
+                if old is None:
+                    os.environ.pop("MPADAPT_CONF", None)
+                else:
+                    os.environ["MPADAPT_CONF"] = old
+        return self._out[name]
+
+    def __iter__(self):
+        return iter(self._entries)
+
+    def __len__(self):
+        return len(self._entries)
+
+
 @pytest.fixture(scope="session")
 def drawn(tiny_env):
-    """name -> what every registered entry returns on the tiny store, drawn once per session.
+    """name -> what every registered entry returns on the tiny store (a Mapping), each drawn once per session
+    when a test first reads it.
 
     Figures are matplotlib Figures, tables DataFrames; tests read them (a test that changes one must copy it).
     """
-    from mpadapt.experiments import registry
-
-    old = os.environ.get("MPADAPT_CONF")
-    os.environ["MPADAPT_CONF"] = str(tiny_env[1])
-    try:
-        return {name: _draw(entry, tiny_env[0]) for name, entry in registry().items()}
-    finally:
-        if old is None:
-            os.environ.pop("MPADAPT_CONF", None)
-        else:
-            os.environ["MPADAPT_CONF"] = old
+    return _Drawn(*tiny_env)
 
 
 @pytest.fixture

@@ -22,23 +22,24 @@ from mpadapt.store import Store  # noqa: E402
 from .pixels import pixels as _image  # noqa: E402
 
 
-def test_every_entry_draws_from_the_tiny_store(drawn):
+@pytest.mark.parametrize("name", sorted(registry()))
+def test_every_entry_draws_from_the_tiny_store(drawn, name):
     """Each figure is a non-blank image (pixel std) whose data axes are labelled (a rendered picture, an axes
-    holding only an image, needs none), each table a non-empty DataFrame; every registered entry is among them."""
-    assert set(drawn) == set(registry())
-    for name, out in drawn.items():
-        if isinstance(out, CannotDraw):  # MuJoCo cannot render in this process (the report lists it as skipped)
-            assert name == "fig4_5_render" and out.install, (name, out)
-            continue
-        if registry()[name].kind == "figure":
-            assert out.get_axes(), name
-            assert _image(out).std() > 20, name  # not blank: white is 255 everywhere
-            for ax in out.get_axes():
-                picture = ax.images and not (ax.lines or ax.collections or ax.patches)
-                if ax.get_visible() and ax.has_data() and ax.get_label() != "<colorbar>" and not picture:
-                    assert ax.get_xlabel() or ax.get_ylabel(), (name, ax.get_title())
-        else:
-            assert len(out) > 0, name
+    holding only an image, needs none), each table a non-empty DataFrame; one test per registered entry (so that
+    the xdist workers share the drawing)."""
+    out = drawn[name]
+    if isinstance(out, CannotDraw):  # MuJoCo cannot render in this process (the report lists it as skipped)
+        assert name == "fig4_5_render" and out.install, (name, out)
+        return
+    if registry()[name].kind == "figure":
+        assert out.get_axes(), name
+        assert _image(out).std() > 20, name  # not blank: white is 255 everywhere
+        for ax in out.get_axes():
+            picture = ax.images and not (ax.lines or ax.collections or ax.patches)
+            if ax.get_visible() and ax.has_data() and ax.get_label() != "<colorbar>" and not picture:
+                assert ax.get_xlabel() or ax.get_ylabel(), (name, ax.get_title())
+    else:
+        assert len(out) > 0, name
 
 
 def test_multi_repeat_figures_say_how_many_runs(drawn):
