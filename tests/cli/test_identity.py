@@ -1,5 +1,7 @@
 """Run identity: what is hashed into a run_id and what is not."""
 
+import functools
+
 import numpy as np
 import pytest
 
@@ -11,6 +13,7 @@ from mpadapt.experiment import identity, run_one
 from mpadapt.store import run_id_of
 
 
+@functools.cache  # the same command lines recur across the tests; Hydra composes each in about 0.1 s
 def _rid(*overrides, repeat=0):
     (cfg,) = jobs(list(overrides), CONF_DIR)
     return run_id_of(identity(validate(cfg), repeat))

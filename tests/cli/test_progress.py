@@ -1,9 +1,11 @@
 """Progress: the event file, the sweep ETA (synthetic clock), the monitor's lines on a terminal and elsewhere."""
 
+import copy
 import io
 import json
 import multiprocessing
 import re
+from pathlib import Path
 
 import pytest
 
@@ -11,12 +13,23 @@ from mpadapt.cli.progress import EtaEstimator, EventLog, SweepMonitor, job_label
 from mpadapt.cli.run import CONF_DIR
 from mpadapt.cli.sweep import prevalidate
 from mpadapt.experiment import run_id
+from mpadapt.store import Store
 
 SWEEP_2X2 = ["-m", "task=hole_reach", "gamma=0,0.01", "epsilon=0.25,0.5", "n_iterations=5"]
 
 
+#: command line -> its prevalidated jobs (Hydra composes each job in about 0.1 s; the tests reuse a few sweeps)
+_PREVALIDATED = {}
+
+
 def _jobs(tmp_path, *args):
-    return prevalidate([*args, f"results_dir={tmp_path}"], CONF_DIR)
+    """``prevalidate(ARGS results_dir=tmp_path)``: composed once per command line, then given ``tmp_path`` (the
+    normalised folder the override would give) and its store checked writable, as prevalidate does."""
+    if args not in _PREVALIDATED:
+        _PREVALIDATED[args] = prevalidate([*args, f"results_dir={tmp_path}"], CONF_DIR)
+    folder = str(Path(tmp_path).expanduser().resolve())
+    Store(folder).check_writable()
+    return [{**copy.deepcopy(cfg), "results_dir": folder} for cfg in _PREVALIDATED[args]]
 
 
 def _write_many(path, tag, n):

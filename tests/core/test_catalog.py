@@ -9,32 +9,14 @@ import subprocess
 import sys
 import time
 
-import numpy as np
 import pandas as pd
 import pytest
 
 import mpadapt.catalog as catalog_mod
 from mpadapt.cli.main import main
-from mpadapt.gaussian import Gaussian
 from mpadapt.store import Store
+from tests.core.catalog_runs import write
 from tests.core.test_store_faults import flip_byte
-
-TOY = {"name": "toy_gamma", "optimum": [2.0, 2.0]}
-
-
-def write(store, rid, n_iter=3, algorithm="adapter", gamma=0.0, extra_metric=None, basis=False, **config):
-    """Write one run with known numbers: reward_mean = -1/iteration, kl_target = 10 x iteration."""
-    metrics = [{"iteration": i, "reward_mean": -1.0 / i, "kl_target": 10.0 * i} for i in range(1, n_iter + 1)]
-    if extra_metric:
-        for m in metrics:
-            m[extra_metric] = 0.5
-    ev = [{"policy": p, "n_samples": 10, "collision_free_rate": 0.25 * k, "success_rate": float("nan")}
-          for k, p in enumerate(("demo", "optimized", "combined"))]
-    cfg = {"task": dict(TOY), "algorithm": {"name": algorithm}, "gamma": gamma, "n_iterations": n_iter, "seed": 0,
-           "repeat": 0, "experiment": None, **config}
-    pol = {"optimized": Gaussian(np.arange(2.0), np.eye(2))}
-    store.write_run(rid, {"config": cfg, "wall_s": 0.5}, metrics, pol, ev,
-                    (np.linspace(0, 1, 4), np.eye(4)[:, :3]) if basis else None)
 
 
 def age(store, seconds=60):
@@ -195,7 +177,7 @@ def test_a_run_replaced_by_another_shows_the_new_one(store, capsys):
 WRITER = """
 import os, sys, time
 sys.path.insert(0, sys.argv[3])
-from tests.core.test_catalog import write
+from tests.core.catalog_runs import write
 from mpadapt.store import Store
 store = Store(sys.argv[1])
 print("ready", flush=True)

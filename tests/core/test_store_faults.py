@@ -4,7 +4,9 @@ Faults: a truncated Parquet file, a garbage manifest, a missing table, a flipped
 file, a write error (ENOSPC) at each step of writing a run, and (slow) ``kill -9`` at random moments of a sweep.
 """
 
+import copy
 import errno
+import functools
 import os
 import random
 import shutil
@@ -28,8 +30,16 @@ TINY = ["task=toy_gamma", "n_iterations=2", "n_samples=10", "eval_samples=10", "
 SWEEP = [*TINY, "gamma=0,0.1,0.2,0.3"]
 
 
+@functools.cache
+def _composed(argv):
+    """The jobs of ``argv`` as Hydra composes them (about 0.1 s each; the tests compose the same few sweeps into
+    many folders)."""
+    return jobs(list(argv), CONF_DIR)
+
+
 def sweep_configs(root, argv=SWEEP):
-    return [validate(raw) for raw in jobs([*argv, f"results_dir={root}"], CONF_DIR)]
+    """The validated configs of ``argv`` with ``results_dir=root`` (the value the override would give)."""
+    return [validate({**copy.deepcopy(raw), "results_dir": str(root)}) for raw in _composed(tuple(argv))]
 
 
 def run_sweep(root, argv=SWEEP):
