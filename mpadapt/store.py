@@ -754,6 +754,11 @@ class Store:
             With a ``run_id`` column, runs in the order given (default: by id).  A column that some runs
             lack is null (NaN) for them.  Damaged runs (:meth:`check_run`, or a page checksum that fails on
             this read) are left out and recorded in :attr:`damaged`.
+
+        Raises
+        ------
+        StoreError
+            If the runs' tables do not make one table (a column holds numbers in one run, text in another).
         """
         if name not in TABLES:
             raise ValueError(f"table {name!r} is unknown; known: {', '.join(TABLES)}")
@@ -786,8 +791,8 @@ class Store:
                 batches.append(tagged.record_batch)
                 owner.append((where[tagged.fragment.path], tagged.record_batch.num_rows))
             table = pa.Table.from_batches(batches, schema=scanner.projected_schema)
-        except (pa.ArrowException, OSError):  # a file fails to open or its pages their checksums: find which
-            return self._scan_each(fname, ids, columns)
+        except (pa.ArrowException, OSError) as exc:  # a file fails to open or its pages their checksums: find which
+            return self._scan_each(fname, ids, columns, exc)
         if "run_id" not in names:
             import numpy as np
 
@@ -795,8 +800,10 @@ class Store:
             table = table.add_column(0, "run_id", pa.array(ids, pa.large_string()).take(pa.array(index)))
         return table
 
-    def _scan_each(self, fname, ids, columns):
-        """:meth:`_scan` file by file: the runs whose file fails to read are damaged, the others are returned."""
+    def _scan_each(self, fname, ids, columns, error):
+        """:meth:`_scan` file by file: the runs whose file fails to read are damaged, the others are returned.
+        If every file reads on its own, they do not make one table (``error``, the scan's: a column's types
+        differ between runs): a StoreError, not an empty frame."""
         import pyarrow as pa
 
         good = []
@@ -808,7 +815,10 @@ class Store:
                 self._damage(rid, f"{fname} is not a readable Parquet file ({str(exc).splitlines()[0][:100]})")
                 continue
             good.append(rid)
-        return self._scan(fname, good, columns) if good and len(good) < len(ids) else None
+        if len(good) == len(ids):
+            first = str(error).partition("\n")[0][:200]
+            raise StoreError(f"{fname} of {len(ids)} runs cannot be read as one table ({first})")
+        return self._scan(fname, good, columns) if good else None
 
     def policies(self, run_id: str) -> dict[str, Gaussian]:
         """dict of str -> Gaussian: the stored policies of one run (RunDamaged if it is damaged)."""

@@ -429,3 +429,74 @@ def test_flatten_config_is_json_normalize():
     assert list(pd.json_normalize(cfg, sep=".").columns) == [k for k in flat]
     assert store_mod._facts({"config": [1], "status": "s", "wall_s": 2.0}, {}, {}) == {
         "config": {}, "status": "s", "wall_s": 2.0, "final": {}, "eval": {}}
+
+
+# ---------------------------------------------------------------------- a bulk read that fails
+def _restamped_flip(store, rid, name="metrics.parquet"):
+    """A byte flipped in a data page of the run's table, its stat restored (the catalog cannot see it)."""
+    from tests.core.test_store import data_page_byte
+
+    path = store.runs / rid / name
+    st = path.stat()
+    data = bytearray(path.read_bytes())
+    data[data_page_byte(path)] ^= 0x01
+    with open(path, "r+b") as fh:
+        fh.write(bytes(data))
+    os.utime(path, ns=(st.st_atime_ns, st.st_mtime_ns))
+
+
+def test_a_bulk_read_past_a_damaged_run_keeps_the_columns_asked_for(tmp_path):
+    """The scan fails on one run's page checksum; the others are read again with the same ``columns``; all
+    damaged gives an empty frame.  Kills ``_scan_each``'s ``columns`` -> ``None`` and ``if good`` mutants."""
+    store = Store(tmp_path)
+    for i in range(3):
+        write(store, f"run{i:08d}")
+    age(store)
+    Store(tmp_path).sound_run_ids()
+    _restamped_flip(store, "run00000001")
+    fresh = Store(tmp_path)
+    got = fresh.read_table("metrics", columns=["kl_target"])
+    assert list(got.columns) == ["run_id", "kl_target"] and list(fresh.damaged) == ["run00000001"]
+    assert got["run_id"].tolist() == ["run00000000"] * 3 + ["run00000002"] * 3
+    assert fresh.damaged["run00000001"].reason.startswith("metrics.parquet is not a readable Parquet file (")
+    for rid in ("run00000000", "run00000002"):
+        _restamped_flip(store, rid)
+    fresh = Store(tmp_path)
+    assert fresh.read_table("metrics").empty and sorted(fresh.damaged) == [f"run{i:08d}" for i in range(3)]
+
+
+def test_a_bulk_read_cuts_a_file_error_to_its_first_line_and_100_characters(tmp_path, monkeypatch):
+    """Kills ``[:100]`` -> ``[:101]`` and ``splitlines()[0]`` -> ``[1]`` in ``_scan_each`` (a made-up message:
+    pyarrow's own are shorter)."""
+    import pyarrow as pa
+
+    store = Store(tmp_path)
+    write(store, "run00000000")
+    write(store, "run00000001")
+    age(store)
+    Store(tmp_path).sound_run_ids()
+    _restamped_flip(store, "run00000001")
+    real = store_mod._read_parquet
+
+    def read(path, columns=None):
+        if "run00000001" in str(path):
+            raise pa.ArrowInvalid("x" * 99 + "yz\nsecond line")
+        return real(path, columns)
+
+    monkeypatch.setattr(store_mod, "_read_parquet", read)
+    fresh = Store(tmp_path)
+    assert fresh.read_table("metrics")["run_id"].unique().tolist() == ["run00000000"]
+    assert fresh.damaged["run00000001"].reason == f"metrics.parquet is not a readable Parquet file ({'x' * 99}y)"
+
+
+def test_tables_that_do_not_concatenate_are_an_error_not_an_empty_frame(tmp_path):
+    """Two sound runs whose metrics hold numbers in one and text in the other: the one-line StoreError (it was an
+    empty frame, no run damaged).  Kills ``len(good) == len(ids)`` mutants and the message's."""
+    store = Store(tmp_path)
+    write(store, "run00000000")
+    store.write_run("run00000001", {"config": {"n_iterations": 1}}, [{"iteration": 1, "reward_mean": "text"}],
+                    {"o": Gaussian(np.zeros(1), np.eye(1))}, [{"policy": "combined"}])
+    with pytest.raises(StoreError, match=r"^metrics\.parquet of 2 runs cannot be read as one table \(Unable to merge: "
+                                         r"Field reward_mean has incompatible types: double vs large_string\)$"):
+        store.read_table("metrics")
+    assert store.damaged == {} and len(store.read_table("metrics", ["run00000000"])) == 3
