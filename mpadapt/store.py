@@ -188,14 +188,6 @@ def _write_parquet(table, path):
     return {"file": path.name, "sha256": hashlib.sha256(data).hexdigest(), "size": len(data), "rows": table.num_rows}
 
 
-def _sha256_file(path):
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
-
-
 def _read_parquet(path, columns=None):
     """pyarrow.Table of a Parquet file (``columns`` of it, or all), its page checksums verified."""
     import pyarrow.parquet as pq

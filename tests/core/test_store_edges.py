@@ -227,6 +227,21 @@ def test_the_store_errors_name_the_path_and_the_reason(tmp_path):
     assert sorted(p.name for p in (tmp_path / "new").iterdir()) == ["t.txt"]
 
 
+def test_the_writable_check_needs_no_free_space(tmp_path, monkeypatch):
+    """The probe is an empty file: a disk with inodes but no free blocks passes the check (the first write of a run
+    then fails in one line, naming the run).  Kills the probe's ``"XXXX"`` content."""
+    real = Path.write_text
+
+    def full_disk(self, data, *args, **kwargs):
+        if data:
+            raise OSError(28, "No space left on device")
+        return real(self, data, *args, **kwargs)
+
+    monkeypatch.setattr(Path, "write_text", full_disk)
+    Store(tmp_path).check_writable()
+    assert list((tmp_path / "runs").iterdir()) == []
+
+
 @pytest.mark.parametrize("name", ["", "a/b", ".hidden", "../x"])
 def test_report_file_names_are_plain(tmp_path, name):
     """Kills the ``or`` -> ``and`` mutants of ``write_report_file``'s name check and its message."""
