@@ -16,7 +16,8 @@ import pytest
 import mpadapt.catalog as catalog_mod
 from mpadapt.catalog import FOLDER, RACY_NS, Catalog, signature, trusted
 from mpadapt.store import Store
-from tests.core.test_catalog import age, fresh_process_view, write
+from tests.core.catalog_runs import write
+from tests.core.test_catalog import age, fresh_process_view
 
 
 def _row(rid="r", stat=(1, 10, 7), checked=None, **kw):

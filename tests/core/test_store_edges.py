@@ -21,7 +21,8 @@ import pytest
 import mpadapt.store as store_mod
 from mpadapt.gaussian import Gaussian
 from mpadapt.store import RunDamaged, Store, StoreError, canonical, config_summary, run_id_of, write_atomic
-from tests.core.test_catalog import age, write
+from tests.core.catalog_runs import write
+from tests.core.test_catalog import age
 
 RID = "run00000001"
 SUMMARY = "task=toy_gamma algorithm=adapter gamma=0 seed=0 repeat=0"
