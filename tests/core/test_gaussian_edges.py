@@ -472,3 +472,16 @@ def test_factor_or_repair_certifies_an_unsure_matrix_at_any_scale(scale):
     assert _covariance._factor_check(cov, 1e-12)[1] == "unsure"
     fixed, chol, rep = factor_or_repair(cov)
     assert rep == PSDRepair("none", 0.0) and fixed is cov
+
+
+def test_a_zero_dimensional_gaussian_has_an_empty_precision_and_no_divergence():
+    """A 0-d Gaussian (``from_factor``, as an optimiser over no weights builds it): its precision is the empty
+    (0, 0) matrix, read-only (LAPACK's ``potri`` refuses a 0 x 0 factor, so the triangular-solve fallback
+    makes it), its KL to itself is 0 and its density at a point of no coordinates is 1.  Fails if the
+    condition estimate runs on the empty factor or reports a failure for it (the precision is then refused),
+    or if the fallback is skipped or makes no array."""
+    z = Gaussian.from_factor(np.zeros(0), np.zeros((0, 0)), np.zeros((0, 0), order="F"))
+    prec = z._precision()
+    assert prec is not None and prec.shape == (0, 0) and not prec.flags.writeable
+    assert z.kl(z) == 0.0
+    np.testing.assert_array_equal(z.logpdf(np.zeros((2, 0))), [0.0, 0.0])
