@@ -266,17 +266,20 @@ def test_newton_reports_an_inactive_constraint_at_the_lower_end():
 
 def test_solve_dual_on_huge_spreads_uses_brent_and_scales():
     """Rewards of spread 1e200 (``fs^2`` would overflow, so Newton hands over to Brent's method): eta is 1e200 times
-    the eta of the unscaled rewards (1e-9) and the independent root, active; with epsilon > log n the constraint
-    is inactive at the lower end of the bracket, and with epsilon = 1e-30 the slope is negative even at its
-    upper end (inactive, the upper end's eta).  Constant rewards give the uniform temperature, inactive; a
-    warm start of 0 is ignored.  Fails on any change of the Brent fallback's bracket, tolerances, slope or
-    activity flags."""
+    the eta of the unscaled rewards (1e-9, also with gamma > 0) and the independent root, active; with epsilon >
+    log n the constraint is inactive at the lower end of the bracket, and with epsilon = 1e-30 the slope is
+    negative even at its upper end (inactive, the upper end's eta).  Constant rewards give the uniform
+    temperature, inactive; a warm start of 0 is ignored; rewards given as Decimals are read as floats.  Fails
+    on any change of the Brent fallback's bracket, tolerances, slope (its gamma) or activity flags, or if the
+    rewards are not converted to float."""
     g = np.random.default_rng(17).normal(size=30)
     for eps in (0.3, 1.0):
         eta, active = solve_dual(1e200 * g, eps)
         assert active
         assert eta == pytest.approx(1e200 * solve_dual(g, eps)[0], rel=1e-9)
         assert eta == pytest.approx(independent_eta(1e200 * g, eps, 0.0), rel=1e-9)
+    eta, active = solve_dual(1e200 * g, 0.3, 0.5e200)  # gamma scales with the rewards
+    assert active and eta == pytest.approx(1e200 * solve_dual(g, 0.3, 0.5)[0], rel=1e-9)
     lo, hi = dual_module.log_eta_bounds(1e200 * g)
     eta, active = solve_dual(1e200 * g, 4.0)  # log 30 = 3.4
     assert not active and eta == pytest.approx(math.exp(lo), rel=1e-12)
