@@ -46,6 +46,8 @@ ROOT = Path(__file__).resolve().parents[2]
 EQUIVALENTS = Path(__file__).with_name("mutation_equivalents")
 #: the folders that install inside the package (pyproject.toml's package-dir), laid out as installed
 INSTALLED_INSIDE = ("cli", "experiments", "conf")
+#: folders that tests read by their path in the repository (tests/methods reads docs/extending.md), copied unmutated
+READ_BY_TESTS = ("docs",)
 
 
 def _section(pyproject=ROOT / "pyproject.toml"):
@@ -149,10 +151,11 @@ def layout(work, module, spec, rev=None):
     """Make the work folder of ``module``: the package as installed, the tests, a pyproject for mutmut.
 
     ``cli/``, ``experiments/`` and ``conf/`` go inside ``mpadapt/`` (where they install, so the tests import
-    them from the copy) and, unmutated, beside it too (tests that read ``conf/`` or run a script by its path).
+    them from the copy) and, unmutated, beside it too (tests that read ``conf/`` or run a script by its path);
+    :data:`READ_BY_TESTS` goes beside it, unmutated.
     """
     work.mkdir(parents=True, exist_ok=True)
-    for old in ("mpadapt", "tests", *INSTALLED_INSIDE):
+    for old in ("mpadapt", "tests", *INSTALLED_INSIDE, *READ_BY_TESTS):
         shutil.rmtree(work / old, ignore_errors=True)
     if rev is None:
         src = ROOT
@@ -160,11 +163,12 @@ def layout(work, module, spec, rev=None):
         src = work / ".rev"
         shutil.rmtree(src, ignore_errors=True)
         src.mkdir()
-        archive = subprocess.run(["git", "-C", str(ROOT), "archive", rev, "mpadapt", "tests", *INSTALLED_INSIDE],
+        archive = subprocess.run(["git", "-C", str(ROOT), "archive", rev, "mpadapt", "tests", *INSTALLED_INSIDE,
+                                  *READ_BY_TESTS],
                                  check=True, capture_output=True).stdout
         subprocess.run(["tar", "-x", "-C", str(src)], input=archive, check=True)
     skip = shutil.ignore_patterns("__pycache__")
-    for sub in ("mpadapt", "tests", *INSTALLED_INSIDE):
+    for sub in ("mpadapt", "tests", *INSTALLED_INSIDE, *READ_BY_TESTS):
         shutil.copytree(src / sub, work / sub, ignore=skip)
     for sub in INSTALLED_INSIDE:
         shutil.copytree(src / sub, work / "mpadapt" / sub, ignore=skip)
@@ -180,7 +184,7 @@ def layout(work, module, spec, rev=None):
     text = "\n".join([
         "[tool.mutmut]",
         'source_paths = ["mpadapt"]',
-        f"also_copy = {_toml_list(INSTALLED_INSIDE)}",
+        f"also_copy = {_toml_list(INSTALLED_INSIDE + READ_BY_TESTS)}",
         f"only_mutate = {_toml_list(only)}",
         f"pytest_add_cli_args_test_selection = {_toml_list(tests)}",
         "pytest_add_cli_args = " + _toml_list(["-p", "no:cacheprovider", "-m", "not slow",
