@@ -1,0 +1,314 @@
+"""The iiwa 14 kinematics at their edges: the DH row with a length, shape refusals and their messages, the limit
+helpers at their boundaries, the rotation logarithm at 0 and pi, the tool Jacobian against finite differences,
+and one IK iteration against the damped least-squares step written out by hand."""
+
+import numpy as np
+import pytest
+
+from mpadapt.kinematics import (
+    JOINT_LIMITS,
+    REST_POSTURE,
+    clip_to_limits,
+    dh_transform,
+    iiwa14_flange,
+    iiwa14_frames,
+    iiwa14_ik,
+    iiwa14_ik_path,
+    iiwa14_jacobian,
+    iiwa14_tool_jacobian,
+    iiwa14_tool_positions,
+    joint_limit_violation,
+    random_configurations,
+    rotation_angle,
+    rotation_log,
+    within_limits,
+)
+
+
+def _rot(axis, a):
+    c, s = np.cos(a), np.sin(a)
+    if axis == "x":
+        return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
+    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+
+
+def _hom(R=None, p=(0.0, 0.0, 0.0)):
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = np.eye(3) if R is None else R, p
+    return T
+
+
+@pytest.mark.parametrize("theta, d, a, alpha", [(0.7, 0.3, 0.25, 0.4), (-2.1, 0.0, -0.5, -1.2), (0.0, 1.0, 2.0, 0.0)])
+def test_dh_transform_is_rz_tz_tx_rx_with_a_length(theta, d, a, alpha):
+    """Rz(theta) Tz(d) Tx(a) Rx(alpha) as a product of four homogeneous matrices, with a != 0 (the iiwa's table
+    has a = 0 everywhere, so only this test sees the a-terms).  Kills: ``a c`` / ``a s`` in the translation, the
+    rotation entries' signs and products, the homogeneous row."""
+    ref = _hom(_rot("z", theta)) @ _hom(p=(0, 0, d)) @ _hom(p=(a, 0, 0)) @ _hom(_rot("x", alpha))
+    np.testing.assert_allclose(dh_transform(theta, d, a, alpha), ref, rtol=0, atol=1e-15)
+    batch = dh_transform(np.array([[theta, 0.1]]), d, a, alpha)
+    assert batch.shape == (1, 2, 4, 4)
+    np.testing.assert_allclose(batch[0, 0], ref, rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize("call", [iiwa14_flange, iiwa14_frames, iiwa14_tool_positions, iiwa14_jacobian])
+@pytest.mark.parametrize("q, shape", [(np.zeros(6), r"\(6,\)"), (np.zeros((2, 8)), r"\(2, 8\)"), (0.0, r"\(\)")])
+def test_fk_refuses_another_number_of_joints_with_one_line(call, q, shape):
+    """Kills: ``q.ndim < 1 or ...`` as ``and`` (a scalar then raises an IndexError), the joint count, the
+    message."""
+    with pytest.raises(ValueError, match=r"^q must have shape \(\.\.\., 7\), got " + shape + "$"):
+        call(q)
+
+
+def test_fk_of_a_list_and_of_integers():
+    """Lists and integer arrays are converted to the working dtype (float64 unless asked)."""
+    p, R = iiwa14_flange([0, 0, 0, 0, 0, 0, 0])
+    assert p.dtype == np.float64
+    np.testing.assert_allclose(p, [0.0, 0.0, 1.306], atol=1e-15)
+    p32, _ = iiwa14_flange(np.zeros(7, dtype=int), dtype=np.float32)
+    assert p32.dtype == np.float32
+
+
+# ------------------------------------------------------------------ limits
+def test_joint_limit_violation_per_joint_and_with_given_limits():
+    """The excess per joint is max(|q_i| - l_i, 0); its sum over the last axis; integer q is compared in float64;
+    any limits may be given.  Kills: abs dropped, the clamp at 0 (as 1), the summed axis, per_joint inverted,
+    the integer dtype rule."""
+    lim = np.array([1.0, 2.0, 0.5, 1.0, 1.0, 1.0, 3.0])
+    q = np.array([[1.5, -2.5, 0.25, -1.0, 0.0, 0.9, -3.25], [0.0] * 7])
+    excess = joint_limit_violation(q, lim, per_joint=True)
+    np.testing.assert_allclose(excess, [[0.5, 0.5, 0.0, 0.0, 0.0, 0.0, 0.25], [0.0] * 7], rtol=0, atol=1e-15)
+    np.testing.assert_allclose(joint_limit_violation(q, lim), [1.25, 0.0], rtol=0, atol=1e-15)
+    qi = np.array([2, 0, 0, 0, 0, 0, -5])
+    out = joint_limit_violation(qi, lim)
+    assert out.dtype == np.float64 and out == pytest.approx(1.0 + 2.0)
+    assert joint_limit_violation(np.zeros(7)) == 0.0
+
+
+def test_within_limits_includes_the_limit_itself():
+    """|q_i| <= l_i (the limit itself is inside), over the last axis; given limits.  Kills: ``<=`` as ``<``, the
+    axis, all as any."""
+    at = JOINT_LIMITS.copy()
+    assert within_limits(at) and within_limits(-at)
+    beyond = at.copy()
+    beyond[3] = np.nextafter(beyond[3], 10.0)
+    assert not within_limits(beyond)
+    lim = np.full(7, 0.5)
+    q = np.array([[0.5] * 7, [0.0] * 6 + [0.6]])
+    np.testing.assert_array_equal(within_limits(q, lim), [True, False])
+
+
+def test_clip_to_limits_with_a_margin():
+    """Projection into [-(l - margin), l - margin] (default margin 0, default limits the iiwa's).  Kills: the
+    margin's sign, the lower bound's sign, the default margin."""
+    q = np.array([[4.0, -4.0, 0.1, -3.0, 3.0, -0.2, 5.0]])
+    np.testing.assert_allclose(clip_to_limits(q), np.clip(q, -JOINT_LIMITS, JOINT_LIMITS), rtol=0, atol=0)
+    lim = np.full(7, 1.0)
+    out = clip_to_limits(q, lim, margin=0.25)
+    np.testing.assert_allclose(out, [[0.75, -0.75, 0.1, -0.75, 0.75, -0.2, 0.75]], rtol=0, atol=1e-15)
+    assert clip_to_limits([1, 2, 3, 4, 5, 6, 7], lim).dtype == np.float64
+
+
+def test_random_configurations_fill_the_fraction_of_the_limits():
+    """Uniform in [-f l, f l]: every sample inside, the extremes near the bounds, the draws those of
+    rng.uniform(-f l, f l, (n, 7)).  Kills: the fraction ignored or its sign, the lower bound's sign, the
+    shape."""
+    lim = np.arange(1.0, 8.0)
+    q = random_configurations(4000, np.random.default_rng(3), lim, fraction=0.5)
+    assert q.shape == (4000, 7)
+    np.testing.assert_array_equal(q, np.random.default_rng(3).uniform(-0.5 * lim, 0.5 * lim, size=(4000, 7)))
+    assert np.all(np.abs(q) <= 0.5 * lim)
+    np.testing.assert_allclose(q.max(0), 0.5 * lim, rtol=0.01)
+    np.testing.assert_allclose(q.min(0), -0.5 * lim, rtol=0.01)
+    assert random_configurations(3.0, np.random.default_rng(0)).shape == (3, 7)
+
+
+# ------------------------------------------------------------------ rotations
+def test_rotation_log_at_zero_and_at_exactly_pi():
+    """The identity gives 0 (sin = 0: no division); half turns about x, y, z and a skew axis give +-pi times the
+    axis (the symmetric-part branch), a 179.9-degree turn its exact rotation vector.  Kills: the small-angle
+    guard's threshold and fallback, the near-pi threshold, the symmetric part's terms, the pivot choice."""
+    np.testing.assert_array_equal(rotation_log(np.eye(3)), np.zeros(3))
+    for axis in (np.array([1.0, 0, 0]), np.array([0, 1.0, 0]), np.array([0, 0, 1.0]), np.array([1.0, -2.0, 2.0]) / 3):
+        K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+        R = np.eye(3) + 2.0 * K @ K  # Rodrigues at pi: I + 2 [k]x^2
+        rv = rotation_log(R)
+        assert np.linalg.norm(rv) == pytest.approx(np.pi, rel=1e-14)
+        np.testing.assert_allclose(np.abs(rv @ axis), np.pi, rtol=1e-14)
+        angle = np.deg2rad(179.9)
+        Ra = np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K
+        np.testing.assert_allclose(rotation_log(Ra), angle * axis, rtol=0, atol=1e-13)
+    tiny = np.eye(3) + np.array([[0, -1e-13, 0], [1e-13, 0, 0], [0, 0, 0]])
+    np.testing.assert_allclose(rotation_log(tiny), [0, 0, 1e-13], rtol=1e-6, atol=0)
+
+
+def test_rotation_log_near_pi_batch_keeps_the_other_rotations():
+    """In a batch, only the near-pi entries take the symmetric branch; the others keep v angle / sin.  Kills: the
+    mask written to every entry, the sign rule of the axis."""
+    z = np.deg2rad(179.0)
+    Rs = np.stack([_rot("z", 0.3), _rot("z", z), _rot("x", -z), _rot("x", 1.0)])
+    np.testing.assert_allclose(rotation_log(Rs), [[0, 0, 0.3], [0, 0, z], [-z, 0, 0], [1.0, 0, 0]], rtol=0,
+                               atol=1e-12)
+
+
+def test_rotation_angle_at_zero_and_at_a_half_turn():
+    """2 arcsin(||R1 - R2||_F / (2 sqrt 2)): 0 for equal rotations, pi for a half turn (the clip keeps rounding
+    above 1 away from arcsin), the angle of R1^T R2 otherwise.  Kills: the clip's bounds, the 2 sqrt 2, the
+    factor 2."""
+    R = _rot("x", 0.4) @ _rot("z", -1.1)
+    assert rotation_angle(R, R) == 0.0
+    half = R @ np.diag([1.0, -1.0, -1.0])
+    assert rotation_angle(R, half) == pytest.approx(np.pi, abs=1e-7)
+    assert np.isfinite(rotation_angle(np.eye(3), -np.eye(3)))  # not a rotation, ||.|| = 2 sqrt 3 > 2 sqrt 2: clipped
+    assert rotation_angle(np.eye(3), -np.eye(3)) == np.pi
+    assert rotation_angle(R, R @ _rot("x", 0.7)) == pytest.approx(0.7, rel=1e-13)
+
+
+# ------------------------------------------------------------------ tool Jacobian
+def test_tool_jacobian_matches_finite_differences_of_the_tool_point():
+    """J_tool = d p_tool / d q (central differences of iiwa14_tool_positions, 1e-7) and its position is the tool
+    point.  Kills: the lever R o, the cross product's order, the swapped axes, the default offset."""
+    q = random_configurations(10, np.random.default_rng(12))
+    off = np.array([0.03, -0.02, 0.11])
+    pos, jac = iiwa14_tool_jacobian(q, off)
+    assert jac.shape == (10, 3, 7)
+    np.testing.assert_allclose(pos, iiwa14_tool_positions(q, off), rtol=0, atol=1e-12)
+    h = 1e-6
+    for i in range(7):
+        dq = np.zeros(7)
+        dq[i] = h
+        fd = (iiwa14_tool_positions(q + dq, off) - iiwa14_tool_positions(q - dq, off)) / (2 * h)
+        np.testing.assert_allclose(jac[:, :, i], fd, rtol=0, atol=1e-7)
+    p0, j0 = iiwa14_tool_jacobian(q)
+    J, p, _ = iiwa14_jacobian(q)
+    np.testing.assert_allclose(p0, p, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(j0, J[:, :3], rtol=0, atol=1e-15)
+
+
+def test_tool_positions_off_the_axis_with_zero_components():
+    """Offsets with one or two zero components (the kernel skips known zeros) equal p + R o."""
+    q = random_configurations(30, np.random.default_rng(13))
+    p, R = iiwa14_flange(q)
+    for off in ((0.1, 0.0, 0.0), (0.0, -0.07, 0.0), (0.0, 0.05, 0.2), (0.04, 0.0, -0.1)):
+        np.testing.assert_allclose(iiwa14_tool_positions(q, off), p + R @ np.asarray(off), rtol=0, atol=1e-12)
+
+
+# ------------------------------------------------------------------ IK
+def _dls_step(q, pt, Rt, rest, damping, gain, max_step, rotation_weight, frozen=()):
+    """One damped least-squares step as the docstring of iiwa14_ik states it, with scipy's rotation vector:
+    dq = Jw^T (Jw Jw^T + lambda^2 I)^-1 e_w, lambda^2 = damping^2 + |e_w|^2, plus gain (I - Jw^+ Jw)(rest - q);
+    frozen joints' columns are zero and their step is 0; the largest step is limited to max_step."""
+    from scipy.spatial.transform import Rotation
+
+    J, p, R = iiwa14_jacobian(q)
+    w = np.array([1.0, 1.0, 1.0] + [rotation_weight] * 3)
+    e = np.concatenate([pt - p, Rotation.from_matrix(Rt @ R.T).as_rotvec()]) * w
+    free = np.ones(7)
+    free[list(frozen)] = 0.0
+    Jw = J * w[:, None] * free[None, :]
+    dq = Jw.T @ np.linalg.solve(Jw @ Jw.T + (damping ** 2 + e @ e) * np.eye(6), e)
+    null = (np.eye(7) - Jw.T @ np.linalg.solve(Jw @ Jw.T + 1e-9 * np.eye(6), Jw)) * free[None, :]
+    dq = dq + gain * (null @ (rest - q)) * free
+    return q + dq * min(1.0, max_step / np.abs(dq).max())
+
+
+@pytest.mark.parametrize("kwargs", [{}, {"damping": 0.3, "nullspace_gain": 0.5, "max_step": 0.05,
+                                         "rotation_weight": 2.0}])
+def test_one_ik_iteration_is_the_damped_least_squares_step(kwargs):
+    """max_iter=1 from a start away from the limits: q equals the step written out by hand (the default options:
+    damping 1e-2, gain 0.1, max step 0.3, rotation weight 0.5, rest REST_POSTURE, and given ones); the errors are
+    those of the returned q; n_iter is 1.  Kills: each option's default or pass-through, the weights, the
+    Levenberg-Marquardt damping, the nullspace projector and its gain, the step limit."""
+    rng = np.random.default_rng(21)
+    q_true = random_configurations(3, rng, fraction=0.5)
+    pt, Rt = iiwa14_flange(q_true)
+    q0 = REST_POSTURE + np.array([0.1, -0.1, 0.2, 0.1, -0.2, 0.1, 0.3])
+    res = iiwa14_ik(pt, Rt, q0, max_iter=1, **kwargs)
+    opts = {"damping": 1e-2, "nullspace_gain": 0.1, "max_step": 0.3, "rotation_weight": 0.5} | kwargs
+    for k in range(3):
+        ref = _dls_step(q0, pt[k], Rt[k], REST_POSTURE, opts["damping"], opts["nullspace_gain"], opts["max_step"],
+                        opts["rotation_weight"])
+        np.testing.assert_allclose(res.q[k], ref, rtol=0, atol=1e-10)
+    assert res.n_iter == 1
+    p, R = iiwa14_flange(res.q)
+    np.testing.assert_allclose(res.position_error, np.linalg.norm(p - pt, axis=-1), rtol=1e-12)
+    np.testing.assert_allclose(res.rotation_error, rotation_angle(R, Rt), rtol=1e-12)
+    assert not res.success.any()
+
+
+def test_a_joint_at_its_limit_pushed_outwards_is_frozen():
+    """A start with A2 at its limit (minus the margin) and a target beyond it: the step is the damped least-squares
+    step without A2 (its column removed) and A2 stays exactly where it was.  Kills: the blocked test (its
+    ``>=``, the ``1e-12``, the outward product), the freezing, the margin."""
+    q0 = REST_POSTURE.copy()
+    q0[1] = JOINT_LIMITS[1] - 1e-6
+    q_t = q0.copy()
+    q_t[1] = JOINT_LIMITS[1] - 1e-6  # the target: A2 beyond the limit, plus a move of the others
+    q_t[[0, 3, 5]] += [0.2, -0.3, 0.25]
+    J = iiwa14_jacobian(q0)[0]
+    pt, Rt = iiwa14_flange(q_t)
+    pt = pt + 0.05 * J[:3, 1] / np.linalg.norm(J[:3, 1])  # pull along A2's outward direction
+    unblocked = _dls_step(q0, pt, Rt, REST_POSTURE, 1e-2, 0.1, 0.3, 0.5)
+    assert unblocked[1] > q0[1]  # without the freeze A2 would leave its range
+    res = iiwa14_ik(pt, Rt, q0, max_iter=1)
+    assert res.q[1] == q0[1]
+    ref = _dls_step(q0, pt, Rt, REST_POSTURE, 1e-2, 0.1, 0.3, 0.5, frozen=[1])
+    np.testing.assert_allclose(res.q, ref, rtol=0, atol=1e-10)
+
+
+def test_ik_stops_at_once_on_a_reached_target_and_keeps_the_margin():
+    """A start that already meets both tolerances is returned unchanged after one iteration, success; a start
+    beyond the limits is clipped to ``limit - margin``.  Kills: the done test, the early break, the clip's margin,
+    the success's 1.0001 slack."""
+    q = random_configurations(4, np.random.default_rng(22), fraction=0.7)
+    p, R = iiwa14_flange(q)
+    res = iiwa14_ik(p, R, q)
+    np.testing.assert_array_equal(res.q, q)
+    assert res.n_iter == 1 and res.success.all() and np.all(res.position_error < 1e-12)
+    far = np.full(7, 4.0)
+    out = iiwa14_ik(p[0], R[0], far, max_iter=1, margin=0.01)
+    assert np.all(np.abs(out.q) <= JOINT_LIMITS - 0.01 + 1e-15)
+
+
+@pytest.mark.parametrize("p, R, match", [
+    (np.zeros((2, 3)), np.zeros((3, 3, 3)), r"^positions must be \(\.\.\., 3\) and rotations \(\.\.\., 3, 3\) with one "
+                                            r"batch shape, got \(2, 3\) and \(3, 3, 3\)$"),
+    (np.zeros((2, 2)), np.zeros((2, 3, 3)), r"got \(2, 2\) and \(2, 3, 3\)$"),
+    (np.zeros((2, 3)), np.zeros((2, 3, 2)), r"got \(2, 3\) and \(2, 3, 2\)$"),
+])
+def test_ik_refuses_mismatched_targets_with_one_line(p, R, match):
+    """Kills: each of the three shape conditions (``or`` as ``and``) and the message."""
+    with pytest.raises(ValueError, match=match):
+        iiwa14_ik(p, R)
+
+
+def test_ik_restarts_need_an_rng_and_the_path_refuses_bad_shapes():
+    with pytest.raises(ValueError, match=r"^iiwa14_ik: restarts > 0 needs rng \(a numpy.random.Generator\)$"):
+        iiwa14_ik(np.zeros(3), np.eye(3), restarts=1)
+    iiwa14_ik(np.array([0.5, 0.0, 0.5]), np.diag([-1.0, 1.0, -1.0]), restarts=0, max_iter=2)  # 0 needs none
+    msg = r"^positions must be \(\.\.\., n_steps, 3\) and rotations \(\.\.\., n_steps, 3, 3\), got "
+    with pytest.raises(ValueError, match=msg + r"\(3,\) and \(3, 3\)$"):
+        iiwa14_ik_path(np.zeros(3), np.eye(3))
+    with pytest.raises(ValueError, match=msg + r"\(4, 2\) and \(4, 3, 3\)$"):
+        iiwa14_ik_path(np.zeros((4, 2)), np.zeros((4, 3, 3)))
+    with pytest.raises(ValueError, match=msg + r"\(4, 3\) and \(5, 3, 3\)$"):
+        iiwa14_ik_path(np.zeros((4, 3)), np.zeros((5, 3, 3)))
+
+
+def test_ik_path_warm_starts_each_step_and_sums_the_iterations():
+    """Each step starts from the previous solution with the start posture as the rest (default), the weak gain
+    0.02 and 100 iterations: a path of two steps equals two iiwa14_ik calls chained by hand; n_iter is their sum.
+    Kills: the warm start, the rest default, the path's defaults, the summation."""
+    q_true = random_configurations(2, np.random.default_rng(23), fraction=0.4)
+    p, R = iiwa14_flange(q_true)
+    q0 = REST_POSTURE
+    res = iiwa14_ik_path(p, R, q0)
+    first = iiwa14_ik(p[0], R[0], q0, rest=q0, nullspace_gain=0.02, max_iter=100)
+    second = iiwa14_ik(p[1], R[1], first.q, rest=q0, nullspace_gain=0.02, max_iter=100)
+    np.testing.assert_array_equal(res.q, np.stack([first.q, second.q]))
+    assert res.n_iter == first.n_iter + second.n_iter
+    np.testing.assert_array_equal(res.success, [first.success, second.success])
+    np.testing.assert_array_equal(res.position_error, [first.position_error, second.position_error])
+    short = iiwa14_ik_path(p, R, q0, max_iter=1)
+    assert short.n_iter == 2
+    default = iiwa14_ik_path(p, R)
+    np.testing.assert_array_equal(default.q, res.q)  # q0 defaults to REST_POSTURE
