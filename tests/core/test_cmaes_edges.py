@@ -151,3 +151,38 @@ def test_a_run_prints_nothing_and_warns_nothing(capfd, tmp_path, monkeypatch):
     out, err = capfd.readouterr()
     assert out == "" and err == ""
     assert list(tmp_path.iterdir()) == []
+
+
+def test_the_policy_carries_pycmas_coordinate_scaling():
+    """On an ill-conditioned ellipsoid pycma moves the coordinate scaling out of C into sigma_vec (its condition
+    alleviation, after ~60 iterations here); the policy's covariance stays sigma^2 L (s C s) L^T of pycma's state
+    driven by hand.  Kills: ``C / s`` for ``C * s`` (invisible while s = 1, as in the shorter tests)."""
+    from .test_cmaes import _reference_es
+
+    init = Gaussian(np.zeros(2), np.eye(2))
+    L = np.linalg.cholesky(init.cov + 1e-12 * np.eye(2))
+    opt = CMAES(init)
+    es = _reference_es(2, 1.0, 6, np.random.default_rng(2))
+    rng = np.random.default_rng(2)
+    scaled = False
+    for _ in range(90):
+        x = opt.ask(6, rng)
+        z = np.asarray(es.ask(), float)
+        r = -(x[:, 0] ** 2 + 1e10 * x[:, 1] ** 2)
+        opt.tell(x, r)
+        es.tell(list(z), list(-r))
+        sv = np.asarray(es.sigma_vec * np.ones(2))
+        scaled |= not np.allclose(sv, 1.0)
+        cov_z = es.sigma ** 2 * (sv[:, None] * np.asarray(es.sm.covariance_matrix) * sv[None, :])
+        np.testing.assert_allclose(opt.policy.cov, L @ cov_z @ L.T, rtol=1e-10, atol=0)
+    assert scaled
+
+
+def test_forced_zero_is_read_as_a_mask_also_from_a_list_of_integers():
+    """``forced_zero=[0, 1, 0]`` is a mask (weight 1 pinned), not the indices 0, 1, 0.  Kills: ``np.asarray(
+    forced_zero, bool)`` without its dtype (integers would index weights 0 and 1)."""
+    init = Gaussian(np.ones(3), np.eye(3))
+    opt = CMAES(init, forced_zero=[0, 1, 0])
+    x = opt.ask(6, np.random.default_rng(0))
+    assert np.all(x[:, 1] == 0.0) and np.all(x[:, 0] != 0.0) and np.all(x[:, 2] != 0.0)
+    np.testing.assert_array_equal(opt.policy_w.mean, [1.0, 0.0, 1.0])
