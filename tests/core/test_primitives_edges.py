@@ -336,9 +336,9 @@ def test_trajectory_kl_is_inf_when_the_target_pins_a_free_joint():
     assert np.isfinite(trajectory_kl(b.phi, q, p, 2))  # p pinned where q is free: conditioned, finite
 
 
-def _projection_loop(basis, y, t_heavy, heavy_weight):
-    """Per demo and joint: minimise sum_t omega_t (Phi_t w - y_t)^2 on the affine set of the four end constraints,
-    by a particular solution plus the constraints' null space (scipy)."""
+def _projection_loop(basis, y, t_heavy, heavy_weight, ridge=0.0):
+    """Per demo and joint: minimise sum_t omega_t (Phi_t w - y_t)^2 + ridge |w|^2 on the affine set of the four end
+    constraints, by a particular solution plus the constraints' null space (scipy), as one least-squares problem."""
     s = basis.n_basis
     cons = np.stack((basis.phi[0], basis.dphi[0], basis.phi[-1], basis.dphi[-1]))
     ns = null_space(cons)
@@ -348,8 +348,8 @@ def _projection_loop(basis, y, t_heavy, heavy_weight):
         for j in range(y.shape[2]):
             target = np.array([y[n, 0, j], 0.0, y[n, -1, j], 0.0])
             w0 = np.linalg.lstsq(cons, target, rcond=None)[0]
-            a = np.sqrt(omega)[:, None] * (basis.phi @ ns)
-            rhs = np.sqrt(omega) * (y[n, :, j] - basis.phi @ w0)
+            a = np.vstack([np.sqrt(omega)[:, None] * (basis.phi @ ns), np.sqrt(ridge) * ns])
+            rhs = np.concatenate([np.sqrt(omega) * (y[n, :, j] - basis.phi @ w0), -np.sqrt(ridge) * w0])
             out[n, j * s:(j + 1) * s] = w0 + ns @ np.linalg.lstsq(a, rhs, rcond=None)[0]
     return out
 
@@ -385,3 +385,70 @@ def test_acceleration_gram_and_minimum_jerk_in_closed_form():
     t = np.linspace(-0.5, 1.5, 41)
     np.testing.assert_allclose(min_jerk(t), 10 * t ** 3 - 15 * t ** 4 + 6 * t ** 5, rtol=1e-12, atol=1e-14)
     assert min_jerk(0.5) == 0.5 and min_jerk(1.0) == 1.0 and min_jerk([2]).dtype == float
+
+
+def test_shrinkage_intensity_of_small_and_weakly_correlated_sets():
+    """Three demos (the smallest n estimated) with rho < 1, two weights with rho < 1, and a weak correlation whose
+    sum r^2 (0.67) is below 1 while rho is 0.02: each equals the loop.  Kills: the smallest n moved to 4 (``n < 4``,
+    ``n <= 3``), two varying weights refused (``<= 2``), the guard ``denom <= 1``."""
+    three = np.array([[0.0, 0.0, 0.1], [1.0, 1.1, 0.9], [2.0, 1.9, 2.2]])
+    rng = np.random.default_rng(9)
+    z = rng.standard_normal(200)
+    pair = np.column_stack([z, 0.6 * z + 0.8 * rng.standard_normal(200)])
+    for w, bound in ((three, 0.5), (pair, 0.05), (three[:, :2], 1.0)):
+        ref = _rho_loop(w)
+        assert ref < bound
+        assert shrinkage_intensity(w) == pytest.approx(ref, rel=1e-12)
+
+
+def test_given_integer_centres_are_stored_as_floats():
+    """Kills: ``np.asarray(centers, dtype=float)`` without its dtype (integer centres would stay integers)."""
+    b = RBFBasis(2, 5, centers=[0, 1])
+    assert b.centers.dtype == np.float64 and b.width == 0.5
+
+
+@pytest.mark.parametrize("pinned_joints", [[1], [0, 2]])
+def test_trajectory_kl_conditions_on_pinned_joints_of_three(pinned_joints):
+    """Three joints with one or two pinned in p (free and pinned blocks of different sizes): the per-step KL to q
+    conditioned on the pinned joints taking p's values, by explicit inverses per step.  Kills: the gain's and the
+    Schur complement's transposes (invisible with 1 x 1 blocks), the conditional mean's sign."""
+    from mpadapt.gaussian import pin_dimensions
+
+    rng = np.random.default_rng(14)
+    b = RBFBasis(3, 12)
+    a = rng.standard_normal((9, 9))
+    q = Gaussian(rng.standard_normal(9), a @ a.T / 9 + 0.2 * np.eye(9))
+    a2 = rng.standard_normal((9, 9))
+    mask = np.zeros(9, bool)
+    for j in pinned_joints:
+        mask[3 * j:3 * j + 3] = True
+    p = pin_dimensions(Gaussian(rng.standard_normal(9), a2 @ a2.T / 9 + 0.3 * np.eye(9)), mask)
+    free = [j for j in range(3) if j not in pinned_joints]
+    kls = []
+    for t in range(b.n_steps):
+        m = np.kron(np.eye(3), b.phi[t][None, :])
+        mp, cp, mq, cq = m @ p.mean, m @ p.cov @ m.T, m @ q.mean, m @ q.cov @ m.T
+        c, f = pinned_joints, free
+        gain = cq[np.ix_(f, c)] @ np.linalg.inv(cq[np.ix_(c, c)])
+        cond_mean = mq[f] + gain @ (mp[c] - mq[c])
+        cond_cov = cq[np.ix_(f, f)] - gain @ cq[np.ix_(c, f)]
+        sp, sq = cp[np.ix_(f, f)], cond_cov
+        iq = np.linalg.inv(sq)
+        dm = cond_mean - mp[f]
+        kls.append(0.5 * (np.trace(iq @ sp) + dm @ iq @ dm - len(f) + np.log(np.linalg.det(sq) / np.linalg.det(sp))))
+    np.testing.assert_allclose(trajectory_kl(b.phi, p, q, 3), np.mean(kls), rtol=1e-10)
+
+
+def test_projection_keeps_its_small_tikhonov_term():
+    """16 basis functions on 20 steps (the weighted Gram's smallest eigenvalue ~1e-3): the weights are the
+    constrained fit with the 1e-10 |w|^2 term (to 1e-11; its sign alone moves them by 4e-8).  Kills: the
+    regulariser's sign."""
+    b = RBFBasis(16, 20)
+    rng = np.random.default_rng(0)
+    t = b.t
+    y = np.stack([np.column_stack([np.sin(3 * t + k), t ** 2 * (1 + k)]) for k in range(2)])
+    y += 0.02 * rng.standard_normal(y.shape)
+    th = np.array([0.3, 0.6])
+    w = project_onto_basis(b, y, th)
+    np.testing.assert_allclose(w, _projection_loop(b, y, th, 10.0, ridge=1e-10), rtol=0, atol=1e-11)
+    assert np.abs(w - _projection_loop(b, y, th, 10.0)).max() > 1e-9  # without the term: visibly different
