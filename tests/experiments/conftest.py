@@ -195,12 +195,20 @@ def tiny_env(tmp_path_factory, request):
                         os.replace(tmp, kept) if not kept.exists() else shutil.rmtree(tmp)
                     except OSError:
                         shutil.rmtree(tmp, ignore_errors=True)
+                    if cache is not None:  # the stores of earlier sources are never read again (122 MB each)
+                        for stale in kept.parent.iterdir():
+                            if stale.name != kept.name and not stale.name.startswith("."):
+                                shutil.rmtree(stale, ignore_errors=True)
     finally:
         if old is None:
             os.environ.pop("MPADAPT_CONF", None)
         else:
             os.environ["MPADAPT_CONF"] = old
-    return _Frozen(Store(root)), conf
+    yield _Frozen(Store(root)), conf
+    # This worker's copies go when its tests are done, while the other worker still runs: pytest would delete them
+    # only at the exit of a session three sessions later, with everything else of this one (most of its files).
+    shutil.rmtree(root.parent, ignore_errors=True)
+    shutil.rmtree(conf.parent, ignore_errors=True)
 
 
 def _draw(entry, store):

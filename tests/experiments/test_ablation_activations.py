@@ -45,7 +45,10 @@ def test_a_study_with_settings_missing_says_how_many_and_the_command(tiny, tmp_p
     assert len(gone) == 2
     for rid in gone:
         shutil.rmtree(root / "runs" / rid)
-    fig = fig_activations_ablation(Store(root))
+    try:
+        fig = fig_activations_ablation(Store(root))
+    finally:  # the copy of the whole tiny store (122 MB) is not kept for pytest to delete sessions later
+        shutil.rmtree(root, ignore_errors=True)
     assert fig.get_axes()[0].get_title(loc="left").endswith(
         "2 repeats per setting; 7 of 8 settings in the store (mpadapt run -m +experiment=activations_wipe makes "
         "the rest)")
