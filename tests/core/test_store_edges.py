@@ -516,3 +516,77 @@ def test_tables_that_do_not_concatenate_are_an_error_not_an_empty_frame(tmp_path
                                          r"Field reward_mean has incompatible types: double vs large_string\)$"):
         store.read_table("metrics")
     assert store.damaged == {} and len(store.read_table("metrics", ["run00000000"])) == 3
+
+
+# ---------------------------------------------------------------------- more of what is written and read
+def test_table_types_hold_for_any_input():
+    """An empty set of policies keeps its typed schema, integer times are stored as doubles.  Kills the type
+    arguments dropped from ``policies_table`` and ``basis_table`` (``pa.string()`` -> ``None``, ``list_`` dropped,
+    ``np.asarray(t, float)`` -> ``np.asarray(t)``)."""
+    import pyarrow as pa
+
+    assert store_mod.policies_table({}).schema == pa.schema([("name", pa.string()), ("dim", pa.int64()),
+                                                              ("mean", pa.list_(pa.float64())),
+                                                              ("cov", pa.list_(pa.float64()))])
+    table = store_mod.basis_table(np.arange(3), np.eye(3, dtype=int))
+    assert table.schema == pa.schema([("step", pa.int64()), ("t", pa.float64()), ("phi", pa.list_(pa.float64()))])
+
+
+def test_eval_and_metrics_tables_start_with_the_run_id(one):
+    """Each written table's first column is ``run_id`` holding the run's id, then the caller's columns.  Kills
+    ``insert(0, "RUN_ID", ...)``, ``insert(0, ..., None)`` and ``insert(1, ...)`` in ``_write_tables``."""
+    import pyarrow.parquet as pq
+
+    store, folder = one
+    for name, columns in (("eval", ["run_id", "policy", "n_samples", "collision_free_rate", "success_rate"]),
+                          ("metrics", ["run_id", "iteration", "reward_mean", "kl_target"])):
+        table = pq.read_table(folder / f"{name}.parquet")
+        assert table.column_names == columns and set(table.column("run_id").to_pylist()) == {RID}
+
+
+def test_a_missing_folder_and_a_renamed_table_are_named(one):
+    """``check_run`` of a run id without a folder; a manifest whose table file has another name: that name in the
+    reason.  Kills the message of ``_examine`` and ``entry.get("file", ...)`` -> ``entry.get(None, ...)``."""
+    store, folder = one
+    assert Store(store.root).check_run("run99999999") == "the run folder is missing"
+    (folder / "metrics.parquet").rename(folder / "m.parquet")
+    _manifest(folder, lambda m: m["tables"]["metrics"].update(file="m.parquet"))
+    assert Store(store.root).check_run(RID) is None
+    (folder / "m.parquet").unlink()
+    assert Store(store.root).check_run(RID) == "m.parquet is missing"
+
+
+def test_a_listing_records_each_damaged_run_with_its_reason(one):
+    """``sound_run_ids`` (a full listing) leaves the damaged run out and keeps its reason.  Kills
+    ``_damage(rid, None, ...)`` in ``catalog_rows``."""
+    store, folder = one
+    write(store, "run00000002")
+    DAMAGE["changed"][0](folder)
+    fresh = Store(store.root)
+    assert fresh.sound_run_ids() == ["run00000002"]
+    assert fresh.damaged[RID].reason == DAMAGE["changed"][1]
+
+
+def test_the_writable_check_passes_again_on_an_existing_store(tmp_path):
+    """Kills ``mkdir(..., exist_ok=False)`` in ``check_writable``."""
+    store = Store(tmp_path)
+    store.check_writable()
+    store.check_writable()
+
+
+def test_the_quarantine_stamp_is_utc_whatever_the_time_zone(one, monkeypatch):
+    """Kills ``time.strftime(fmt)`` (local time) for ``time.strftime(fmt, time.gmtime(now))``."""
+    import time
+
+    store, _ = one
+    monkeypatch.setenv("TZ", "Asia/Kathmandu")  # UTC+5:45: no hour or minute in common with UTC
+    time.tzset()
+    try:
+        before = time.time()
+        dest = store.quarantine(RID)
+    finally:
+        monkeypatch.delenv("TZ")
+        time.tzset()
+    stamp = dest.name.split("-", 1)[1]
+    assert time.strftime("%Y%m%dT%H%M", time.gmtime(before)) <= stamp[:13] <= time.strftime(
+        "%Y%m%dT%H%M", time.gmtime(before + 120))
