@@ -30,12 +30,17 @@ def age(store, seconds=60):
 
 
 @pytest.fixture
-def store(tmp_path):
-    """Six runs (gammas 0..0.5; the last two REPS with one more metric column), their files a minute old."""
+def store(tmp_path, monkeypatch):
+    """Six runs (gammas 0..0.5; the last two REPS with one more metric column), their files a minute old.
+
+    Written without fsync (durability is test_store.py's and test_store_faults.py's; its 37 fsyncs took most of
+    each test's time on a disk); the test itself runs with the real os.fsync."""
     s = Store(tmp_path / "results")
-    for i in range(6):
-        write(s, f"run{i:08d}", gamma=0.1 * i, algorithm="reps" if i >= 4 else "adapter",
-              extra_metric="eta_a" if i >= 4 else None, basis=i == 0)
+    with monkeypatch.context() as m:
+        m.setattr(os, "fsync", lambda fd: None)
+        for i in range(6):
+            write(s, f"run{i:08d}", gamma=0.1 * i, algorithm="reps" if i >= 4 else "adapter",
+                  extra_metric="eta_a" if i >= 4 else None, basis=i == 0)
     age(s)
     return s
 
