@@ -213,16 +213,10 @@ def test_separate_solution_with_the_activation_prior_meets_epsilon_a():
 
 
 def _newton_outcomes(monkeypatch):
-    """Spy on _projected_newton: the list of its results (True where it returned a point)."""
-    calls = []
-    real = adapter_module._projected_newton
-
-    def spy(*args, **kwargs):
-        out = real(*args, **kwargs)
-        calls.append(out is not None)
-        return out
-
-    monkeypatch.setattr(adapter_module, "_projected_newton", spy)
+    """Spy on _projected_newton: the list of what it returned (a point, or None where it gave up)."""
+    calls, real = [], adapter_module._projected_newton
+    monkeypatch.setattr(adapter_module, "_projected_newton",
+                        lambda *args, **kwargs: calls.append(real(*args, **kwargs)) or calls[-1])
     return calls
 
 
@@ -238,7 +232,7 @@ def test_newton_steps_solve_the_convex_joint_dual(ignores, monkeypatch):
     w, a = opt.ask(200, np.random.default_rng(13))
     r = -(a[:, 0] - 1) ** 2 if ignores == "w" else _reward(w, a)
     info = opt.tell(w, a, r)
-    assert info["dual_status"] == "joint" and calls == [True]
+    assert info["dual_status"] == "joint" and [y is not None for y in calls] == [True]
 
 
 def _forced_search(monkeypatch, newton):
@@ -374,13 +368,14 @@ def test_projected_newton_holds_the_upper_bound_and_frees_an_inward_gradient():
 
 def test_projected_newton_needs_a_positive_definite_hessian():
     """A linear function (zero Hessian) gives None; a curvature of 0.5 is fine; an integer start is read as
-    floats (fails on ``lam >= 0``, ``lam > 1`` and the start read without dtype=float)."""
+    floats (fails on ``lam >= 0``, ``lam > 1`` and the start read without dtype=float: the integer step of
+    np.zeros_like truncates (0.2, 0.4) to zero)."""
     def linear(y):
         return float(-y[0]), np.array([-1.0]), np.zeros((1, 1))
 
     assert _projected_newton(linear, [0.0], LO, HI) is None
     assert _projected_newton(_quadratic([[0.5]], [1.0]), [0.0], LO, HI)[0] == pytest.approx(2.0, rel=1e-14)
-    np.testing.assert_allclose(_projected_newton(_quadratic([[3.0, 1.0], [1.0, 2.0]], [1.0, 1.0]), [5, -5],
+    np.testing.assert_allclose(_projected_newton(_quadratic([[3.0, 1.0], [1.0, 2.0]], [1.0, 1.0]), [0, 0],
                                                  np.full(2, -10.0), np.full(2, 10.0)), [0.2, 0.4], rtol=1e-12)
 
 
@@ -419,8 +414,11 @@ EPS = np.finfo(float).eps
 def test_projected_newton_allows_a_rise_of_rounding_size_only(offset, rise, accepted):
     """The line search accepts a rise up to 8 eps max(1, |g|) and nothing more; a step halved to nothing returns
     the start (fails on ``< rounding``, 9 eps, 8 / eps, 8 eps / max(1, |g|), max(2, |g|), ``g_new + g``, and on
-    ``array_equal(None, y)`` or ``array_equal(y_new, None)``, which run to max_iter and give None)."""
-    y = _projected_newton(_plateau(offset, rise), [1.0], LO, HI)
+    ``array_equal(None, y)`` or ``array_equal(y_new, None)``, which run to max_iter and give None; and on
+    ``np.finfo(None)``, deprecated since numpy 1.25: its warning is an error here)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        y = _projected_newton(_plateau(offset, rise), [1.0], LO, HI)
     assert y is not None
     assert y[0] == (1.0 + 1e-8 if accepted else 1.0)
 
@@ -429,6 +427,15 @@ def test_projected_newton_armijo_sign():
     """A rise of 5e-4 on a predicted drop of 1 is refused (fails on ``g - 1e-3 drop``, which accepts it)."""
     y = _projected_newton(_plateau(0.0, 5e-4, grad0=-1.0), [1.0], LO, HI)
     assert y is None or y[0] != 2.0
+
+
+def test_projected_newton_predicted_change_is_along_the_step():
+    """From y = 100 towards 99 the predicted change is grad (y_new - y) = -1, so a rise of 0.01 is refused (fails on
+    grad (y_new + y) = +199, which allows a rise of 0.199)."""
+    def terms(y):
+        return (0.0 if y[0] == 100.0 else 0.01), y - 99.0, np.eye(1)
+
+    assert _projected_newton(terms, [100.0], np.full(1, 0.0), np.full(1, 200.0)) is None
 
 
 def test_projected_newton_tolerance_is_inclusive():

@@ -244,6 +244,7 @@ def test_per_basis_message_and_float_output():
     m = ActivationMap("per_basis", 2, 3)
     with pytest.raises(ValueError, match=r"^activation parameters must have 3 columns, got 4$"):
         m.per_basis(np.zeros((2, 4)))
-    out = m.per_basis([[0, 1, 1]])
-    assert out.dtype == np.float64
-    np.testing.assert_array_equal(out, [[0.0, 1.0, 1.0]])
+    for kind, dim in (("per_basis", 3), ("per_weight", 6)):
+        out = ActivationMap(kind, 2, 3, clip=False).per_basis([[0, 1, 1, 0, 1, 0][:dim]])
+        assert out.dtype == np.float64  # (clipping to [0.0, 1.0] would make floats of ints anyway)
+        np.testing.assert_array_equal(out, [[0.0, 1.0, 1.0, 0.0, 1.0, 0.0][:dim]])
