@@ -227,10 +227,11 @@ def test_package_versions_name_every_package_and_none_for_a_missing_one(monkeypa
 
 @pytest.fixture(scope="module")
 def made(tmp_path_factory):
-    """(store, cfg, run_one's result) of one two-iteration adapter run; its evaluation's collision-free rates
-    (NaN for the toy task) set to 0.1, 0.2, ... per policy, so that each policy's rate is told apart."""
+    """(store, cfg, run_one's result) of one three-iteration adapter run (so that ``metrics[1]`` is not the
+    last); its evaluation's collision-free rates (NaN for the toy task) set to 0.1, 0.2, ... per policy, so that
+    each policy's rate is told apart."""
     root = tmp_path_factory.mktemp("made")
-    cfg = normalise(_cfg(root, experiment="fig3_3", repeats=3, epsilon=0.5))
+    cfg = normalise(_cfg(root, experiment="fig3_3", repeats=3, epsilon=0.5, n_iterations=3))
     real = exp.execute
 
     def execute(*args, **kwargs):
@@ -291,3 +292,21 @@ def test_a_skipped_run_names_each_package_whose_version_changed(made):
                                    "versions_changed": f"numpy 0.1 -> {now['numpy']}, scipy 0.2 -> {now['scipy']}"}
     finally:
         path.write_text(original)
+
+
+def test_a_primitive_task_stores_its_basis(tmp_path, monkeypatch):
+    """The basis that ``execute`` returns is what ``basis.parquet`` holds.  Kills ``write_run(..., None)`` and the
+    basis argument dropped in ``run_one``."""
+    made = []
+    real = exp.execute
+
+    def execute(*args, **kwargs):
+        made.append(real(*args, **kwargs))
+        return made[-1]
+
+    monkeypatch.setattr(exp, "execute", execute)
+    cfg = normalise(_cfg(tmp_path, task={"name": "toy_traj1d"}, n_iterations=1, n_samples=4, eval_samples=2))
+    rid = run_one(cfg, 0)["run_id"]
+    t, phi = made[0].basis
+    basis = Store(tmp_path).read_table("basis", [rid])
+    assert basis["t"].tolist() == list(t) and np.array_equal(np.stack(basis["phi"].to_numpy()), phi)
