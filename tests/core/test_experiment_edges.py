@@ -74,6 +74,10 @@ BAD = [
      "algorithm.expectation_term=1 is not allowed; allowed: true or false"),
     ({"algorithm": {"name": "adapter", "delta_a": 2}},
      "algorithm.delta_a=2 is out of range; allowed: a number in [0, 1)"),
+    ({"algorithm": {"name": "adapter", "reward_estimater": "joint"}},
+     "algorithm.reward_estimater is not a key of algorithm=adapter; did you mean reward_estimator?; known: delta_a, "
+     "reward_estimator, expectation_term, gamma_a (algorithm=adapter reads gamma, epsilon_w, epsilon_a, delta, "
+     "n_samples, n_iterations of the top-level keys)"),
     ({"algorithm": {"name": "adapter", "delta_a": None}},
      "algorithm.delta_a=null is not a number; allowed: a number in [0, 1)"),
 ]
@@ -120,6 +124,7 @@ def test_normalise_returns_canonical_types_on_a_copy(tmp_path):
     assert "hydra" not in cfg and "hydra" in raw
     assert cfg["results_dir"] == str(Path.home() / "mut-x")
     assert normalise(_cfg(tmp_path, gamma=GAMMA_MAX))["gamma"] == GAMMA_MAX
+    assert type(normalise(_cfg(tmp_path, gamma=1))["gamma"]) is float  # an int for a number key: a float
 
 
 def test_keyword_names_follow_kwargs_to_the_base_classes():
@@ -204,6 +209,12 @@ def test_identity_drops_operational_ignored_and_neutral_keys(monkeypatch):
     assert type(ident["repeat"]) is int
     assert identity(dict(cfg, task={"name": "t", "cost": 0.5}), 0)["task"] == {"name": "t", "cost": 0.5}
     assert cfg["task"] == {"name": "t", "x": 1, "cost": 0, "workers": 4}  # the caller's config is not changed
+
+    class Plain:  # a task class that declares neither identity_defaults nor operational_keys
+        pass
+
+    monkeypatch.setattr(exp.tasks, "factory", lambda name: Plain)
+    assert identity(cfg, 0)["task"] == {"name": "t", "x": 1, "cost": 0, "workers": 4}
 
 
 def test_package_versions_name_every_package_and_none_for_a_missing_one(monkeypatch):
@@ -290,6 +301,9 @@ def test_a_skipped_run_names_each_package_whose_version_changed(made):
         now = exp.package_versions()
         assert run_one(cfg, 1) == {"run_id": res["run_id"], "skipped": True,
                                    "versions_changed": f"numpy 0.1 -> {now['numpy']}, scipy 0.2 -> {now['scipy']}"}
+        man.pop("versions")
+        path.write_text(json.dumps(man))  # a manifest from before versions were recorded
+        assert run_one(cfg, 1)["versions_changed"] == ""
     finally:
         path.write_text(original)
 
