@@ -73,6 +73,19 @@ def test_tell_without_ask_takes_the_rows_it_is_given_and_counts_iterations():
     assert pw == pw2 and pa == pa2 and ew == ew2 and ea == ea2
 
 
+def test_without_gamma_tell_evaluates_no_density_ratio():
+    """gamma = 0: f_w is R(w) alone, so a sample whose densities underflow (1e155 from the mean: log pi_d = log q =
+    -inf) still enters the update (fails on ``gamma >= 0``, which computes -inf - (-inf) = NaN and 0 * NaN)."""
+    opt = Adapter(PD, ACT, PD, 0.0, 0.5, 0.5)
+    rng = np.random.default_rng(14)
+    w, a = rng.normal(size=(20, 2)), rng.normal(size=(20, 1))
+    w[0] = 1e155
+    with np.errstate(all="ignore"):
+        info = opt.tell(w, a, rng.normal(size=20))
+    assert info["update"] in ("ok", "jitter") and np.all(np.isfinite(opt.policy_w.mean))
+    assert opt.policy_w.mean[0] > 1e150  # the far sample carries weight
+
+
 def test_tell_row_count_message_names_both_counts():
     """The rows of w and of a in the message are row counts, not dimensions (fails on ``w.shape[1]`` or
     ``a.shape[1]`` in the message)."""
