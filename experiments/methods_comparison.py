@@ -45,7 +45,8 @@ def case_runs(store):
     Raises
     ------
     MissingRuns
-        If the store holds no run of any case.
+        If the store holds no run of any case (runs of a case's config with a repeat beyond the case's repeats
+        are not its runs).
     """
     sweep = load_sweep(NAME)
     frames = []
@@ -55,6 +56,8 @@ def case_runs(store):
         except MissingRuns:
             continue
         runs = runs[runs["repeat"] < case.repeats]  # the case's repeats (a thesis sweep may have made more)
+        if runs.empty:  # only repeats beyond the case's: none of its runs
+            continue
         frames.append(runs.assign(scene=case.report["scene"], method=case.report["method"]))
     if not frames:
         raise MissingRuns(COMMAND)

@@ -4,6 +4,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
+import mpadapt.experiments.methods_comparison as methods_comparison
+from mpadapt.experiments import MissingRuns
 from mpadapt.experiments.methods_comparison import LABELS, _compare, paragraphs, summary
 from mpadapt.experiments.stats import paired_difference
 
@@ -47,3 +49,20 @@ def test_paragraphs_say_who_wins_from_the_numbers():
     assert "REPS at gamma = 0 (10000 rollouts, 1 s): further from pi_d than ours (+8" in text  # success: no
     assert "more successful than ours (+15 [" in text and "REPS at gamma = 0 (10000 rollouts, 1 s): more" not in text
     assert "Not beaten in both by another method: Constrained ProMPs." in text
+
+
+def test_runs_only_beyond_a_cases_repeats_are_missing_runs_not_a_crash(monkeypatch):
+    """A store whose runs of every case's config all have repeat >= the case's repeats (a longer sweep of the
+    same configs, or copies of its runs) holds none of the comparison's runs: ``case_runs`` says which command
+    makes them (MissingRuns), where it gave an empty frame that table_methods and fig_methods failed on with
+    ``KeyError: 'policy'`` (measured on a 10,000-run store of copies of the thesis's runs)."""
+    sweep = methods_comparison.load_sweep(methods_comparison.NAME)
+    beyond = max(case.repeats for case in sweep.cases)
+    monkeypatch.setattr(methods_comparison, "select_sweep",
+                        lambda store, case: pd.DataFrame({"run_id": ["r1", "r2"], "repeat": [beyond, beyond + 3]}))
+    with pytest.raises(MissingRuns, match="methods"):
+        methods_comparison.case_runs(store=None)
+    kept = pd.DataFrame({"run_id": ["r0", "r9"], "repeat": [0, beyond]})
+    monkeypatch.setattr(methods_comparison, "select_sweep", lambda store, case: kept)
+    runs = methods_comparison.case_runs(store=None)
+    assert set(runs["run_id"]) == {"r0"} and len(runs) == len(sweep.cases)
