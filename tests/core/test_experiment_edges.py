@@ -24,8 +24,8 @@ KNOWN_TOP = ("gamma, epsilon, epsilon_w, epsilon_a, delta, n_samples, n_iteratio
 
 
 def test_the_allowed_texts_of_the_keys():
-    """Kills mutants of ``_range_text`` (brackets, ``>`` / ``>=``, ``an integer``, the two-sided test) and of
-    the ranges in ``KEYS``."""
+    """Kills mutants of ``_range_text`` (brackets, ``>`` / ``>=``, ``an integer``, the two-sided test), of
+    ``_num`` (an argument dropped) and of the ranges in ``KEYS``."""
     allowed = {k: v.allowed for k, v in KEYS.items()}
     assert allowed == {
         "gamma": f"a number in [0, {GAMMA_MAX}]", "epsilon": "a number > 0", "epsilon_w": "a number > 0",
@@ -39,6 +39,9 @@ def test_the_allowed_texts_of_the_keys():
         "a number")
     assert not Key("m", "a").numeric and Key("m", "a", low=0).numeric and Key("m", "a", high=1).numeric
     assert exp._num("m", low=1, allowed="custom") == Key("m", "custom", 1, None, False, False, False)
+    # KEYS is built when the module is imported: a mutant of _num shows only in a call made here
+    assert exp._num("m", low=0, high=1, high_open=True, integer=True) == Key("m", "an integer in [0, 1)", 0, 1, False,
+                                                                             True, True)
 
 
 BAD = [
@@ -209,6 +212,10 @@ def test_identity_drops_operational_ignored_and_neutral_keys(monkeypatch):
     assert type(ident["repeat"]) is int
     assert identity(dict(cfg, task={"name": "t", "cost": 0.5}), 0)["task"] == {"name": "t", "cost": 0.5}
     assert cfg["task"] == {"name": "t", "x": 1, "cost": 0, "workers": 4}  # the caller's config is not changed
+
+    adapter = dict(cfg, algorithm={"name": "adapter", "gamma_a": 0.0})  # the method's neutral default goes
+    assert identity(adapter, 0)["algorithm"] == {"name": "adapter"}
+    assert identity(dict(cfg, algorithm={"name": "adapter", "gamma_a": 0.1}), 0)["algorithm"]["gamma_a"] == 0.1
 
     class Plain:  # a task class that declares neither identity_defaults nor operational_keys
         pass
