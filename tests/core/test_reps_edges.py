@@ -292,10 +292,11 @@ def test_solve_dual_on_huge_spreads_uses_brent_and_scales():
 
 def test_weighted_update_refuses_and_labels_each_path():
     """Identical samples (a zero covariance: no jitter can repair it) and a non-finite sample are refused, keeping
-    the old policy, with and without a support; two samples in a two-dimensional support need a jitter, and so
-    do two samples in full support, whose jitter the new Gaussian carries (the next update's ``suspect``).
-    Fails if a status string changes on any path, if a repair is labelled "ok" or if the jitter is not passed
-    to the new Gaussian."""
+    the old policy, with and without a support, and so are samples so far apart that the covariance overflows
+    while the mean is finite; two samples in a two-dimensional support need a jitter, and so do two samples in
+    full support, whose jitter the new Gaussian carries (the next update's ``suspect``).  Fails if a status
+    string changes on any path, if a repair is labelled "ok", if the jitter is not passed to the new Gaussian,
+    or if an update is refused only when both the mean and the covariance are non-finite (``and`` -> ``or``)."""
     from mpadapt.reps import _weighted_update
 
     old = Gaussian([0.0, 0.0, 0.0], np.eye(3))
@@ -308,6 +309,9 @@ def test_weighted_update_refuses_and_labels_each_path():
         assert weighted_update(old, same, p, 0.0, s) == (old, "refused")
         with np.errstate(invalid="ignore"):
             assert weighted_update(old, bad, p, 0.0, s) == (old, "refused")
+    huge = np.array([[1.7e308, 0.0, 0.0], [-1.7e308, 1.0, 0.0], [0.0, 2.0, 1.0]])  # finite mean, covariance inf
+    with np.errstate(over="ignore", invalid="ignore"):
+        assert weighted_update(old, huge, np.full(3, 1 / 3)) == (old, "refused")
     two = np.random.default_rng(2).normal(size=(2, 3))
     new, status, jitter = _weighted_update(old, two, np.array([0.5, 0.5]))
     assert status == "jitter" and jitter > 0.0 and new.jitter == jitter
