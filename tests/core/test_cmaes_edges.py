@@ -136,7 +136,7 @@ def test_tell_needs_a_new_ask_each_time_and_the_smallest_population_is_two():
 
 def test_a_run_prints_nothing_and_warns_nothing(capfd, tmp_path, monkeypatch):
     """pycma stays silent: no output, no warning, no file over a run.  Kills: ``verbose`` -9 as +9 (pycma then
-    warns that its seed option is unused), ``verb_log`` 1 (it writes outcmaes/)."""
+    warns that its seed option is unused; at verbose < -8 it also forces verb_log and verb_disp to 0)."""
     import warnings
 
     monkeypatch.chdir(tmp_path)
