@@ -186,3 +186,13 @@ def test_forced_zero_is_read_as_a_mask_also_from_a_list_of_integers():
     x = opt.ask(6, np.random.default_rng(0))
     assert np.all(x[:, 1] == 0.0) and np.all(x[:, 0] != 0.0) and np.all(x[:, 2] != 0.0)
     np.testing.assert_array_equal(opt.policy_w.mean, [1.0, 0.0, 1.0])
+
+
+def test_tell_refuses_other_samples_with_the_exact_message():
+    """The whole line, anchored: "CMA-ES: tell needs the samples of the last ask, unchanged and in the same order (got
+    shape ..., asked ...)".  Kills: any change of its first part's text or case."""
+    opt = CMAES(Gaussian(np.zeros(2), np.eye(2)))
+    x = opt.ask(4, np.random.default_rng(0))
+    with pytest.raises(ValueError, match=r"^CMA-ES: tell needs the samples of the last ask, unchanged and in the same "
+                                         r"order \(got shape \(4, 2\), asked \(4, 2\)\)$"):
+        opt.tell(x + 1.0, _quadratic(x))
