@@ -312,3 +312,27 @@ def test_ik_path_warm_starts_each_step_and_sums_the_iterations():
     assert short.n_iter == 2
     default = iiwa14_ik_path(p, R)
     np.testing.assert_array_equal(default.q, res.q)  # q0 defaults to REST_POSTURE
+
+
+def test_tool_points_whose_coordinates_are_one_or_the_wrist_centre():
+    """Offsets with a coordinate of exactly +-1 m and the wrist centre (0, 0, -0.126), where the kernel's running
+    coordinates become the Python floats 1.0, -1.0 or 0.0; an offset given as a (1, 3) row.  Kills: the known-zero
+    tests of _axpby and _point_kernel compared with 1.0 instead of 0.0, _axpby's 0.0 for two known zeros, the
+    offset's ``reshape(3)``."""
+    q = random_configurations(20, np.random.default_rng(15))
+    p, R = iiwa14_flange(q)
+    for off in ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (1.0, 1.0, 0.0), (0.0, 0.0, -1.126), (0.0, 0.0, 0.874),
+                (0.0, 0.0, -0.126), (0.2, 0.0, -0.126)):
+        np.testing.assert_allclose(iiwa14_tool_positions(q, off), p + R @ np.asarray(off), rtol=0, atol=1e-12)
+    wrist = iiwa14_frames(q)[0][:, 6]  # the wrist centre is DH origin 6
+    np.testing.assert_allclose(iiwa14_tool_positions(q, (0.0, 0.0, -0.126)), wrist, rtol=0, atol=1e-12)
+    row = np.array([[0.03, -0.02, 0.05]])
+    np.testing.assert_allclose(iiwa14_tool_positions(q, row), p + R @ row[0], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(iiwa14_tool_jacobian(q, row)[0], p + R @ row[0], rtol=0, atol=1e-12)
+
+
+def test_integer_angles_are_compared_with_the_float_limits():
+    """3 rad on A1 (limit 170 deg = 2.967 rad) exceeds it by 0.033, not by 1 (the limits cast to integers).  Kills:
+    the integer-q rule of joint_limit_violation forced to q's dtype."""
+    q = np.array([3, 0, 0, 0, 0, 0, 0])
+    assert joint_limit_violation(q) == pytest.approx(3.0 - JOINT_LIMITS[0], rel=1e-12)
