@@ -336,3 +336,21 @@ def test_integer_angles_are_compared_with_the_float_limits():
     the integer-q rule of joint_limit_violation forced to q's dtype."""
     q = np.array([3, 0, 0, 0, 0, 0, 0])
     assert joint_limit_violation(q) == pytest.approx(3.0 - JOINT_LIMITS[0], rel=1e-12)
+
+
+def test_ik_path_passes_its_start_rest_and_options_on():
+    """A start away from REST_POSTURE, a given rest and a given damping: each step is iiwa14_ik from the previous
+    solution with that rest and option (chained by hand); without rest the start is the rest.  Kills: q0 ignored,
+    a given rest ignored or dropped, **kwargs dropped."""
+    q_true = random_configurations(2, np.random.default_rng(24), fraction=0.4)
+    p, R = iiwa14_flange(q_true)
+    q0 = REST_POSTURE + np.array([0.2, -0.1, 0.1, 0.2, -0.1, 0.1, 0.2])
+    rest = REST_POSTURE - 0.1
+    res = iiwa14_ik_path(p, R, q0, rest=rest, damping=0.05, max_iter=3)
+    first = iiwa14_ik(p[0], R[0], q0, rest=rest, nullspace_gain=0.02, max_iter=3, damping=0.05)
+    second = iiwa14_ik(p[1], R[1], first.q, rest=rest, nullspace_gain=0.02, max_iter=3, damping=0.05)
+    np.testing.assert_array_equal(res.q, np.stack([first.q, second.q]))
+    own = iiwa14_ik_path(p, R, q0, max_iter=3)
+    first = iiwa14_ik(p[0], R[0], q0, rest=q0, nullspace_gain=0.02, max_iter=3)
+    np.testing.assert_array_equal(own.q[0], first.q)
+    assert not np.array_equal(own.q[0], res.q[0])
