@@ -63,7 +63,9 @@ def _missing(v):
 
 
 def _order(values):
-    """The sort keys of one column: numbers first (as numbers), then text, then missing values (None, NaN)."""
+    """The sort keys of one column: numbers first (as numbers), then text, then missing values (None, NaN).
+
+    ``v != v`` is :func:`_missing`'s NaN test written inline (a call per value is a fifth of a 10,000-run sort)."""
     return [(2, 0, "") if v is None or v != v else (0, v, "") if isinstance(v, (int, float)) else (1, 0, str(v))
             for v in values]
 
@@ -159,7 +161,7 @@ def main(argv):
     try:
         with paused_gc():  # 10,000 rows of small dicts and tuples, no cycles (see paused_gc)
             rows, hint = listing(store, filters)
-            rows = sort_rows(rows, keys) if rows else rows
+            rows = sort_rows(rows, keys)
     except StoreError as exc:
         raise CliError(str(exc)) from None
     finally:
