@@ -84,27 +84,19 @@ def sort_rows(rows, keys):
     return rows
 
 
-def _cell(v):
-    if v is None or v != v:  # None or NaN
-        return "-"
-    if type(v) is float:
-        return f"{v:.4g}"
-    return str(v)
-
-
 def table_text(rows, columns):
     """str: ``rows`` as an aligned text table (numbers right-aligned, 4 significant digits; ``-`` if missing)."""
-    lines = [[] for _ in range(len(rows) + 1)]
+    cells, spec = [], []
     for c in columns:
         values = [r[c] for r in rows]
-        cells = [_cell(v) for v in values]
+        # a cell: '-' if missing (None, NaN), floats to 4 significant digits (inline: a call per cell is slow)
+        col = ["-" if v is None or v != v else f"{v:.4g}" if type(v) is float else str(v) for v in values]
         numeric = all(v is None or (isinstance(v, (int, float)) and not isinstance(v, bool)) for v in values)
-        width = max(len(c), *map(len, cells)) if cells else len(c)
-        pad = str.rjust if numeric else str.ljust
-        lines[0].append(pad(c, width))
-        for line, cell in zip(lines[1:], cells, strict=True):
-            line.append(pad(cell, width))
-    return "\n".join("  ".join(line).rstrip() for line in lines)
+        width = max(len(c), max(map(len, col), default=0))
+        spec.append("{:" + (">" if numeric else "<") + str(width) + "}")
+        cells.append(col)
+    line = "  ".join(spec).format  # one format call per line, not a pad per cell
+    return "\n".join([line(*columns).rstrip()] + [line(*row).rstrip() for row in zip(*cells, strict=True)])
 
 
 def csv_text(rows, columns):

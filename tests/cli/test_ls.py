@@ -11,7 +11,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from mpadapt.cli.ls import sort_rows
+from mpadapt.cli.ls import sort_rows, table_text
 from mpadapt.cli.main import main
 from mpadapt.filters import FilterError, select_runs, suggest_key
 from mpadapt.gaussian import Gaussian
@@ -209,3 +209,18 @@ def test_sort_rows_equals_the_written_out_order(keys):
     assert got == [r["i"] for r in _sorted_by_reference(rows, keys)]
     assert sorted(got) == list(range(300))
 
+
+
+def test_table_text_equals_the_written_out_table():
+    """Numbers right-aligned (ints, floats to 4 significant digits, None and NaN as ``-``), text and booleans
+    left-aligned, each column as wide as its widest cell or its name, trailing blanks cut.  Fails if a column
+    is padded to another column's width, if a boolean column counts as numeric, or if NaN prints as ``nan``."""
+    rows = [{"id": "ab", "n": 3, "x": 0.123456, "flag": True, "t": "long text"},
+            {"id": "c", "n": None, "x": float("nan"), "flag": False, "t": ""},
+            {"id": "defg", "n": 12345, "x": -1e-7, "flag": None, "t": "z"}]
+    assert table_text(rows, ["id", "n", "x", "flag", "t"]).split("\n") == [
+        "id        n       x  flag   t",
+        "ab        3  0.1235  True   long text",
+        "c         -       -  False",
+        "defg  12345  -1e-07  -      z",
+    ]
