@@ -452,3 +452,39 @@ def test_projection_keeps_its_small_tikhonov_term():
     w = project_onto_basis(b, y, th)
     np.testing.assert_allclose(w, _projection_loop(b, y, th, 10.0, ridge=1e-10), rtol=0, atol=1e-11)
     assert np.abs(w - _projection_loop(b, y, th, 10.0)).max() > 1e-9  # without the term: visibly different
+
+
+def test_shrinkage_of_weights_that_never_vary_together_is_one():
+    """Two weights that vary in disjoint demonstrations (``x_k1 x_k2 = 0`` for every k): the correlations and
+    their variances are all zero, so the intensity is the documented 1, not 0 / 0.  Kills ``denom <= 0.0``
+    made ``denom < 0.0`` (which returns NaN)."""
+    w = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])
+    with np.errstate(all="raise"):  # the 0 / 0 is never computed
+        assert shrinkage_intensity(w) == 1.0
+
+
+def test_demo_covariance_defaults_to_the_estimated_shrinkage():
+    """``demo_covariance(w, n_dofs)`` is ``prior="shrinkage"`` with ``strength="auto"``: the sample covariance's
+    correlations shrunk by the estimated intensity.  Kills the defaults of ``prior`` and ``strength`` changed
+    (to a name that is not a prior, or an intensity that is not ``"auto"``)."""
+    rng = np.random.default_rng(4)
+    w = rng.normal(size=(12, 6)) @ rng.normal(size=(6, 6))
+    cov, used = demo_covariance(w, 2)
+    s = np.cov(w.T)
+    rho = shrinkage_intensity(w)
+    assert used == rho and 0.0 < rho < 1.0
+    np.testing.assert_allclose(cov, (1 - rho) * s + rho * np.diag(np.diag(s)) + 1e-6 * np.eye(6), rtol=1e-13)
+
+
+def test_single_precision_inputs_are_computed_in_double():
+    """float32 weights and phases are read as float64 before any arithmetic: the shrinkage intensity of float32
+    weights is exactly that of the same values in float64, and the minimum-jerk warp of float32 phases is a
+    float64 array equal to the float64 warp.  Kills ``np.asarray(..., dtype=float)`` with the dtype dropped or
+    ``None`` in ``shrinkage_intensity`` and ``min_jerk`` (both then compute in single precision)."""
+    rng = np.random.default_rng(8)
+    w32 = (rng.normal(size=(9, 5)) @ rng.normal(size=(5, 5))).astype(np.float32)
+    assert shrinkage_intensity(w32) == shrinkage_intensity(w32.astype(np.float64))
+    t32 = np.linspace(0, 1, 11, dtype=np.float32)
+    warp = min_jerk(t32)
+    assert warp.dtype == np.float64
+    np.testing.assert_array_equal(warp, min_jerk(t32.astype(np.float64)))
