@@ -366,7 +366,8 @@ def trajectory_kl(phi: np.ndarray, p: Gaussian, q: Gaussian, n_dofs: int) -> flo
     Returns
     -------
     float
-        ``inf`` if ``q`` is pinned where ``p`` is not.
+        ``inf`` if ``q`` is pinned where ``p`` is not, or both are pinned on a joint at different values;
+        a joint pinned in both at the same values drops out (0 if every joint is pinned).
     """
     n_steps, n_basis = phi.shape
     n_dofs = int(n_dofs)
@@ -382,16 +383,25 @@ def trajectory_kl(phi: np.ndarray, p: Gaussian, q: Gaussian, n_dofs: int) -> flo
     mp, cp = moments(p)
     mq, cq = moments(q)
     pinned = ~np.asarray(p.support).reshape(n_dofs, n_basis).any(1)  # joints that are point masses in p
+    pinned_q = ~np.asarray(q.support).reshape(n_dofs, n_basis).any(1)
     free = ~pinned
-    if np.any(~np.asarray(q.support).reshape(n_dofs, n_basis).any(1) & free):
+    if np.any(pinned_q & free):
         return float("inf")
-    if np.any(pinned):  # condition q on the pinned joints: mean and Schur complement
-        f, c = np.flatnonzero(free), np.flatnonzero(pinned)
+    both = pinned & pinned_q  # point masses in both: equal (they drop out, as in Gaussian.kl) or the KL is inf
+    if np.any(both) and not np.array_equal(np.asarray(p.mean).reshape(n_dofs, n_basis)[both],
+                                           np.asarray(q.mean).reshape(n_dofs, n_basis)[both]):
+        return float("inf")
+    if not np.any(free):
+        return 0.0
+    f, c = np.flatnonzero(free), np.flatnonzero(pinned & ~pinned_q)
+    if c.size:  # condition q on the joints pinned in p only: mean and Schur complement
         qff, qfc, qcc = cq[:, f][:, :, f], cq[:, f][:, :, c], cq[:, c][:, :, c]
         gain = np.linalg.solve(qcc, np.swapaxes(qfc, 1, 2)).swapaxes(1, 2)  # Sigma_fc Sigma_cc^-1
         mq = mq[:, f] + np.einsum("tfc,tc->tf", gain, mp[:, c] - mq[:, c])
         cq = qff - gain @ np.swapaxes(qfc, 1, 2)
-        mp, cp = mp[:, f], cp[:, f][:, :, f]
+    elif f.size < n_dofs:
+        mq, cq = mq[:, f], cq[:, f][:, :, f]
+    mp, cp = mp[:, f], cp[:, f][:, :, f]
     k = mp.shape[1]
     lq = np.linalg.cholesky(cq)
     lp = np.linalg.cholesky(cp)

@@ -488,3 +488,27 @@ def test_single_precision_inputs_are_computed_in_double():
     warp = min_jerk(t32)
     assert warp.dtype == np.float64
     np.testing.assert_array_equal(warp, min_jerk(t32.astype(np.float64)))
+
+
+def test_trajectory_kl_drops_a_joint_pinned_in_both_at_the_same_values():
+    """p and q both pinned on joint 1 (two adaptations of the broken-joint task) at p's values: the joint drops
+    out and the KL is that of the two free joints' marginals (computed on a two-joint problem), and it is
+    ``inf`` if q is pinned there at other values; with every joint pinned equally it is 0.  Before, q's
+    pinned block entered a solve as a zero matrix (numpy's "Singular matrix")."""
+    from mpadapt.gaussian import pin_dimensions
+
+    rng = np.random.default_rng(21)
+    b = RBFBasis(3, 10)
+    mask = np.zeros(9, bool)
+    mask[3:6] = True
+    a, a2 = rng.standard_normal((2, 9, 9))
+    p = pin_dimensions(Gaussian(rng.standard_normal(9), a @ a.T / 9 + 0.3 * np.eye(9)), mask)
+    q = pin_dimensions(Gaussian(rng.standard_normal(9), a2 @ a2.T / 9 + 0.2 * np.eye(9)), mask)  # at 0, as p
+    keep = np.r_[0:3, 6:9]
+    two = [Gaussian(g.mean[keep], g.cov[np.ix_(keep, keep)]) for g in (p, q)]
+    np.testing.assert_allclose(trajectory_kl(b.phi, p, q, 3), trajectory_kl(b.phi, *two, 2), rtol=1e-12)
+    elsewhere = q.mean.copy()
+    elsewhere[4] = 0.1  # q.cov has no variance there: pinned at 0.1
+    assert trajectory_kl(b.phi, p, Gaussian(elsewhere, q.cov), 3) == np.inf
+    every = np.ones(9, bool)
+    assert trajectory_kl(b.phi, pin_dimensions(p, every), pin_dimensions(p, every), 3) == 0.0
