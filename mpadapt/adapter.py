@@ -507,24 +507,25 @@ def _activation_prior(task):
     return prior() if callable(prior) else None
 
 
-def _reward_scale(f_w, r_a, r_joint):
+def _reward_scale(f_w, f_a, r_joint):
     """The common unit ``s > 0`` of the joint dual's inputs: their largest spread, 1 if all are constant.
 
     Parameters
     ----------
-    f_w, r_a, r_joint : array, shape (n,)
+    f_w, f_a, r_joint : array, shape (n,)
+        The values of the weights' and the activations' samples and the joint reward, as ``_solve`` passes them.
 
     Returns
     -------
     s : float
-        ``max(ptp(f_w), ptp(r_a), ptp(r_joint))``, or 1.0 if that is 0.
+        ``max(ptp(f_w), ptp(f_a), ptp(r_joint))``, or 1.0 if that is 0.
 
     Raises
     ------
     ValueError
         If an input has non-finite entries.
     """
-    s = max(float(np.ptp(f_w)), float(np.ptp(r_a)), float(np.ptp(r_joint)))
+    s = max(float(np.ptp(f_w)), float(np.ptp(f_a)), float(np.ptp(r_joint)))
     if not np.isfinite(s):
         raise ValueError("rewards (and log densities) must be finite")
     return s if s > 0.0 else 1.0
