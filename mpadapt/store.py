@@ -437,8 +437,10 @@ class Store:
     def _record_written(self, run_id, manifest, metrics, evaluation, started):
         """Put the run just written into the catalog (what ls lists), without reading it back.
 
-        Its files were written after ``started``, so the row is not trusted as a verdict (the first reader
-        checks the run once, see :func:`mpadapt.catalog.trusted`); it saves the listing the manifest read.
+        Its files were written after ``started``, so the row is never trusted as a verdict: the first reader
+        checks the run in full once and records a row of its own (git's "racily clean" rule, see
+        :func:`mpadapt.catalog.trusted`; about 2.5 ms a run).  The row makes every writer's runs visible in
+        the journal as they are written, and counts towards the next compaction.
         """
         files = ["manifest.json", *(e["file"] for e in manifest["tables"].values())]
         rows = [None, *(e["rows"] for e in manifest["tables"].values())]
