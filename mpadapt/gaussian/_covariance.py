@@ -377,12 +377,22 @@ def lower_triangular_inverse(chol, leaf=64):
     chol : array, shape (d, d)
         Lower triangular, non-singular.
     leaf : int
+        At least 1.
 
     Returns
     -------
     inv : array, shape (d, d)
         Lower triangular, Fortran order.
+
+    Raises
+    ------
+    ValueError
+        If ``leaf`` is below 1 or NaN (no block would be small enough to end the recursion).
+    numpy.linalg.LinAlgError
+        If ``chol`` is singular.
     """
+    if not leaf >= 1:
+        raise ValueError(f"leaf={leaf!r} is not allowed; allowed: a number >= 1")
     d = chol.shape[0]
     if d == 0:
         return np.zeros((0, 0), order="F")

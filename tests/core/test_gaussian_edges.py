@@ -485,3 +485,105 @@ def test_a_zero_dimensional_gaussian_has_an_empty_precision_and_no_divergence():
     assert prec is not None and prec.shape == (0, 0) and not prec.flags.writeable
     assert z.kl(z) == 0.0
     np.testing.assert_array_equal(z.logpdf(np.zeros((2, 0))), [0.0, 0.0])
+
+
+def test_inverse_factor_is_the_inverse_computed_once_and_read_only():
+    """``_inverse_factor`` is ``L^-1`` (1e-13 of numpy's inverse), the same array on the next call, and read-only (a
+    write raises), so that nothing can corrupt the cached factor that whitening reuses.  Fails if the cached
+    inverse stays writeable (``writeable = False`` -> ``True``)."""
+    g = Gaussian([0.0, 1.0, 2.0], [[2.0, 0.3, 0.1], [0.3, 1.0, 0.2], [0.1, 0.2, 0.5]])
+    inv = g._inverse_factor()
+    np.testing.assert_allclose(inv, np.linalg.inv(g.chol), rtol=0, atol=1e-13)
+    assert g._inverse_factor() is inv and not inv.flags.writeable
+    with pytest.raises(ValueError, match="read-only"):
+        inv[0, 0] = 1.0
+
+
+def test_kl_between_gaussians_pinned_on_the_same_dimension():
+    """Both Gaussians pinned on dimension 0: at the same value the KL is that of the free marginals (eq. A.5,
+    diagonal: by hand), at different values it is inf.  Fails if the test of the shared pinned dimensions
+    looks at the dimensions pinned in ``self`` only and free in ``other`` (``& ~other._support`` ->
+    ``& other._support``: the different values then give the marginals' finite KL)."""
+    p = Gaussian([1.0, 0.2, -0.1], np.diag([0.0, 0.5, 2.0]))
+    q = Gaussian([1.0, 0.0, 0.3], np.diag([0.0, 1.0, 1.5]))
+    ref = 0.5 * (np.log(1.0 / 0.5) + np.log(1.5 / 2.0) + 0.5 / 1.0 + 2.0 / 1.5 + 0.2**2 / 1.0 + 0.4**2 / 1.5 - 2)
+    assert p.kl(q) == pytest.approx(ref, rel=1e-12)
+    moved = Gaussian([0.5, 0.0, 0.3], np.diag([0.0, 1.0, 1.5]))
+    assert p.kl(moved) == np.inf
+
+
+def test_weighted_moments_passes_its_normaliser_floor_on():
+    """``min_ess = 2`` floors the normaliser ``1 - sum p^2`` at ``1 - 1/2``: weights 0.9 and 0.1 (``1 - sum p^2 =
+    0.18``) give the covariance ``sum p_i (x_i - m)(x_i - m)^T / 0.5`` (a loop), the default floor ``/ 0.18``.
+    Fails if weighted_moments does not pass ``min_ess`` to ``unbiased_normaliser``."""
+    x = np.array([[1.0, 0.0], [3.0, -2.0]])
+    p = np.array([0.9, 0.1])
+    m = p @ x
+    scatter = sum(pi * np.outer(xi - m, xi - m) for pi, xi in zip(p, x, strict=True))
+    mean, cov = weighted_moments(x, [9.0, 1.0], min_ess=2.0)
+    np.testing.assert_allclose(mean, m, rtol=1e-15)
+    np.testing.assert_allclose(cov, scatter / 0.5, rtol=1e-14)
+    _, cov = weighted_moments(x, [9.0, 1.0])
+    np.testing.assert_allclose(cov, scatter / 0.18, rtol=1e-12)
+
+
+def test_factor_or_repair_without_a_bounded_jitter_reports_no_repair_and_returns_cov():
+    """Eigenvalues 1e-170 and 1e-181 (ratio 1e-11, no repair needed): ``||cov||_F^2`` underflows to 0, so the
+    bounded jitter is 0 and the eigenvalues decide; their repair is 0 too (as repair_covariance's), and the
+    result is ``cov`` itself, unshifted, with ``PSDRepair("none")``, on both paths.  Fails if the last step labels
+    a zero eigenvalue jitter ``"jitter"`` or any other action than ``"none"``, or shifts (copies) ``cov`` by 0."""
+    cov = np.diag([1e-170, 1e-181])
+    assert _covariance._bounded_jitter(cov, 1e-12, _covariance._norm_inf(cov)) == 0.0
+    assert repair_covariance(cov)[1] == PSDRepair("none", 0.0)
+    for suspect in (False, True):
+        with np.errstate(over="ignore"):  # the inverse iteration's vector overflows (1e181): it stops, no bound
+            fixed, chol, rep = factor_or_repair(cov, suspect=suspect)
+        assert rep == PSDRepair("none", 0.0) and rep.action == "none"
+        assert fixed is cov
+        np.testing.assert_allclose(chol @ chol.T, cov, rtol=1e-15, atol=0)
+
+
+@pytest.mark.parametrize("scale", [1e-20, 1.0, 1e20])
+def test_factor_or_repair_tiny_pivot_test_is_scale_free(scale):
+    """Eigenvalues ``scale`` (1, 0.5, 1e-10): condition 1e10, no repair needed at any scale (repair_covariance
+    agrees); at 1e20 the pivots are ``L_ii ~ 1e5``, far below ``min_rcond max(diag) ~ 1e8``, but ``L_ii^2 ~ 1e10``
+    is not.  Fails if the tiny-pivot test compares ``2 L_ii`` instead of ``L_ii^2`` (a jitter is then added at
+    scale 1e20)."""
+    cov = scale * _rotated([1.0, 0.5, 1e-10], seed=3)
+    assert repair_covariance(cov)[1] == PSDRepair("none", 0.0)
+    assert _covariance._factor_check(cov, 1e-12)[1] == "unsure"
+    fixed, chol, rep = factor_or_repair(cov)
+    assert rep == PSDRepair("none", 0.0) and fixed is cov
+
+
+def test_factor_check_pivot_exactly_at_the_threshold_proves_nothing():
+    """diag(1, 2^-40) with ``min_rcond = 2^-40``: the pivot ``L_22^2 = 2^-40`` equals ``min_rcond max(diag)``
+    exactly, and the eigenvalue ratio is exactly ``min_rcond``, which needs no repair (repair_covariance: none).
+    With ``margin = 1`` LAPACK's exact estimate ``rcond = 2^-40`` accepts it ("fine"; factor_or_repair: no
+    repair).  Fails if the tiny-pivot test is ``<=`` (it then proves a repair that is not needed)."""
+    t = 2.0**-40
+    cov = np.diag([1.0, t])
+    assert repair_covariance(cov, min_rcond=t)[1] == PSDRepair("none", 0.0)
+    chol, verdict = _covariance._factor_check(cov, t, margin=1.0)
+    assert verdict == "fine" and float(chol[1, 1]) ** 2 == t
+    fixed, _, rep = factor_or_repair(cov, min_rcond=t, margin=1.0)
+    assert rep == PSDRepair("none", 0.0) and fixed is cov
+
+
+@pytest.mark.parametrize("d", [1, 2, 5])
+def test_lower_triangular_inverse_with_leaves_of_one_row(d):
+    """``leaf = 1`` recurses down to single rows, each inverted by LAPACK: the inverse equals numpy's (1e-13).
+    Fails if a block of exactly ``leaf`` rows is split instead (``d <= leaf`` -> ``d < leaf``: a 1-row block
+    splits into 0 and 1 rows forever, RecursionError)."""
+    rng = np.random.default_rng(d)
+    a = rng.normal(size=(d, d))
+    chol = np.linalg.cholesky(a @ a.T + d * np.eye(d))
+    np.testing.assert_allclose(lower_triangular_inverse(chol, 1), np.linalg.inv(chol), rtol=0, atol=1e-13)
+
+
+@pytest.mark.parametrize("leaf", [0, -3, 0.5, float("nan")])
+def test_lower_triangular_inverse_refuses_a_leaf_below_one(leaf):
+    """A leaf below 1 (or NaN) would never end the recursion: one line naming the value and what is allowed.
+    Fails if the check is dropped or moved (RecursionError), or its message changes."""
+    with pytest.raises(ValueError, match=rf"^leaf={leaf!r} is not allowed; allowed: a number >= 1$"):
+        lower_triangular_inverse(2.0 * np.eye(3), leaf)
