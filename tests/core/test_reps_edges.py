@@ -317,3 +317,174 @@ def test_weighted_update_refuses_and_labels_each_path():
     assert status == "jitter" and jitter > 0.0 and new.jitter == jitter
     new, status = weighted_update(old, two, np.array([0.5, 0.5]), 0.0, support)
     assert status == "jitter" and new.support.tolist() == [True, False, True]
+
+
+def test_newton_starts_at_the_small_step_estimate():
+    """Without a warm start newton_log_eta starts at ``log(std(f) / sqrt(2 epsilon))`` (KL ~ Var(f) / (2 eta^2)):
+    for every ``max_iter`` from 0 to 12 (None until it converges, then the root) it returns exactly what it returns
+    from that point given as ``x0``; at epsilon = 0.01 the estimate is within 10 % of the independent root.  Rewards
+    of std 0.13 (below 1).  Fails if the start changes: ``std * sqrt(2 eps)``, ``sqrt(2 / eps)``, ``sqrt(3 eps)``
+    or a floor of 1 on the std."""
+    f = 0.1 * np.random.default_rng(13).gumbel(size=50)
+    fs = f - f.max()
+    lo, hi = dual_module.log_eta_bounds(f)
+    for eps in (0.01, 0.05, 0.7):
+        x0 = math.log(float(np.std(fs)) / math.sqrt(2.0 * eps))
+        assert lo < x0 < hi
+        for k in range(13):
+            assert dual_module.newton_log_eta(fs, eps, 0.0, lo, hi, max_iter=k) == \
+                dual_module.newton_log_eta(fs, eps, 0.0, lo, hi, x0, max_iter=k)
+        assert dual_module.newton_log_eta(fs, eps, 0.0, lo, hi, max_iter=12) is not None
+    assert math.exp(math.log(float(np.std(f)) / math.sqrt(0.02))) == pytest.approx(independent_eta(f, 0.01, 0.0),
+                                                                                   rel=0.1)
+
+
+def test_newton_returns_a_start_of_exactly_zero_slope_as_the_active_root():
+    """Rewards (0, -1, -2.5) and, for each of 41 starts in [-1, 1], an epsilon (a float or two around minus the
+    rest of eq. A.26) for which the slope at the start is exactly 0.0 in floating point (found at run time through
+    the public dual_slope_and_curvature; at least 10 exist): newton_log_eta returns the start itself, active, with
+    ``max_iter=0`` and with the default.  Fails if such a start is reported inactive, or if the test of a zero
+    slope at the start takes another value (1.0) and steps on."""
+    fs = np.array([0.0, -1.0, -2.5])
+    moments, log_n = dual_module.dual_moments(fs), math.log(3)
+    lo, hi = dual_module.log_eta_bounds(fs)
+    zeros = []
+    for x0 in np.linspace(-1.0, 1.0, 41):
+        eps = -dual_module.dual_slope_and_curvature(x0, moments, log_n, 0.0, 0.0)[0]
+        for e in (eps + k * np.spacing(eps) for k in (0, -1, 1, -2, 2, -3, 3)):
+            if dual_module.dual_slope_and_curvature(x0, moments, log_n, e, 0.0)[0] == 0.0:
+                zeros.append((float(x0), float(e)))
+                break
+    assert len(zeros) >= 10
+    for x0, eps in zeros:
+        assert dual_module.newton_log_eta(fs, eps, 0.0, lo, hi, x0, max_iter=0) == (x0, True)
+        assert dual_module.newton_log_eta(fs, eps, 0.0, lo, hi, x0) == (x0, True)
+
+
+@pytest.mark.parametrize("epsilon, offset", [(2.5, -0.5), (2.5, -0.2), (0.7, 0.5), (0.7, 0.2)])
+def test_newton_bisects_a_step_that_lands_on_an_end_of_the_bracket(epsilon, offset):
+    """A Newton step counts only if it lands strictly inside the bracket (else the bracket would not shrink): with
+    the bracket's end set exactly at the first Newton point (the upper end from a start below the root at epsilon
+    2.5, where the slope is convex and the step overshoots; the lower end from above at 0.7, concave), the first
+    iteration is a bisection.  So for every ``max_iter = k + 1`` (k = 0..9) the result is that of a fresh search
+    started at the midpoint with the bracket the bisection leaves (``k`` iterations).  Fails if a step onto the
+    lower (``a <= x_new``) or the upper end (``x_new <= b``) is taken."""
+    f = np.random.default_rng(13).gumbel(size=50)
+    fs = f - f.max()
+    lo0, hi0 = dual_module.log_eta_bounds(f)
+    moments, log_n = dual_module.dual_moments(fs), math.log(50)
+    x0 = math.log(independent_eta(f, epsilon, 0.0)) + offset
+    s, c = dual_module.dual_slope_and_curvature(x0, moments, log_n, epsilon, 0.0)
+    t = x0 - s / (math.exp(x0) * c)  # the first Newton point
+    assert (s < 0.0) == (offset < 0.0) and (dual_module.dual_slope_and_curvature(t, moments, log_n, epsilon, 0.0)[0]
+                                            > 0.0) == (offset < 0.0)  # t overshoots the root: a valid bracket
+    lo, hi = (lo0, t) if offset < 0.0 else (t, hi0)
+    a, b = (x0, t) if offset < 0.0 else (t, x0)
+    for k in range(10):
+        assert dual_module.newton_log_eta(fs, epsilon, 0.0, lo, hi, x0, max_iter=k + 1) == \
+            dual_module.newton_log_eta(fs, epsilon, 0.0, a, b, 0.5 * (a + b), max_iter=k)
+
+
+def test_newton_bisection_stops_when_the_bracket_is_below_its_tolerance():
+    """Rewards (0, -1e5) with epsilon 1 > log 2: for eta up to e^1.65 the far sample has weight exp(-2e4) = 0, so the
+    curvature is 0 (every iteration bisects) and the slope is positive (inactive) down to the lower end.  With the
+    lower end 0 and ``x0 = 1.5e-12 2^40`` the bracket ``[0, x0]`` halves exactly, to 1.5e-12 after 40 iterations
+    (above the tolerance ``1e-12 (1 + |x|)``) and 0.75e-12 after 41: with ``max_iter=40`` no result, with 41 ``(0,
+    False)``.  With the lower end -10 (tolerance 1.1e-11) the number of halvings is counted by a loop.  Fails if
+    the tolerance is loosened to ``1e-12 (2 + |x|)`` or tightened to ``1e-12 / (1 + |x|)``."""
+    fs = np.array([0.0, -1e5])
+    x0 = 1.5e-12 * 2.0**40
+    assert dual_module.newton_log_eta(fs, 1.0, 0.0, 0.0, 65.0, x0, max_iter=40) is None
+    assert dual_module.newton_log_eta(fs, 1.0, 0.0, 0.0, 65.0, x0, max_iter=41) == (0.0, False)
+    lo, x0 = -10.0, -1.0
+    b, k = x0, 0
+    while b - lo > 1e-12 * (1.0 + abs(b)):
+        b, k = 0.5 * (lo + b), k + 1
+    assert k == 40
+    assert dual_module.newton_log_eta(fs, 1.0, 0.0, lo, 65.0, x0, max_iter=k - 1) is None
+    assert dual_module.newton_log_eta(fs, 1.0, 0.0, lo, 65.0, x0, max_iter=k) == (lo, False)
+
+
+def test_newton_ignores_a_warm_start_on_an_end_of_the_bracket():
+    """A start exactly on ``lo`` or ``hi`` is not inside the bracket: newton_log_eta takes its own start instead,
+    so for every ``max_iter`` from 0 to 12 it returns what it returns without ``x0``.  Fails if a start on either
+    end is taken (``lo <= x0``, ``x0 <= hi``)."""
+    f = np.random.default_rng(13).gumbel(size=50)
+    fs = f - f.max()
+    lo, hi = dual_module.log_eta_bounds(f)
+    for x0 in (lo, hi):
+        for k in range(13):
+            assert dual_module.newton_log_eta(fs, 0.7, 0.0, lo, hi, x0, max_iter=k) == \
+                dual_module.newton_log_eta(fs, 0.7, 0.0, lo, hi, max_iter=k)
+
+
+def test_newton_closing_onto_a_lower_end_of_negative_slope_is_an_active_root():
+    """Epsilon 2.5 (the slope is convex near the root, so Newton steps from above stay above it) and a lower end
+    4e-13 below the independent root, where the slope is negative: from starts 1e-7 to 1e-3 above the root every
+    iterate has a positive slope and the bracket closes onto the lower end, which is not the answer (its slope is
+    negative): the result is the last iterate, within 1e-12 (1 + |log eta|) of the root, active.  Fails if the
+    lower end's curvature (always >= 0) is tested instead of its slope (``(lo, False)``), or if the closed
+    bracket's root is reported inactive."""
+    f = np.random.default_rng(13).gumbel(size=50)
+    fs = f - f.max()
+    hi = dual_module.log_eta_bounds(f)[1]
+    ref = math.log(independent_eta(f, 2.5, 0.0))
+    lo = ref - 4e-13
+    assert dual_module.dual_slope_and_curvature(lo, dual_module.dual_moments(fs), math.log(50), 2.5, 0.0)[0] < 0.0
+    for dx in (1e-7, 3e-7, 1e-6, 1e-3):
+        x, active = dual_module.newton_log_eta(fs, 2.5, 0.0, lo, hi, ref + dx)
+        assert active and x > lo and abs(x - ref) <= 1e-12 * (1.0 + abs(ref))
+
+
+def test_solve_dual_starts_newton_at_the_warm_start():
+    """solve_dual's eta from ``eta0`` is exp of newton_log_eta's root from ``log eta0`` (the same float, active):
+    warm starts 2 and 0.5 e-folds below and 0.3 and 2 above the root, each within 1e-12 (1 + |log eta|) of the
+    independent root (each start ends on its own float, a few ulps apart).  Fails if eta0 is ignored (the default
+    start), or used only above 1."""
+    f = np.random.default_rng(13).gumbel(size=50)
+    fs = f - f.max()
+    lo, hi = dual_module.log_eta_bounds(f)
+    ref = math.log(independent_eta(f, 0.7, 0.0))
+    for dx in (-2.0, -0.5, 0.3, 2.0):
+        eta0 = math.exp(ref + dx)
+        x, active = dual_module.newton_log_eta(fs, 0.7, 0.0, lo, hi, math.log(eta0))
+        assert active and abs(x - ref) <= 1e-12 * (1.0 + abs(ref))
+        assert solve_dual(f, 0.7, eta0=eta0) == (math.exp(x), True)
+
+
+def test_tell_starts_each_dual_at_the_last_eta():
+    """Plain REPS (gamma = 0, so ``f`` is the rewards): the first tell's eta is solve_dual's from its own start and
+    every later one solve_dual's warm-started at the eta before (the same float; warm and cold starts end a few
+    ulps apart, so six tells tell them apart).  Fails if tell forgets the last eta or does not pass it on."""
+    opt = REPS(Gaussian([0.0, 0.0], np.eye(2)), 0.5)
+    rng = np.random.default_rng(5)
+    last = None
+    for _ in range(6):
+        x = opt.ask(20, rng)
+        r = -np.sum((x - 1.0) ** 2, axis=1)
+        info = opt.tell(x, r)
+        assert (info["eta_w"], info["active"]) == solve_dual(r, 0.5, 0.0, eta0=last)
+        last = info["eta_w"]
+
+
+def test_newton_does_not_stop_at_an_iterate_of_slope_exactly_one():
+    """Rewards (0, -1, -2.5), for x1 in 1.125..1.75 an epsilon near 1.05 at which the slope at ``x1`` is exactly
+    1.0 in floating point (found at run time; at least 2 exist), and the bracket ``[x1 - 4, upper end]`` searched
+    from ``x1 + 4``: the first Newton step leaves the bracket, so the first iterate is the midpoint ``x1`` (slope
+    1).  The search goes on to the independent root (1e-13), active.  Fails if the test of a zero slope at an
+    iterate takes another value (1.0) and returns that iterate."""
+    fs = np.array([0.0, -1.0, -2.5])
+    moments, log_n = dual_module.dual_moments(fs), math.log(3)
+    hi = dual_module.log_eta_bounds(fs)[1]
+    ones = []
+    for x1 in (1.125, 1.25, 1.375, 1.5, 1.625, 1.75):
+        eps = 1.0 - dual_module.dual_slope_and_curvature(x1, moments, log_n, 0.0, 0.0)[0]
+        for e in (eps + k * np.spacing(eps) for k in (0, -1, 1, -2, 2, -3, 3)):
+            if dual_module.dual_slope_and_curvature(x1, moments, log_n, e, 0.0)[0] == 1.0:
+                ones.append((x1, float(e)))
+                break
+    assert len(ones) >= 2
+    for x1, eps in ones:
+        ref = math.log(independent_eta(fs, eps, 0.0))
+        x, active = dual_module.newton_log_eta(fs, eps, 0.0, x1 - 4.0, hi, x1 + 4.0)
+        assert active and abs(x - ref) <= 1e-13
