@@ -15,6 +15,7 @@ import pytest
 
 import mpadapt.experiment as exp
 from mpadapt.experiment import KEYS, ConfigError, Key, identity, neutral_defaults, normalise, run_one
+from mpadapt.methods import Method
 from mpadapt.reps import GAMMA_MAX
 from mpadapt.store import Store
 from tests.core.test_experiment import TOY, _cfg
@@ -331,3 +332,95 @@ def test_a_primitive_task_stores_its_basis(tmp_path, monkeypatch):
     t, phi = made[0].basis
     basis = Store(tmp_path).read_table("basis", [rid])
     assert basis["t"].tolist() == list(t) and np.array_equal(np.stack(basis["phi"].to_numpy()), phi)
+
+
+#: each range key's "allowed" text, written out (independent of ``_range_text``), and a value it refuses
+RANGES = [("gamma", -1, f"a number in [0, {GAMMA_MAX}]"), ("epsilon", 0, "a number > 0"),
+          ("epsilon_w", 0, "a number > 0"), ("epsilon_a", 0, "a number > 0"), ("delta", 1, "a number in [0, 1)"),
+          ("n_samples", 1, "an integer >= 2"), ("n_iterations", 0, "an integer >= 1"),
+          ("eval_samples", 0, "an integer >= 1"), ("seed", -1, "an integer >= 0"), ("repeats", 0, "an integer >= 1"),
+          ("verbose", 3, "an integer in [0, 2]")]
+
+
+@pytest.mark.parametrize("key, value, allowed", RANGES, ids=[k for k, _, _ in RANGES])
+def test_a_range_key_built_now_gives_the_same_message(tmp_path, monkeypatch, key, value, allowed):
+    """``KEYS`` is built when the module is imported, so a mutant of ``_num`` or ``_range_text`` (which mutmut
+    switches on only after the import) shows only in a key built here: each range key rebuilt from its bounds
+    by ``_num`` gives normalise's message word for word, and equals the imported key.  Kills ``_num``'s
+    ``low_open`` passed as None (``> 0`` becomes ``>= 0``) and ``_range_text``'s ``high_open or True`` and
+    ``'XX]XX'`` (gamma, verbose), ``low_open and False`` and ``'XX>XX'`` (the epsilons), ``low_open or True``
+    and ``'XX>=XX'`` (n_samples and the other integers)."""
+    spec = KEYS[key]
+    fresh = exp._num(spec.meaning, low=spec.low, high=spec.high, low_open=spec.low_open, high_open=spec.high_open,
+                     integer=spec.integer)
+    monkeypatch.setitem(exp.KEYS, key, fresh)
+    with pytest.raises(ConfigError, match=rf"^{key}={value} is out of range; allowed: {re.escape(allowed)}$"):
+        normalise(_cfg(tmp_path, **{key: value}))
+    assert fresh == spec
+
+
+def test_keyword_names_read_init_not_new():
+    """A class's ``task.*`` keys are its ``__init__``'s, also when it defines a ``__new__`` (which
+    ``inspect.signature(cls)`` would read instead).  Kills ``klass.__init__ if isinstance(klass, type) and False``
+    (the class itself passed to ``inspect.signature``)."""
+    class Made:
+        def __new__(cls, *args, **kwargs):
+            return super().__new__(cls)
+
+        def __init__(self, radius, name=None, width=1.0):
+            self.radius, self.width = radius, width
+
+    assert exp._keyword_names(Made) == ["radius", "width"]
+
+
+def _broken_plugin(root, monkeypatch):
+    """An installed distribution (its dist-info on ``sys.path``) that registers task ``broken_plugin`` from a module
+    that does not exist."""
+    info = root / "site" / "broken_plugin-0.1.dist-info"
+    info.mkdir(parents=True)
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: broken-plugin\nVersion: 0.1\n")
+    (info / "entry_points.txt").write_text("[mpadapt.tasks]\nbroken_plugin = no_such_module_of_mpadapt:Task\n")
+    monkeypatch.syspath_prepend(str(root / "site"))
+
+
+def test_an_unknown_key_next_to_a_task_that_cannot_be_imported_gets_no_hint(tmp_path, monkeypatch):
+    """The "did you mean task.KEY?" hint is only a hint: a registered task whose module cannot be imported gives
+    none, and the unknown key is still named in one line.  Kills ``task_keys = None`` in ``_task_key_hint``'s
+    except branch (a TypeError instead)."""
+    _broken_plugin(tmp_path, monkeypatch)
+    assert "broken_plugin" in exp.tasks.names()
+    cfg = _cfg(tmp_path, task={"name": "broken_plugin"}, zzzzzz=1)
+    with pytest.raises(ConfigError, match=rf"^zzzzzz is not a config key; known: {re.escape(KNOWN_TOP)}$"):
+        normalise(cfg)
+
+
+def test_run_one_evaluates_with_eval_samples(tmp_path):
+    """The stored evaluation samples each policy ``eval_samples`` times (not the runner's default of 500), as its
+    ``n_samples`` column says.  Kills ``eval_samples=cfg["eval_samples"]`` dropped from ``run_one``'s call of
+    ``execute``."""
+    cfg = normalise(_cfg(tmp_path, n_iterations=1, n_samples=4, eval_samples=3))
+    rid = run_one(cfg, 0)["run_id"]
+    ev = Store(tmp_path).read_table("eval", [rid])
+    assert ev["n_samples"].tolist() == [3, 3, 3, 3]
+
+
+class EpsilonAOnly(Method):
+    """A rollout-free method that reads ``epsilon_a`` and not ``epsilon_w``: pi(w) = pi_d."""
+
+    rollouts = False
+
+    def __init__(self, task, epsilon_a):
+        self.policy, self.epsilon_a = task.demo_policy, float(epsilon_a)
+
+    def solve(self, rng):
+        return {"kl_step": 0.0, "update": "ok"}
+
+
+def test_a_method_that_reads_epsilon_a_alone_stores_epsilon(tmp_path):
+    """``epsilon`` (the shorthand) is stored for a method that reads either epsilon, also ``epsilon_a`` alone.
+    Kills ``"epsilon_a" in ident`` -> ``"XXepsilon_aXX"`` / ``"EPSILON_A"`` in ``run_one``."""
+    algorithm = {"name": "epsilon_a_only", "target": f"{__name__}:EpsilonAOnly"}
+    cfg = normalise(_cfg(tmp_path, algorithm=algorithm, epsilon=0.25, epsilon_w=0.25, epsilon_a=0.25,
+                         eval_samples=2))
+    config = Store(tmp_path).manifest(run_one(cfg, 0)["run_id"])["config"]
+    assert "epsilon_w" not in config and config["epsilon_a"] == 0.25 and config["epsilon"] == 0.25
