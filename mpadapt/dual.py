@@ -252,7 +252,7 @@ def solve_dual(f, epsilon, gamma=0.0, eta0=None):
     gamma : float, >= 0
     eta0 : float, optional
         Where to start the search (e.g. the previous iteration's eta); the root does not depend on it
-        beyond the solver's tolerance (``1e-12`` in ``log eta``).
+        beyond the solver's tolerance (``1e-12 (1 + |log eta|)`` in ``log eta``, as :func:`newton_log_eta`).
 
     Returns
     -------
