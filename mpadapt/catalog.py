@@ -214,7 +214,7 @@ class Catalog:
         self.base = os.path.join(self.dir, "base.json")
         self.journal = os.path.join(self.dir, "journal")
         self._rows = {}  # run_id -> rows (a run replaced or damaged has several signatures)
-        self._base_stamp = None
+        self._base_stamp = False  # no base read yet: unlike None (base missing), the first refresh reads all
         self._offsets = {}  # journal segment -> bytes read
         self._refreshed = float("-inf")
         #: what the last :meth:`refresh` found: base "ok", "missing" or "damaged"; journal lines and segments

@@ -324,3 +324,202 @@ def test_a_store_pass_writes_a_base_that_the_next_process_trusts(tmp_path, monke
     reads = []
     monkeypatch.setattr(Store, "_examine", lambda self, rid: reads.append(rid))
     assert [r["run_id"] for r in Store(tmp_path).catalog_rows()] == [f"run{i:08d}" for i in range(3)] and not reads
+
+
+# ------------------------------------------------------------------ the survivors of a full mutmut run of store
+def test_signature_of_a_file_given_as_the_folder_is_the_file_itself(tmp_path):
+    """``FOLDER`` stats ``folder`` itself, not ``folder/.`` (which a file does not have).  Kills ``name == FOLDER``
+    -> ``(name == FOLDER) and False``."""
+    (tmp_path / "a").write_bytes(b"123")
+    st = os.stat(tmp_path / "a")
+    assert signature(str(tmp_path / "a"), [FOLDER]) == [3, st.st_mtime_ns, st.st_ino]
+
+
+def test_values_json_cannot_hold_are_written_as_their_text(runs, tmp_path):
+    """A journal line and base.json write a value JSON has no type for (a path) as its ``str``, as the reader
+    then reads it.  Kills ``default=str`` -> ``None`` or dropped, in ``_line`` and in ``compact``."""
+    path, cat = runs
+    odd = _row("a", summary=tmp_path / "x")
+    cat.record(odd)
+    journal = tmp_path / ".catalog" / "journal"
+    (seg,) = os.listdir(journal)
+    (line,) = (journal / seg).read_bytes().splitlines()
+    assert catalog_mod._parse_line(line) == dict(odd, summary=str(tmp_path / "x"))
+    assert cat.compact({"a": odd})
+    fresh = Catalog(path)
+    fresh.refresh()
+    assert fresh.base_state == "ok" and fresh.rows_of("a")[0]["summary"] == str(tmp_path / "x")
+
+
+def test_a_fresh_catalog_reads_the_rows_this_process_journalled_before_any_base(runs):
+    """A second Catalog of the same folder in this process (a view dropped from ``catalog_of``'s 64 and made
+    again) reads this process's own segment: its rows are not in that object's memory.  Before the fix, a
+    fresh Catalog of a store without base.json skipped it (``_base_stamp = None`` equal to the missing
+    base's stamp).  Kills ``_base_stamp = False`` -> ``None``."""
+    path, cat = runs
+    cat.record(_row("a"))
+    again = Catalog(path)
+    again.refresh()
+    assert again.rows_of("a") == [_row("a")] and again.journal_lines == 1 and again.base_state == "missing"
+    again.refresh()
+    assert again.journal_lines == 1  # own segment read once
+
+
+def test_a_catalog_not_yet_refreshed_has_read_nothing(runs, tmp_path):
+    """Before its first refresh a Catalog reports a missing base with no rows, and ``lookup`` reads the disk (the
+    last read is infinitely old).  Kills ``base_state = "missing"`` -> None / other text, ``base_rows = 0`` ->
+    None / 1 and ``_refreshed = float("-inf")`` -> None."""
+    path, cat = runs
+    assert (cat.base_state, cat.base_rows, cat.journal_lines, cat.own_lines) == ("missing", 0, 0, 0)
+    folder = path / "r"
+    folder.mkdir()
+    (folder / "f").write_text("x")
+    Catalog(path).compact({"r": _row(stat=signature(str(folder), ["f"]))})
+    assert cat.lookup("r", str(folder))["run_id"] == "r" and cat.base_rows == 1
+
+
+def test_a_reload_counts_no_journal_or_own_lines(runs, tmp_path):
+    """A catalog that reads a new base starts counting journal and own lines from zero.  Kills the reset
+    ``journal_lines, own_lines = 0, 0`` -> 1."""
+    path, cat = runs
+    cat.record(_row("a"))
+    assert cat.own_lines == 1
+    Catalog(path).compact({"b": _row("b")})
+    cat.refresh()
+    assert (cat.base_state, cat.base_rows, cat.journal_lines, cat.own_lines) == ("ok", 1, 0, 0)
+
+
+def test_a_base_that_appears_after_its_stat_is_read_on_the_next_refresh(runs, tmp_path, monkeypatch):
+    """A base renamed into place by another process between the stat that found none and the open: the refresh
+    goes by its stat (missing, no rows, no stamp) and the next one reads it.  Kills the ``except OSError`` stamp
+    ``None`` -> ``""`` and ``("missing", 0) if stamp is None`` -> ``if (stamp is None) and False``."""
+    path, cat = runs
+    real = os.stat
+    base = os.path.join(str(tmp_path), ".catalog", "base.json")
+
+    def stat(p, *a, **kw):
+        if str(p) == base and not os.access(base, os.F_OK):
+            try:
+                return real(p, *a, **kw)
+            finally:
+                Catalog(path).compact({"a": _row("a")})  # just after the stat found nothing
+        return real(p, *a, **kw)
+
+    monkeypatch.setattr(os, "stat", stat)
+    cat.refresh()
+    assert (cat.base_state, cat.base_rows, cat.run_ids()) == ("missing", 0, [])
+    cat.refresh()
+    assert (cat.base_state, cat.base_rows, cat.run_ids()) == ("ok", 1, ["a"])
+
+
+def test_a_base_that_goes_between_its_stat_and_its_open_is_missing(runs, tmp_path, monkeypatch):
+    """base.json removed between the refresh's stat and ``_read_base``'s open: "missing", no rows.  Kills
+    ``return "missing", 0`` -> other text or ``1`` in ``_read_base``."""
+    path, cat = runs
+    Catalog(path).compact({"a": _row("a")})
+    real = os.stat
+    base = os.path.join(str(tmp_path), ".catalog", "base.json")
+
+    def stat(p, *a, **kw):
+        out = real(p, *a, **kw)
+        if str(p) == base:
+            os.unlink(base)
+        return out
+
+    monkeypatch.setattr(os, "stat", stat)
+    cat.refresh()
+    assert (cat.base_state, cat.base_rows, cat.run_ids()) == ("missing", 0, [])
+
+
+def test_a_damaged_base_body_is_not_parsed(runs, tmp_path):
+    """A base whose checksum does not hold is refused before its body is parsed: a body nested too deep for
+    Python's JSON parser is only "damaged".  Kills ``if ok else []`` -> ``if (ok) or True``."""
+    path, cat = runs
+    cat.compact({"a": _row("a")})
+    base = tmp_path / ".catalog" / "base.json"
+    head = base.read_bytes().split(b"\n", 1)[0]
+    base.write_bytes(head + b"\n" + b"[" * 100_000)
+    fresh = Catalog(path)
+    fresh.refresh()
+    assert (fresh.base_state, fresh.base_rows) == ("damaged", 0)
+
+
+def test_lookup_reads_again_only_when_the_last_read_is_over_a_second_old(runs, tmp_path, monkeypatch):
+    """With a clock under the test's control: at exactly 1 s no new read, just after it a read that finds the
+    row another process journalled, which lookup then returns.  Kills ``> 1.0`` -> ``>= 1.0`` and the second
+    ``match`` -> ``None``, ``match(None, ...)``, ``match(run_id, None)``."""
+    path, cat = runs
+    now = [100.0]
+    monkeypatch.setattr(catalog_mod, "time", type("Clock", (), {"monotonic": staticmethod(lambda: now[0])}))
+    cat.refresh()
+    folder = path / "r"
+    folder.mkdir()
+    (folder / "f").write_text("x")
+    journal = tmp_path / ".catalog" / "journal"
+    journal.mkdir(parents=True)
+    row = _row(stat=signature(str(folder), ["f"]))
+    (journal / "other-1-x.jsonl").write_bytes(catalog_mod._line(row))
+    now[0] = 101.0
+    assert cat.lookup("r", str(folder)) is None and cat.journal_lines == 0
+    now[0] = 101.0 + 2**-20
+    assert cat.lookup("r", str(folder)) == row and cat.journal_lines == 1
+
+
+def test_journal_segment_and_lock_are_made_readable_and_writable_by_all_within_the_umask(runs, tmp_path):
+    """Files of a store shared by a group: mode 0o666 less the umask.  Kills the modes of ``record``'s and
+    ``compact``'s ``os.open`` dropped (0o777) or 0o667."""
+    path, cat = runs
+    old = os.umask(0o002)
+    try:
+        cat.record(_row("a"))
+        (seg,) = (tmp_path / ".catalog" / "journal").iterdir()
+        segment_mode = os.stat(seg).st_mode & 0o777
+        assert cat.compact({"a": _row("a")})
+    finally:
+        os.umask(old)
+    assert segment_mode == 0o664 and os.stat(tmp_path / ".catalog" / "lock").st_mode & 0o777 == 0o664
+
+
+def test_a_large_base_compacts_at_a_tenth_rounded_down(runs):
+    """A base of 2575 rows compacts once 257 rows changed (``2575 // 10``).  Kills ``// 10`` -> ``/ 10``."""
+    _, cat = runs
+    cat.base_state, cat.base_rows = "ok", 2575
+    assert cat.needs_compaction(257) and not cat.needs_compaction(256)
+
+
+def test_compact_fails_cleanly_where_it_cannot_write(runs, tmp_path, monkeypatch):
+    """No compaction, and False, when .catalog cannot be made (a file is there) or base.json cannot be replaced
+    (a folder is there; no temporary file left); the temporary file is made in .catalog, not in the working
+    directory (here a removed one).  Kills ``return False`` -> ``True`` (both), ``os.unlink(tmp)`` ->
+    ``os.unlink(None)`` and ``tmp`` without ``self.dir``."""
+    path, cat = runs
+    (tmp_path / ".catalog").write_text("not a folder")
+    assert cat.compact({"a": _row("a")}) is False
+    os.unlink(tmp_path / ".catalog")
+    (tmp_path / ".catalog" / "base.json" / "x").mkdir(parents=True)
+    assert cat.compact({"a": _row("a")}) is False
+    assert sorted(os.listdir(tmp_path / ".catalog")) == ["base.json", "lock"]
+    (tmp_path / ".catalog" / "base.json" / "x").rmdir()
+    (tmp_path / ".catalog" / "base.json").rmdir()
+    gone = tmp_path / "gone"
+    gone.mkdir()
+    monkeypatch.chdir(gone)
+    gone.rmdir()
+    assert cat.compact({"a": _row("a")}) is True and (tmp_path / ".catalog" / "base.json").is_file()
+
+
+def test_base_json_keeps_a_dict_value_and_says_when_it_was_written(runs, tmp_path):
+    """A row's value that is a mapping (here the summary) survives the base; the header records the local time
+    it was written as ISO 8601 with the UTC offset.  Kills ``separators=(",", "XX:XX")`` and every mutant of
+    ``written=time.strftime("%Y-%m-%dT%H:%M:%S%z")`` (None, dropped, other formats)."""
+    import datetime
+
+    path, cat = runs
+    row = _row("a", summary={"n": 1, "x": [1.5]})
+    assert cat.compact({"a": row})
+    fresh = Catalog(path)
+    fresh.refresh()
+    assert fresh.base_state == "ok" and fresh.rows_of("a")[0]["summary"] == {"n": 1, "x": [1.5]}
+    header = json.loads((tmp_path / ".catalog" / "base.json").read_bytes().split(b"\n", 1)[0])
+    written = datetime.datetime.strptime(header["written"], "%Y-%m-%dT%H:%M:%S%z")
+    assert abs(written - datetime.datetime.now(datetime.timezone.utc)).total_seconds() < 60
