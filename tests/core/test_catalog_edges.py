@@ -522,4 +522,4 @@ def test_base_json_keeps_a_dict_value_and_says_when_it_was_written(runs, tmp_pat
     assert fresh.base_state == "ok" and fresh.rows_of("a")[0]["summary"] == {"n": 1, "x": [1.5]}
     header = json.loads((tmp_path / ".catalog" / "base.json").read_bytes().split(b"\n", 1)[0])
     written = datetime.datetime.strptime(header["written"], "%Y-%m-%dT%H:%M:%S%z")
-    assert abs(written - datetime.datetime.now(datetime.timezone.utc)).total_seconds() < 60
+    assert abs(written - datetime.datetime.now(datetime.UTC)).total_seconds() < 60
