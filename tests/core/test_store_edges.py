@@ -590,3 +590,282 @@ def test_the_quarantine_stamp_is_utc_whatever_the_time_zone(one, monkeypatch):
     stamp = dest.name.split("-", 1)[1]
     assert time.strftime("%Y%m%dT%H%M", time.gmtime(before)) <= stamp[:13] <= time.strftime(
         "%Y%m%dT%H%M", time.gmtime(before + 120))
+
+
+# ---------------------------------------------------------------------- the write path's edges
+def test_a_report_file_makes_every_missing_folder_above_it(tmp_path):
+    """A report into a store whose folder does not exist yet (two levels missing) is written.  Kills
+    ``mkdir(parents=True)`` -> ``parents=None`` / ``False`` / dropped in ``write_atomic``."""
+    store = Store(tmp_path / "a" / "b")
+    path = store.write_report_file("fig.txt", "x")
+    assert path == tmp_path / "a" / "b" / "report" / "fig.txt" and path.read_text() == "x"
+    assert sorted(p.name for p in path.parent.iterdir()) == ["fig.txt"]
+
+
+def test_a_live_writer_is_only_asked_whether_it_exists(tmp_path):
+    """Clearing stale folders sends a live writer signal 0 (existence), nothing it would receive: a SIGHUP handler
+    here is never called, and the live writer's folder stays.  Kills ``os.kill(pid, 0)`` -> ``os.kill(pid, 1)``
+    (SIGHUP, which ends a process that does not ignore it)."""
+    import signal
+
+    got = []
+    previous = signal.signal(signal.SIGHUP, lambda signum, frame: got.append(signum))
+    try:
+        store = Store(tmp_path)
+        store.runs.mkdir(parents=True)
+        mine = store.runs / f".tmp-{RID}-{os.getpid()}-live"
+        mine.mkdir()
+        write(store, RID)
+        assert store_mod._process_alive(os.getpid()) is True
+    finally:
+        signal.signal(signal.SIGHUP, previous)
+    assert got == [] and mine.is_dir() and store.check_run(RID) is None
+
+
+def test_a_basis_is_a_table_of_doubles_for_any_shape_and_dtype():
+    """No time steps, no basis functions, or integers beyond 2**53 (not exact in a double): ``phi`` is still
+    ``list<double>``, rounded as ``float()`` rounds.  Kills ``pa.list_(pa.float64())`` -> ``None`` / dropped and
+    ``np.asarray(phi, float)`` -> ``np.asarray(phi, None)`` / ``np.asarray(phi)`` in ``basis_table`` (Arrow infers
+    ``null`` from no values and refuses such integers)."""
+    import pyarrow as pa
+
+    schema = pa.schema([("step", pa.int64()), ("t", pa.float64()), ("phi", pa.list_(pa.float64()))])
+    for t, phi in ((np.zeros(0), np.zeros((0, 3))), (np.arange(2.0), np.zeros((2, 0)))):
+        table = store_mod.basis_table(t, phi)
+        assert table.schema == schema and table.num_rows == len(t)
+        assert table.column("phi").to_pylist() == [[] for _ in t]
+    big = np.array([[2**60 + 1, 3]], dtype=np.int64)
+    table = store_mod.basis_table(np.zeros(1), big)
+    assert table.schema == schema and table.column("phi").to_pylist() == [[float(2**60 + 1), 3.0]]
+
+
+def test_the_lock_file_gets_the_umask_mode(tmp_path):
+    """The lock file is made ``0o666`` less the umask, as every file of the store (``-rw-r--r--`` under 022).
+    Kills ``os.open(..., 0o666)`` -> ``os.open(...)`` (0o777) and -> ``439`` (0o667) in ``lock_run``."""
+    mask = os.umask(0o022)
+    try:
+        with Store(tmp_path).lock_run(RID) as lock:
+            mode = os.stat(lock.path).st_mode & 0o777
+    finally:
+        os.umask(mask)
+    assert mode == 0o644
+
+
+def test_a_lock_that_cannot_be_taken_is_one_line(tmp_path, monkeypatch):
+    """The lock file's name taken by a folder, or a file system without ``flock`` (ENOLCK, e.g. NFS without a lock
+    daemon): a StoreError naming the run, the folder and the reason.  Kills both ``StoreError(None)`` mutants of
+    ``lock_run``."""
+    import errno
+    import fcntl
+
+    store = Store(tmp_path)
+    (store.runs / f".lock-{RID}").mkdir(parents=True)
+    with pytest.raises(StoreError, match=rf"^cannot lock run {RID} in {store.runs}: \[Errno 21\] Is a directory: "):
+        store.lock_run(RID)
+
+    def no_locks(fd, op):
+        raise OSError(errno.ENOLCK, os.strerror(errno.ENOLCK))
+
+    monkeypatch.setattr(fcntl, "flock", no_locks)
+    with pytest.raises(StoreError, match=rf"^cannot lock run other in {store.runs}: \[Errno 37\] No locks available$"):
+        store.lock_run("other", wait=True)
+
+
+def test_waiting_for_a_lock_takes_it_once_its_holder_lets_go(tmp_path):
+    """``wait=True``: a free lock is taken at once; a held one is waited for and taken after its holder releases it
+    (the holder's file is gone by then: the waiter locks a new one).  Kills ``0 if wait`` -> ``0 if wait and False``
+    (never waits: None) and -> ``1 if wait`` (``LOCK_EX | LOCK_SH``: EINVAL, a StoreError)."""
+    import threading
+
+    store = Store(tmp_path)
+    with store.lock_run(RID, wait=True) as free:
+        assert isinstance(free, store_mod.RunLock)
+    holder = store.lock_run(RID)
+    released = []
+
+    def let_go():
+        released.append(True)
+        holder.release()
+
+    timer = threading.Timer(0.1, let_go)
+    timer.start()
+    try:
+        waited = store.lock_run(RID, wait=True)
+    finally:
+        timer.join()
+    assert isinstance(waited, store_mod.RunLock) and released == [True]
+    assert os.stat(waited.path).st_ino == os.fstat(waited._fd).st_ino
+    waited.release()
+
+
+def test_a_lock_file_removed_while_it_is_taken_is_made_again(tmp_path, monkeypatch):
+    """The holder releases (and removes the file) between this process's open and its ``flock``: the lock is taken
+    on a new file at the path, so a third process cannot take it too.  Kills ``same = False`` -> ``same = True``
+    (a lock on a removed file) and ``os.close(fd)`` -> ``os.close(None)`` in ``lock_run``."""
+    import fcntl
+
+    store = Store(tmp_path)
+    path = store.runs / f".lock-{RID}"
+    real = fcntl.flock
+    calls = []
+
+    def released_meanwhile(fd, op):
+        calls.append(op)
+        if len(calls) == 1:
+            os.unlink(path)
+        return real(fd, op)
+
+    monkeypatch.setattr(fcntl, "flock", released_meanwhile)
+    lock = store.lock_run(RID)
+    monkeypatch.setattr(fcntl, "flock", real)
+    assert len(calls) == 2 and os.stat(path).st_ino == os.fstat(lock._fd).st_ino
+    assert store.lock_run(RID) is None
+    lock.release()
+
+
+def test_a_run_is_made_inside_runs_whatever_tmpdir_says(tmp_path, monkeypatch):
+    """The temporary folder is made in ``runs/`` (one file system: the rename is atomic), not in the system's
+    temporary folder, here one that does not exist.  Kills ``mkdtemp(..., dir=self.runs)`` -> ``dir=None`` /
+    dropped in ``write_run``."""
+    import tempfile
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path / "no-such-folder"))
+    store = Store(tmp_path / "results")
+    write(store, RID)
+    assert store.check_run(RID) is None and store.run_ids() == [RID]
+
+
+def test_a_runs_folder_that_is_a_file_is_named_with_the_reason_only(tmp_path):
+    """Kills ``exc.strerror or exc`` -> ``exc.strerror and exc`` in ``write_run``'s first message (which then
+    repeats the errno and the path)."""
+    store = Store(tmp_path)
+    store.runs.write_text("not a folder")
+    with pytest.raises(StoreError, match=rf"^cannot write into {store.runs}: File exists$"):
+        write(store, RID)
+
+
+def test_a_failed_write_on_bad_input_raises_its_own_error_and_leaves_nothing(tmp_path):
+    """Metrics that are not a list of mappings: pandas' ValueError, as raised, and no temporary folder left.  Kills
+    ``shutil.rmtree(None, ...)`` (the folder stays) and ``shutil.rmtree(ignore_errors=True)`` (a TypeError) in
+    ``write_run``'s ``except BaseException`` branch."""
+    store = Store(tmp_path)
+    with pytest.raises(ValueError, match=r"^DataFrame constructor not properly called!$"):
+        store.write_run(RID, {}, "bad", {}, [])
+    assert list(store.runs.iterdir()) == []
+
+
+@pytest.fixture
+def taken_away(monkeypatch):
+    """Writes whose temporary folder is removed before their tables are written (another host clearing what it
+    takes for a dead process's folder: the pid it sees is not alive on that host)."""
+    import shutil
+
+    real = Store._write_tables
+
+    def write_tables(tmp, *args):
+        shutil.rmtree(tmp)
+        return real(tmp, *args)
+
+    monkeypatch.setattr(Store, "_write_tables", staticmethod(write_tables))
+
+
+def test_a_temporary_folder_taken_away_is_an_error_of_the_run(tmp_path, taken_away):
+    """The OSError of a vanished temporary folder is the one-line StoreError naming the run; any other error is
+    raised as it is.  Kills ``shutil.rmtree(tmp, ignore_errors=True)`` -> ``ignore_errors=None`` / ``False`` /
+    dropped in both except branches of ``write_run`` (removing the vanished folder fails)."""
+    store = Store(tmp_path)
+    with pytest.raises(StoreError, match=rf"^cannot write run {RID} into {store.runs}: No such file or directory$"):
+        write(store, RID)
+    with pytest.raises(ValueError, match=r"^DataFrame constructor not properly called!$"):
+        store.write_run(RID, {}, "bad", {}, [])
+    assert list(store.runs.iterdir()) == []
+
+
+def test_a_stale_folder_cleared_by_another_writer_meanwhile_is_no_error(tmp_path, monkeypatch):
+    """Two writers of one run clear the same stale folder: the one that finds it gone writes its run all the same.
+    Kills ``shutil.rmtree(tmp, ignore_errors=True)`` -> ``None`` / ``False`` / dropped in ``_clear_stale``."""
+    import shutil
+
+    store = Store(tmp_path)
+    stale = store.runs / f".tmp-{RID}-{2**31 - 1}-x"
+    stale.mkdir(parents=True)
+
+    def other_writer_first(pid):
+        shutil.rmtree(stale)
+        return False
+
+    monkeypatch.setattr(store_mod, "_process_alive", other_writer_first)
+    write(store, RID)
+    assert store.check_run(RID) is None and not stale.exists()
+
+
+def test_the_writers_catalog_row_is_what_a_full_check_records(tmp_path):
+    """The row a write appends to the catalog's journal (and keeps in memory) holds what a full check of the run
+    records: files, their stat, their rows, no reason, the flattened config, status, wall time, the last
+    iteration's numbers and the combined policy's evaluation; its ``checked_ns`` is when the write began.  Kills
+    every mutant of ``_record_written`` (the file name, ``rows = None``, ``signature(str(None), ...)``, the keys,
+    ``_final_of(None)``, ``final`` / ``eval`` -> None, ``catalog_of(None)``) and ``_record_written(..., None, ...)``
+    in ``write_run``."""
+    import time
+
+    from mpadapt.catalog import _parse_line, catalog_of
+
+    store = Store(tmp_path)
+    before = time.time_ns()
+    write(store, RID, basis=True)
+    reason, facts, read = store._examine(RID)
+    assert reason is None and read is not None
+    expected = {"run_id": RID, "reason": None, **facts, "files": [f for f, _, _ in read],
+                "stat": [x for _, st, _ in read for x in st], "rows": [n for _, _, n in read]}
+    assert expected["files"] == ["manifest.json", "basis.parquet", "eval.parquet", "metrics.parquet",
+                                 "policies.parquet"] and expected["rows"] == [None, 4, 3, 3, 1]
+    assert expected["final"] == {"iteration": 3, "reward_mean": -1 / 3, "kl_target": 30.0}
+    assert expected["eval"] == {"collision_free_rate": 0.5, "success_rate": None}
+    journal = [_parse_line(line) for seg in (store.root / ".catalog" / "journal").iterdir()
+               for line in seg.read_bytes().splitlines()]
+    for row in (*journal, catalog_of(store.runs).rows_of(RID)[-1]):
+        assert before <= row.pop("checked_ns") <= time.time_ns()
+        assert row == expected
+    assert len(journal) == 1
+
+
+def test_the_manifest_names_each_table_and_is_indented_sorted_json(tmp_path):
+    """``manifest.json`` holds the four tables under their names, values JSON cannot hold as their ``str``, and is
+    the text ``json.dumps(..., indent=2, sort_keys=True)`` (one key a line, for a human reading it).  Kills
+    ``entries["basis"]`` -> ``"XXbasisXX"`` / ``"BASIS"``, ``indent=2`` -> None / 3 / dropped and ``default=str``
+    -> None / dropped in ``_write_tables``."""
+    store = Store(tmp_path)
+    store.write_run(RID, {"config": {"seed": np.int64(3), "where": Path("/x")}}, [{"iteration": 1}],
+                    {"o": Gaussian(np.zeros(1), np.eye(1))}, [{"policy": "combined"}], (np.zeros(2), np.eye(2)))
+    man = store.manifest(RID)
+    assert sorted(man["tables"]) == ["basis", "eval", "metrics", "policies"]
+    assert {k: e["file"] for k, e in man["tables"].items()} == {k: f"{k}.parquet" for k in man["tables"]}
+    assert man["config"] == {"seed": "3", "where": "/x"}
+    text = (store.runs / RID / "manifest.json").read_text()
+    assert text == json.dumps(man, indent=2, sort_keys=True) and text.startswith('{\n  "config": {\n    "seed": "3"')
+
+
+def test_the_stored_tables_carry_no_pandas_index(one):
+    """The metrics and eval files hold their columns and no pandas index, not even a range one in their metadata.
+    Kills ``preserve_index=False`` -> ``None`` / dropped in ``_write_tables`` (a RangeIndex in the file's pandas
+    metadata)."""
+    import pyarrow.parquet as pq
+
+    _, folder = one
+    for name in ("metrics", "eval"):
+        assert pq.read_schema(folder / f"{name}.parquet").pandas_metadata["index_columns"] == []
+
+
+@pytest.mark.parametrize("now, stamp", [(1500000001.25, "20170714T024001.250000Z"),
+                                        (1500000001.9999993, "20170714T024001.999999Z")])
+def test_the_quarantine_stamp_is_the_utc_second_and_its_microseconds(one, monkeypatch, now, stamp):
+    """At a known time (2017-07-14 02:40:01 UTC and a fraction): the seconds of that moment and its microseconds,
+    truncated.  Kills ``time.gmtime(now)`` -> ``time.gmtime(None)`` (today), ``now % 1 * 1e6`` -> ``/ 1e6``, ``% 2``
+    and ``* 1000001.0`` in ``quarantine``."""
+    import time
+    import types
+
+    store, _ = one
+    clock = types.SimpleNamespace(time=lambda: now, gmtime=time.gmtime, strftime=time.strftime)
+    monkeypatch.setattr(store_mod, "time", clock)
+    assert store.quarantine(RID).name == f"{RID}-{stamp}"
