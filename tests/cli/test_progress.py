@@ -5,6 +5,7 @@ import io
 import json
 import multiprocessing
 import re
+import time
 from pathlib import Path
 
 import pytest
@@ -14,6 +15,7 @@ from mpadapt.cli.run import CONF_DIR
 from mpadapt.cli.sweep import prevalidate
 from mpadapt.experiment import run_id
 from mpadapt.store import Store
+from tests.cli.event_writers import write_many
 
 SWEEP_2X2 = ["-m", "task=hole_reach", "gamma=0,0.01", "epsilon=0.25,0.5", "n_iterations=5"]
 
@@ -32,17 +34,11 @@ def _jobs(tmp_path, *args):
     return [{**copy.deepcopy(cfg), "results_dir": folder} for cfg in _PREVALIDATED[args]]
 
 
-def _write_many(path, tag, n):
-    log = EventLog(path)
-    for i in range(n):
-        log.emit("iter", run_id=tag, it=i, pad="x" * 300)
-
-
 def test_events_of_two_processes_never_mix(tmp_path):
     """2 processes x 400 events of ~380 bytes into one file: every line reads back whole, each writer's in order."""
     path = tmp_path / "events.jsonl"
     path.touch()
-    procs = [multiprocessing.get_context("spawn").Process(target=_write_many, args=(path, tag, 400))
+    procs = [multiprocessing.get_context("spawn").Process(target=write_many, args=(path, tag, 400))
              for tag in ("a", "b")]
     for p in procs:
         p.start()
@@ -50,6 +46,7 @@ def test_events_of_two_processes_never_mix(tmp_path):
     seen = []
     while any(p.is_alive() for p in procs):
         seen += log.read()  # reading while they write: only complete lines come back
+        time.sleep(0.002)  # leave the writers the cores
     for p in procs:
         p.join()
     seen += log.read()
