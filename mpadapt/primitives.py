@@ -399,7 +399,7 @@ def trajectory_kl(phi: np.ndarray, p: Gaussian, q: Gaussian, n_dofs: int) -> flo
         gain = np.linalg.solve(qcc, np.swapaxes(qfc, 1, 2)).swapaxes(1, 2)  # Sigma_fc Sigma_cc^-1
         mq = mq[:, f] + np.einsum("tfc,tc->tf", gain, mp[:, c] - mq[:, c])
         cq = qff - gain @ np.swapaxes(qfc, 1, 2)
-    elif f.size < n_dofs:
+    else:  # the free joints (all of them if nothing is pinned)
         mq, cq = mq[:, f], cq[:, f][:, :, f]
     mp, cp = mp[:, f], cp[:, f][:, :, f]
     k = mp.shape[1]

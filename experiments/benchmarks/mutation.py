@@ -48,6 +48,8 @@ EQUIVALENTS = Path(__file__).with_name("mutation_equivalents")
 INSTALLED_INSIDE = ("cli", "experiments", "conf")
 #: folders that tests read by their path in the repository (tests/methods reads docs/extending.md), copied unmutated
 READ_BY_TESTS = ("docs",)
+#: what a work folder takes from the source tree (the package, the tests and the folders above)
+COPIED = ("mpadapt", "tests", *INSTALLED_INSIDE, *READ_BY_TESTS)
 
 
 def _section(pyproject=ROOT / "pyproject.toml"):
@@ -155,7 +157,7 @@ def layout(work, module, spec, rev=None):
     :data:`READ_BY_TESTS` goes beside it, unmutated.
     """
     work.mkdir(parents=True, exist_ok=True)
-    for old in ("mpadapt", "tests", *INSTALLED_INSIDE, *READ_BY_TESTS):
+    for old in COPIED:
         shutil.rmtree(work / old, ignore_errors=True)
     if rev is None:
         src = ROOT
@@ -163,12 +165,11 @@ def layout(work, module, spec, rev=None):
         src = work / ".rev"
         shutil.rmtree(src, ignore_errors=True)
         src.mkdir()
-        archive = subprocess.run(["git", "-C", str(ROOT), "archive", rev, "mpadapt", "tests", *INSTALLED_INSIDE,
-                                  *READ_BY_TESTS],
+        archive = subprocess.run(["git", "-C", str(ROOT), "archive", rev, *COPIED],
                                  check=True, capture_output=True).stdout
         subprocess.run(["tar", "-x", "-C", str(src)], input=archive, check=True)
     skip = shutil.ignore_patterns("__pycache__")
-    for sub in ("mpadapt", "tests", *INSTALLED_INSIDE, *READ_BY_TESTS):
+    for sub in COPIED:
         shutil.copytree(src / sub, work / sub, ignore=skip)
     for sub in INSTALLED_INSIDE:
         shutil.copytree(src / sub, work / "mpadapt" / sub, ignore=skip)
