@@ -8,6 +8,7 @@ cartesian product (a key given on the command line wins over the experiment).
 
 from __future__ import annotations
 
+import copy
 import re
 
 from hydra import compose, initialize_config_dir
@@ -54,13 +55,20 @@ def _unknown_option_message(exc):
     return f"{group}={value!r} is unknown{suggest(value, known)}; known: {', '.join(known) or '(none)'}"
 
 
-def _compose(overrides):
-    """Compose one job.  ``key=value`` for a key the config lacks is composed as ``+key=value``, so that the
-    library's check rejects it (with the nearest known key) whether or not the user wrote the ``+``."""
+def _hydra_compose(overrides):
+    """Hydra's composition of one job (the hydra node included)."""
+    return compose("config", overrides=overrides, return_hydra_config=True)
+
+
+def _compose(overrides, compose_once=None):
+    """Compose one job with ``compose_once(overrides)`` (default: Hydra's full composition).  ``key=value`` for a
+    key the config lacks is composed as ``+key=value``, so that the library's check rejects it (with the nearest
+    known key) whether or not the user wrote the ``+``."""
+    compose_once = compose_once or _hydra_compose
     overrides = list(overrides)
     for _ in range(len(overrides) + 1):
         try:
-            return compose("config", overrides=overrides, return_hydra_config=True)
+            return compose_once(overrides)
         except (HydraException, OmegaConfBaseException) as exc:
             found = re.match(r"Could not override '([^']+)'", str(exc))
             bad = [i for i, o in enumerate(overrides) if found and o.split("=", 1)[0] == found.group(1)]
@@ -68,6 +76,48 @@ def _compose(overrides):
                 raise CliError(_unknown_option_message(exc)) from None
             overrides[bad[0]] = "+" + overrides[bad[0]]
     raise CliError(f"cannot compose the overrides {' '.join(overrides)!r}")
+
+
+class _Composer:
+    """Hydra's composition of the jobs of one command line, one full composition per choice of config groups.
+
+    Hydra composes a job in two steps: the defaults list, which only the overrides that name a config group
+    (``task=...``, ``+experiment=...``) change, and then every other override (``gamma=0.1``) applied to the
+    composed config in the order given (``ConfigLoaderImpl._apply_overrides_to_config``).  Jobs that differ only
+    in values (most of a sweep) share the first step: it is done once per tuple of group overrides and copied, and
+    the second is Hydra's own function.  The configs equal Hydra's job by job (tests/cli/test_sweep_compose.py).
+    A full composition takes about 0.15 s, a copy with the values applied about 20 ms: checking the 16 jobs of
+    ``+experiment=activations_wipe`` before they start took 2.4 s and takes 0.5 s (a sweep over config groups,
+    such as ``+experiment=methods``, still composes each case).  An override of a ``hydra.`` key (it may change
+    the search path) takes Hydra's full composition.
+
+    Use inside ``initialize_config_dir``.
+    """
+
+    def __init__(self):
+        from hydra.core.override_parser.overrides_parser import OverridesParser
+
+        self._parser = OverridesParser.create()
+        self._repo = GlobalHydra.instance().hydra.config_loader.repository
+        self._bases = {}
+
+    def __call__(self, overrides):
+        return _compose(overrides, self._once)
+
+    def _once(self, overrides):
+        from hydra._internal.config_loader_impl import ConfigLoaderImpl
+
+        parsed = self._parser.parse_overrides(overrides)
+        if any(o.key_or_group.split(".", 1)[0] == "hydra" for o in parsed):
+            return _hydra_compose(overrides)
+        is_group = [self._repo.group_exists(o.key_or_group) and not isinstance(o.value(), dict) for o in parsed]
+        groups = tuple(text for text, group in zip(overrides, is_group, strict=True) if group)
+        if groups not in self._bases:
+            self._bases[groups] = _hydra_compose(list(groups))
+        cfg = copy.deepcopy(self._bases[groups])
+        ConfigLoaderImpl._apply_overrides_to_config(
+            [o for o, group in zip(parsed, is_group, strict=True) if not group], cfg)
+        return cfg
 
 
 #: Hydra options that would load another primary config; mpadapt's configs live in conf/ only
@@ -96,13 +146,14 @@ def jobs(argv, conf_dir):
     out = []
     try:
         with initialize_config_dir(config_dir=conf_dir, version_base="1.3"):
+            compose_job = _Composer()
             for combo in _expand_or_explain(overrides):
-                cfg = _compose(combo)
+                cfg = compose_job(combo)
                 params = OmegaConf.to_container(cfg.hydra.sweeper.params) if cfg.hydra.sweeper.get("params") else {}
                 given = {o.lstrip("+~").split("=")[0] for o in combo}
                 extra = [f"{k}={v}" for k, v in (params or {}).items() if k not in given]
                 for sub in _expand_or_explain(extra) if extra else [[]]:
-                    full = _compose(combo + sub) if sub else cfg
+                    full = compose_job(combo + sub) if sub else cfg
                     job = OmegaConf.masked_copy(full, [k for k in full if k != "hydra"])
                     try:
                         raw = OmegaConf.to_container(job, resolve=True)

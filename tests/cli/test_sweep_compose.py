@@ -1,0 +1,85 @@
+"""cli/sweep.py's composer: one Hydra composition per choice of config groups, values applied by Hydra's own
+function; the jobs equal Hydra's full composition of each job."""
+
+import pytest
+
+from mpadapt.cli import sweep
+from mpadapt.cli.errors import CliError
+from mpadapt.cli.run import CONF_DIR
+from mpadapt.cli.sweep import jobs
+from mpadapt.experiments.sweeps import CONF
+
+
+def _hydra_jobs(argv, monkeypatch):
+    """``jobs(argv)`` with every job composed by Hydra in full (the composer's reference)."""
+    with monkeypatch.context() as patch:
+        patch.setattr(sweep._Composer, "_once", lambda self, overrides: sweep._hydra_compose(overrides))
+        return jobs(argv, CONF_DIR)
+
+
+def _counted(monkeypatch):
+    """A list that gets the overrides of every full Hydra composition from now on."""
+    seen = []
+    full = sweep._hydra_compose
+    monkeypatch.setattr(sweep, "_hydra_compose", lambda overrides: seen.append(list(overrides)) or full(overrides))
+    return seen
+
+
+#: command lines whose jobs mix group choices, values, additions, deletions, a dict value and a sweep
+ARGVS = [
+    ["-m", "+experiment=fig3_3", "gamma=0,10"],  # the command line's sweep wins over the experiment's
+    ["-m", "task=hole_reach,table_wipe", "gamma=0,0.1", "task.init_std=1.5", "seed=3"],
+    ["algorithm=reps", "+task.params={a: 1}", "n_samples=11"],
+    ["~experiment", "delta=0.25", "task=hole_reach_broken_joint", "algorithm.reward_estimator=mean"],
+    ["gama=1", "task.typo=3"],  # keys the config lacks: composed as +gama=1 (the library's check names them)
+]
+
+
+@pytest.mark.parametrize("argv", ARGVS, ids=" ".join)
+def test_the_jobs_equal_hydras_full_composition(argv, monkeypatch):
+    """Mutation: applying the values before the group choices' composition (or not at all), or sharing one
+    composition between different group choices, changes a job here."""
+    try:
+        expected = _hydra_jobs(argv, monkeypatch)
+    except CliError as exc:
+        with pytest.raises(CliError, match=f"^{exc}$".replace("(", r"\(").replace(")", r"\)")):
+            jobs(argv, CONF_DIR)
+        return
+    assert jobs(argv, CONF_DIR) == expected
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", sorted(p.stem for p in (CONF / "experiment").glob("*.yaml")))
+def test_every_experiment_file_gives_hydras_jobs(name, monkeypatch):
+    argv = ["-m", f"+experiment={name}", "seed=2"]
+    assert jobs(argv, CONF_DIR) == _hydra_jobs(argv, monkeypatch)
+
+
+def test_jobs_that_differ_only_in_values_share_one_composition(monkeypatch):
+    """Four jobs of two group choices: two full compositions (the values of each job applied to a copy), and a
+    job's values never leak into the next job's copy."""
+    seen = _counted(monkeypatch)
+    out = jobs(["-m", "task=hole_reach,table_wipe", "gamma=0,0.5"], CONF_DIR)
+    assert seen == [["task=hole_reach"], ["task=table_wipe"]]
+    assert [(c["task"]["name"], c["gamma"]) for c in out] == [
+        ("hole_reach", 0), ("hole_reach", 0.5), ("table_wipe", 0), ("table_wipe", 0.5)]
+
+
+def test_a_hydra_key_takes_the_full_composition(monkeypatch):
+    """``hydra.`` keys may change the search path, which decides what a config group is: no shared copy."""
+    seen = _counted(monkeypatch)
+    (cfg,) = jobs(["hydra.job.chdir=false", "gamma=0.5"], CONF_DIR)
+    assert len(seen) == 1 and seen[0][0].startswith("hydra.job.chdir=") and cfg["gamma"] == 0.5
+
+
+@pytest.mark.parametrize(("argv", "message"), [
+    (["task=hole_reech"], r"^task='hole_reech' is unknown; did you mean hole_reach\?; known: "),
+    (["+gamma=1"], r"Could not append to config\. An item is already at 'gamma'"),
+])
+def test_bad_overrides_say_what_hydra_says(argv, message, monkeypatch):
+    """The same one-line errors as Hydra's full composition."""
+    with pytest.raises(CliError, match=message) as fast:
+        jobs(argv, CONF_DIR)
+    with pytest.raises(CliError) as full:
+        _hydra_jobs(argv, monkeypatch)
+    assert str(fast.value) == str(full.value)
