@@ -8,6 +8,8 @@ on a loaded machine).  Sweeps need no such setting: joblib's loky workers alread
 import os
 import sys
 
+import pytest
+
 # Bytecode caching for the test run even where the environment sets PYTHONDONTWRITEBYTECODE: each xdist worker
 # imports (and pytest assertion-rewrites) mpadapt and the test modules again, and without the git-ignored
 # __pycache__ folders every worker compiled them afresh on every run (measured: collection 8.6 s -> 4.7 s per
@@ -32,3 +34,15 @@ try:
     settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "mpadapt"))
 except ImportError:  # hypothesis is in the dev extra; without it the property tests are skipped
     pass
+
+
+@pytest.fixture(autouse=True, scope="session")
+def _hydra_compositions_memoised():
+    """Each command line composed by Hydra once per test process (tests/compose_memo.py)."""
+    from mpadapt.cli import sweep
+
+    from .compose_memo import memoised
+
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(sweep, "_hydra_compose", memoised(sweep._hydra_compose))
+        yield
