@@ -252,6 +252,10 @@ class _Drawn(Mapping):
     def __len__(self):
         return len(self._entries)
 
+    def clear(self):
+        """Drop every drawn figure and table."""
+        self._out.clear()
+
 
 @pytest.fixture(scope="session")
 def drawn(tiny_env):
@@ -260,7 +264,12 @@ def drawn(tiny_env):
 
     Figures are matplotlib Figures, tables DataFrames; tests read them (a test that changes one must copy it).
     """
-    return _Drawn(*tiny_env)
+    figures = _Drawn(*tiny_env)
+    yield figures
+    # The figures go now, not when the last reference to the mapping does: a frame of the MuJoCo import kept the
+    # mapping alive to the end of the session, and pytest's five closing gc.collect() calls then walked its
+    # ~400,000 matplotlib objects (about 2.5 s at the end of every run).
+    figures.clear()
 
 
 @pytest.fixture
