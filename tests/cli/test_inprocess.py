@@ -381,11 +381,11 @@ def test_the_cli_sets_the_blas_threads_before_numpy_loads(tmp_path, preset, want
 
 _SCRIPT_AT_NUMPY_IMPORT = """
 import importlib.abc, os, runpy, sys
-seen = []
-class Spy(importlib.abc.MetaPathFinder):  # the BLAS and malloc variables when numpy is first imported
+class Spy(importlib.abc.MetaPathFinder):  # the BLAS and malloc variables when numpy is first imported, and stop
     def find_spec(self, name, path=None, target=None):
-        if name == "numpy" and not seen:
-            seen.append((os.environ.get("OPENBLAS_NUM_THREADS"), os.environ.get("MALLOC_MMAP_THRESHOLD_")))
+        if name == "numpy":
+            print([(os.environ.get("OPENBLAS_NUM_THREADS"), os.environ.get("MALLOC_MMAP_THRESHOLD_"))], flush=True)
+            os._exit(0)
         return None
 sys.meta_path.insert(0, Spy())
 sys.argv = [sys.argv[1], "--help"]
@@ -393,7 +393,7 @@ try:
     runpy.run_path(sys.argv[0], run_name="__main__")
 except SystemExit:
     pass
-print(seen)
+print([])  # numpy never imported
 """
 
 
