@@ -42,6 +42,7 @@ def test_reps_and_hole_reach_rows_with_same_run_baselines(tmp_path, pinned, caps
     assert not (tmp_path / "bench" / "scaling.png").exists()  # no scaling rows, no plot
 
 
+@pytest.mark.slow  # a scaling run and its plot, 1.2-1.6 s
 def test_scaling_plot_and_the_guarded_cases(tmp_path, pinned, capsys):
     """--quick scaling writes the PNG; table_wipe is skipped with a message until the task is registered."""
     from mpadapt import tasks
@@ -167,6 +168,7 @@ def test_store_case_times_every_operation_on_growing_stores(tmp_path, pinned, ca
     assert (tmp_path / "bench" / "scaling.png").read_bytes()[:4] == b"\x89PNG"
 
 
+@pytest.mark.slow  # a probe install and its jobs, 1.3-1.7 s
 def test_store_probe_times_only_the_jobs_done_for_its_install(tmp_path):
     """The skip probe leaves out a job whose run id is not in the store (an older install that computes another
     identity for it) instead of computing it: one done job skipped, one counted as other_identity, no run made."""

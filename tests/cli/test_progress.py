@@ -34,6 +34,7 @@ def _jobs(tmp_path, *args):
     return [{**copy.deepcopy(cfg), "results_dir": folder} for cfg in _PREVALIDATED[args]]
 
 
+@pytest.mark.slow  # two writer processes, 1.4-2.0 s
 def test_events_of_two_processes_never_mix(tmp_path):
     """2 processes x 400 events of ~380 bytes into one file: every line reads back whole, each writer's in order."""
     path = tmp_path / "events.jsonl"

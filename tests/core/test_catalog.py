@@ -193,6 +193,7 @@ for i in range(int(sys.argv[2])):
 """
 
 
+@pytest.mark.slow  # two writer processes, 2.5-3.4 s
 def test_two_processes_writing_at_once_leave_a_correct_catalog(tmp_path, capsys):
     """Two writers append to their own journal segments at the same time; every row they wrote is what a full
     check of its folder finds, the merged catalog lists every run, and a compaction folds both into one base."""

@@ -176,6 +176,7 @@ def test_the_issue_scenario_ls_verify_and_a_rerun_repair_exactly_the_three(sweep
     assert code == 0 and not err
 
 
+@pytest.mark.slow  # every report entry, 1.8-2.0 s
 def test_report_skips_a_damaged_run_with_one_warning(sweep_store, capsys):
     store, rids = sweep_store
     root = store.root

@@ -22,6 +22,7 @@ def _links(index):
     return set(re.findall(r"(?:href|src)='([^'#:]+)'", index.read_text()))
 
 
+@pytest.mark.slow  # five report builds, 3.0-4.1 s
 def test_report_files_index_and_cache(tiny, tmp_path):
     """PNG+PDF per figure, CSV+MD per table, an index linking every file that exists; a second build redraws
     nothing; an edited experiment file redraws the entries of that sweep only; --force redraws all."""

@@ -48,6 +48,7 @@ def test_gym_kl_target_from_a_file_of_demonstrations(tmp_path):
         tasks.make("gym", env_id=ENV, demo_file=str(tmp_path / "bad.txt"))
 
 
+@pytest.mark.slow  # joblib's worker processes, 1.2-1.5 s
 def test_gym_episodes_do_not_depend_on_n_jobs():
     w = np.random.default_rng(1).normal(size=(6, 3))
     serial = tasks.make("gym", env_id=ENV).evaluate(w)["reward"]
