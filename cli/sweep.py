@@ -88,8 +88,9 @@ class _Composer:
     the second is Hydra's own function.  The configs equal Hydra's job by job (tests/cli/test_sweep_compose.py).
     A full composition takes about 0.15 s, a copy with the values applied about 20 ms: checking the 16 jobs of
     ``+experiment=activations_wipe`` before they start took 2.4 s and takes 0.5 s (a sweep over config groups,
-    such as ``+experiment=methods``, still composes each case).  An override of a ``hydra.`` key (it may change
-    the search path) takes Hydra's full composition.
+    such as ``+experiment=methods``, still composes each case).  An override of a ``hydra.`` key, or a config
+    whose ``hydra.searchpath`` names more folders (config groups this class cannot see), takes Hydra's full
+    composition of every job.
 
     Use inside ``initialize_config_dir``.
     """
@@ -100,6 +101,7 @@ class _Composer:
         self._parser = OverridesParser.create()
         self._repo = GlobalHydra.instance().hydra.config_loader.repository
         self._bases = {}
+        self._searchpath = False  # the config names more folders in hydra.searchpath: every job in full
 
     def __call__(self, overrides):
         return _compose(overrides, self._once)
@@ -108,12 +110,16 @@ class _Composer:
         from hydra._internal.config_loader_impl import ConfigLoaderImpl
 
         parsed = self._parser.parse_overrides(overrides)
-        if any(o.key_or_group.split(".", 1)[0] == "hydra" for o in parsed):
+        if self._searchpath or any(o.key_or_group.split(".", 1)[0] == "hydra" for o in parsed):
             return _hydra_compose(overrides)
         is_group = [self._repo.group_exists(o.key_or_group) and not isinstance(o.value(), dict) for o in parsed]
         groups = tuple(text for text, group in zip(overrides, is_group, strict=True) if group)
         if groups not in self._bases:
-            self._bases[groups] = _hydra_compose(list(groups))
+            base = _hydra_compose(list(groups))
+            if base.hydra.searchpath:  # groups of other folders, which this repository does not know
+                self._searchpath = True
+                return _hydra_compose(overrides)
+            self._bases[groups] = base
         cfg = copy.deepcopy(self._bases[groups])
         ConfigLoaderImpl._apply_overrides_to_config(
             [o for o, group in zip(parsed, is_group, strict=True) if not group], cfg)

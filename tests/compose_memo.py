@@ -2,10 +2,11 @@
 ConfigStore is composed by Hydra once per test process, and every later call gets a deep copy.
 
 About 190 compositions of about 0.1 s ran in the quick loop, most of them of the same few command lines (the
-defaults alone 57 times): this memo leaves about 40.  Everything that Hydra's result depends on is in the key: the
-config folder's path and the bytes of every file in it, the plugin nodes in Hydra's ConfigStore (``task/`` and
-``algorithm/``) and the overrides.  Interpolations (``${oc.env:...}``) are resolved by the callers after the
-copy, so they see the environment of their own call.  The ``mpadapt`` subprocesses of the tests compose without it.
+defaults alone 57 times): with this memo about 80 are left.  Everything that Hydra's result depends on is in the
+key: the config folder's path and the bytes of every file in it, the plugin nodes in Hydra's ConfigStore
+(``task/`` and ``algorithm/``) and the overrides; a config whose ``hydra.searchpath`` names more folders is not
+kept.  Interpolations (``${oc.env:...}``) are resolved by the callers after the copy, so they see the
+environment of their own call.  The ``mpadapt`` subprocesses of the tests compose without it.
 """
 
 import copy
@@ -42,8 +43,11 @@ def memoised(compose_once):
         sources = GlobalHydra.instance().hydra.config_loader.repository.get_sources()
         (main,) = [s.path for s in sources if s.provider == "main"]
         key = (main, _folder_digest(main), _plugin_nodes(), tuple(overrides))
-        if key not in done:
-            done[key] = compose_once(overrides)  # an error is raised and not kept
-        return copy.deepcopy(done[key])
+        if key in done:
+            return copy.deepcopy(done[key])
+        cfg = compose_once(overrides)  # an error is raised and not kept
+        if not cfg.hydra.searchpath:  # the bytes of further folders are not in the key
+            done[key] = copy.deepcopy(cfg)
+        return cfg
 
     return compose

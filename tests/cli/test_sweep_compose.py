@@ -83,3 +83,25 @@ def test_bad_overrides_say_what_hydra_says(argv, message, monkeypatch):
     with pytest.raises(CliError) as full:
         _hydra_jobs(argv, monkeypatch)
     assert str(fast.value) == str(full.value)
+
+
+def test_a_config_group_from_another_search_path_folder_is_composed_as_a_group(tmp_path, monkeypatch):
+    """conf/config.yaml naming a further folder in ``hydra.searchpath``, whose group ``scene`` conf/ lacks: the
+    group override composes that group's file (classified by conf/ alone it would be a plain value)."""
+    import shutil
+
+    import yaml
+
+    conf = tmp_path / "conf"
+    shutil.copytree(CONF_DIR, conf)
+    (tmp_path / "more" / "scene").mkdir(parents=True)
+    (tmp_path / "more" / "scene" / "wide.yaml").write_text("# @package _global_\ndelta: 0.375\n")
+    data = yaml.safe_load((conf / "config.yaml").read_text())
+    data.setdefault("hydra", {})["searchpath"] = [f"file://{tmp_path / 'more'}"]
+    (conf / "config.yaml").write_text(yaml.safe_dump(data, sort_keys=False))
+    argv = ["-m", "+scene=wide", "gamma=0,0.5"]
+    out = jobs(argv, str(conf))
+    assert [(c["delta"], c["gamma"]) for c in out] == [(0.375, 0), (0.375, 0.5)]
+    with monkeypatch.context() as patch:
+        patch.setattr(sweep._Composer, "_once", lambda self, overrides: sweep._hydra_compose(overrides))
+        assert jobs(argv, str(conf)) == out

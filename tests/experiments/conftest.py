@@ -268,7 +268,7 @@ def drawn(tiny_env):
     yield figures
     # The figures go now, not when the last reference to the mapping does: a frame of the MuJoCo import kept the
     # mapping alive to the end of the session, and pytest's five closing gc.collect() calls then walked its
-    # ~400,000 matplotlib objects (about 2.5 s at the end of every run).
+    # ~230,000 matplotlib objects (about 0.2 s each, at the end of every run).
     figures.clear()
 
 
