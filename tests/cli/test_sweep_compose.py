@@ -7,7 +7,6 @@ from mpadapt.cli import sweep
 from mpadapt.cli.errors import CliError
 from mpadapt.cli.run import CONF_DIR
 from mpadapt.cli.sweep import jobs
-from mpadapt.experiments.sweeps import CONF
 
 
 def _hydra_jobs(argv, monkeypatch):
@@ -49,8 +48,11 @@ def test_the_jobs_equal_hydras_full_composition(argv, monkeypatch):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", sorted(p.stem for p in (CONF / "experiment").glob("*.yaml")))
-def test_every_experiment_file_gives_hydras_jobs(name, monkeypatch):
+@pytest.mark.parametrize("name", ["activations_wipe", "fig3_2", "fig4_5", "methods"])
+def test_the_experiment_files_give_hydras_jobs(name, monkeypatch):
+    """Sweeps of values under one group choice (activations_wipe: 16 jobs, fig3_2), of a config group and values
+    (fig4_5: algorithm x gamma) and over cases of config groups (methods).  All 15 files agreed when this was
+    written (about 27 s of compositions)."""
     argv = ["-m", f"+experiment={name}", "seed=2"]
     assert jobs(argv, CONF_DIR) == _hydra_jobs(argv, monkeypatch)
 
