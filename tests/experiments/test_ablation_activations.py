@@ -39,15 +39,16 @@ def test_a_study_with_settings_missing_says_how_many_and_the_command(tiny, tmp_p
 
     store, _ = tiny
     root = tmp_path / "store"
-    shutil.copytree(store.root, root)
     frame = per_run(store, "activations_wipe")
-    gone = frame[frame["setting"] == "sigmoid_diff + prior + switch"]["run_id"]
+    gone = set(frame[frame["setting"] == "sigmoid_diff + prior + switch"]["run_id"])
     assert len(gone) == 2
-    for rid in gone:
-        shutil.rmtree(root / "runs" / rid)
+    studies = ("activations_wipe", "activations_obstacle", "activations_broken")
+    kept = {rid for study in studies for rid in per_run(store, study)["run_id"]} - gone
+    for rid in kept:  # the three studies' runs only (a copy of the whole tiny store is 122 MB)
+        shutil.copytree(store.root / "runs" / rid, root / "runs" / rid)
     try:
         fig = fig_activations_ablation(Store(root))
-    finally:  # the copy of the whole tiny store (122 MB) is not kept for pytest to delete sessions later
+    finally:
         shutil.rmtree(root, ignore_errors=True)
     assert fig.get_axes()[0].get_title(loc="left").endswith(
         "2 repeats per setting; 7 of 8 settings in the store (mpadapt run -m +experiment=activations_wipe makes "
