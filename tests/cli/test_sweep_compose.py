@@ -38,13 +38,7 @@ ARGVS = [
 def test_the_jobs_equal_hydras_full_composition(argv, monkeypatch):
     """Mutation: applying the values before the group choices' composition (or not at all), or sharing one
     composition between different group choices, changes a job here."""
-    try:
-        expected = _hydra_jobs(argv, monkeypatch)
-    except CliError as exc:
-        with pytest.raises(CliError, match=f"^{exc}$".replace("(", r"\(").replace(")", r"\)")):
-            jobs(argv, CONF_DIR)
-        return
-    assert jobs(argv, CONF_DIR) == expected
+    assert jobs(argv, CONF_DIR) == _hydra_jobs(argv, monkeypatch)
 
 
 @pytest.mark.slow
