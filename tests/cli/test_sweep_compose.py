@@ -29,7 +29,7 @@ ARGVS = [
     ["-m", "+experiment=fig3_3", "gamma=0,10"],  # the command line's sweep wins over the experiment's
     ["-m", "task=hole_reach,table_wipe", "gamma=0,0.1", "task.init_std=1.5", "seed=3"],
     ["algorithm=reps", "+task.params={a: 1}", "n_samples=11"],
-    ["~experiment", "delta=0.25", "task=hole_reach_broken_joint", "algorithm.reward_estimator=mean"],
+    ["~delta", "task=hole_reach_broken_joint", "algorithm.reward_estimator=mean"],
     ["gama=1", "task.typo=3"],  # keys the config lacks: composed as +gama=1 (the library's check names them)
 ]
 
@@ -71,6 +71,7 @@ def test_a_hydra_key_takes_the_full_composition(monkeypatch):
 @pytest.mark.parametrize(("argv", "message"), [
     (["task=hole_reech"], r"^task='hole_reech' is unknown; did you mean hole_reach\?; known: "),
     (["+gamma=1"], r"Could not append to config\. An item is already at 'gamma'"),
+    (["~experiment", "delta=0.25"], r"^Could not delete 'experiment'\. No match in the defaults list"),
 ])
 def test_bad_overrides_say_what_hydra_says(argv, message, monkeypatch):
     """The same one-line errors as Hydra's full composition."""
