@@ -96,8 +96,10 @@ class _Composer:
     """
 
     def __init__(self):
+        from hydra._internal.config_loader_impl import ConfigLoaderImpl
         from hydra.core.override_parser.overrides_parser import OverridesParser
 
+        self._apply_values = ConfigLoaderImpl._apply_overrides_to_config
         self._parser = OverridesParser.create()
         self._repo = GlobalHydra.instance().hydra.config_loader.repository
         self._bases = {}
@@ -107,8 +109,6 @@ class _Composer:
         return _compose(overrides, self._once)
 
     def _once(self, overrides):
-        from hydra._internal.config_loader_impl import ConfigLoaderImpl
-
         parsed = self._parser.parse_overrides(overrides)
         if self._searchpath or any(o.key_or_group.split(".", 1)[0] == "hydra" for o in parsed):
             return _hydra_compose(overrides)
@@ -121,8 +121,7 @@ class _Composer:
                 return _hydra_compose(overrides)
             self._bases[groups] = base
         cfg = copy.deepcopy(self._bases[groups])
-        ConfigLoaderImpl._apply_overrides_to_config(
-            [o for o, group in zip(parsed, is_group, strict=True) if not group], cfg)
+        self._apply_values([o for o, group in zip(parsed, is_group, strict=True) if not group], cfg)
         return cfg
 
 

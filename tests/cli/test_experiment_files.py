@@ -22,7 +22,7 @@ def _n_jobs(name):
     return sum(len(list(itertools.product(*case.params.values()))) for case in _cases(name))
 
 
-#: Hydra composes about 0.2 s per job: the sweeps of more than 6 jobs are checked in the full suite only
+#: a sweep's jobs take 0.3-4 s to compose and check: the sweeps of more than 6 jobs are checked in the full suite only
 COMPOSED = [name if _n_jobs(name) <= 6 else pytest.param(name, marks=pytest.mark.slow) for name in NAMES]
 
 

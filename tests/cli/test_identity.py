@@ -13,7 +13,7 @@ from mpadapt.experiment import identity, run_one
 from mpadapt.store import run_id_of
 
 
-@functools.cache  # the same command lines recur across the tests; Hydra composes each in about 0.1 s
+@functools.cache  # the same command lines recur: Hydra's part is memoised (tests/compose_memo.py), this skips the rest
 def _rid(*overrides, repeat=0):
     (cfg,) = jobs(list(overrides), CONF_DIR)
     return run_id_of(identity(validate(cfg), repeat))

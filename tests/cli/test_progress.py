@@ -20,7 +20,7 @@ from tests.cli.event_writers import write_many
 SWEEP_2X2 = ["-m", "task=hole_reach", "gamma=0,0.01", "epsilon=0.25,0.5", "n_iterations=5"]
 
 
-#: command line -> its prevalidated jobs (Hydra composes each job in about 0.1 s; the tests reuse a few sweeps)
+#: command line -> its prevalidated jobs (composed, validated and checked once; the tests reuse a few sweeps)
 _PREVALIDATED = {}
 
 

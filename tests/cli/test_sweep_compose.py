@@ -9,11 +9,11 @@ from mpadapt.cli.run import CONF_DIR
 from mpadapt.cli.sweep import jobs
 
 
-def _hydra_jobs(argv, monkeypatch):
-    """``jobs(argv)`` with every job composed by Hydra in full (the composer's reference)."""
+def _hydra_jobs(argv, monkeypatch, conf=CONF_DIR):
+    """``jobs(argv, conf)`` with every job composed by Hydra in full (the composer's reference)."""
     with monkeypatch.context() as patch:
         patch.setattr(sweep._Composer, "_once", lambda self, overrides: sweep._hydra_compose(overrides))
-        return jobs(argv, CONF_DIR)
+        return jobs(argv, str(conf))
 
 
 def _counted(monkeypatch):
@@ -99,6 +99,4 @@ def test_a_config_group_from_another_search_path_folder_is_composed_as_a_group(t
     argv = ["-m", "+scene=wide", "gamma=0,0.5"]
     out = jobs(argv, str(conf))
     assert [(c["delta"], c["gamma"]) for c in out] == [(0.375, 0), (0.375, 0.5)]
-    with monkeypatch.context() as patch:
-        patch.setattr(sweep._Composer, "_once", lambda self, overrides: sweep._hydra_compose(overrides))
-        assert jobs(argv, str(conf)) == out
+    assert _hydra_jobs(argv, monkeypatch, conf) == out

@@ -32,8 +32,8 @@ SWEEP = [*TINY, "gamma=0,0.1,0.2,0.3"]
 
 @functools.cache
 def _composed(argv):
-    """The jobs of ``argv`` as Hydra composes them (about 0.1 s each; the tests compose the same few sweeps into
-    many folders)."""
+    """The jobs of ``argv`` as Hydra composes them (the tests compose the same few sweeps into many folders;
+    tests/compose_memo.py memoises Hydra's part, this cache the copies and resolution too)."""
     return jobs(list(argv), CONF_DIR)
 
 
